@@ -1,0 +1,65 @@
+# phydrl-bench. Two commands do everything on a fresh machine:
+#   make bench SCENARIO=cartpole_nominal   (BUDGET=smoke for a quick look)
+#   make test
+# Both run `make setup` first when the virtual environment or the FMUs are missing
+# or older than the files they are built from.
+
+PYTHON_SYS ?= python3
+VENV       := .venv
+PY         := $(VENV)/bin/python
+STAMP      := $(VENV)/.installed
+FMU_SRC    := $(wildcard fmus/cartpole/*.c fmus/cartpole/*.h fmus/cartpole/*.xml) fmus/build_fmu.py
+FMUS       := fmus/build/CartPole.fmu
+
+SCENARIO  ?= cartpole_nominal
+BUDGET    ?= full
+EXECUTOR  ?= local
+WORKERS   ?=
+RUN       ?=
+PYTEST_ARGS ?=
+
+.PHONY: setup fmus test bench tables perf lint format list clean video
+
+setup: $(STAMP) $(FMUS)
+
+$(STAMP): pyproject.toml constraints.txt
+	test -x $(PY) || $(PYTHON_SYS) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -c constraints.txt -e '.[dev,ray]'
+	touch $(STAMP)
+
+fmus: $(FMUS)
+
+$(FMUS): $(FMU_SRC) $(STAMP)
+	$(PY) fmus/build_fmu.py cartpole --out $@
+
+test: setup
+	$(PY) -m pytest $(PYTEST_ARGS)
+
+bench: setup
+	$(PY) -m benchmark run $(SCENARIO) --budget $(BUDGET) --executor $(EXECUTOR) $(if $(WORKERS),--workers $(WORKERS))
+
+tables: setup
+	@test -n "$(RUN)" || { echo "usage: make tables RUN=results/<scenario>/<run-id>"; exit 2; }
+	$(PY) -m benchmark tables $(RUN)
+
+video: setup
+	@test -n "$(RUN)" || { echo "usage: make video RUN=results/<scenario>/<run-id>"; exit 2; }
+	MUJOCO_GL=egl $(PY) -m benchmark video $(RUN)
+
+perf: setup
+	$(PY) -m benchmark.perf
+
+list: setup
+	$(PY) -m benchmark list
+
+lint: setup
+	$(PY) -m ruff check benchmark agents tests fmus
+	$(PY) -m ruff format --check benchmark agents tests fmus
+
+format: setup
+	$(PY) -m ruff format benchmark agents tests fmus
+	$(PY) -m ruff check --fix benchmark agents tests fmus
+
+clean:
+	rm -rf fmus/build .pytest_cache

@@ -1,0 +1,60 @@
+"""Where scenario and plant files live, and how a name finds its file.
+
+Scenarios are ``scenarios/<name>.yaml`` and plant files ``scenarios/plants/<name>.yaml``
+in the repository. ``PHYDRL_BENCH_SCENARIOS`` (a ``:``-separated list of folders) adds
+folders of a user's own scenarios, searched first. A path to an existing file is used
+as it is.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from benchmark.errors import UserInputError
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+SCENARIO_DIR = REPO_ROOT / "scenarios"
+PLANT_DIR = SCENARIO_DIR / "plants"
+RESULTS_DIR = REPO_ROOT / "results"
+
+
+def scenario_dirs() -> list[Path]:
+    """Folders searched for scenario files, user folders first."""
+    extra = [Path(p) for p in os.environ.get("PHYDRL_BENCH_SCENARIOS", "").split(":") if p]
+    return [*extra, SCENARIO_DIR]
+
+
+def _find(name_or_path: str | Path, folders: list[Path], what: str) -> Path:
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml") or path.is_file():
+        if path.is_file():
+            return path.resolve()
+        raise UserInputError(path, found="no such file", expected=f"an existing {what} file")
+    for folder in folders:
+        candidate = folder / f"{name_or_path}.yaml"
+        if candidate.is_file():
+            return candidate
+    known = sorted({p.stem for f in folders if f.is_dir() for p in f.glob("*.yaml")})
+    raise UserInputError(
+        what, found=str(name_or_path), expected=f"one of {', '.join(known) or '(none)'} or a path"
+    )
+
+
+def find_scenario_file(name_or_path: str | Path) -> Path:
+    """The scenario file for a name (``"wet_road"``) or a path."""
+    return _find(name_or_path, scenario_dirs(), "scenario")
+
+
+def find_plant_file(name_or_path: str | Path) -> Path:
+    """The plant file for a name (``"cartpole"``) or a path."""
+    return _find(name_or_path, [d / "plants" for d in scenario_dirs()], "plant")
+
+
+def list_scenario_files() -> list[Path]:
+    """Every scenario file, user folders first, one per name."""
+    seen: dict[str, Path] = {}
+    for folder in scenario_dirs():
+        for path in sorted(folder.glob("*.yaml")):
+            seen.setdefault(path.stem, path)
+    return list(seen.values())

@@ -1,0 +1,59 @@
+"""The two kinds of error the harness distinguishes.
+
+* :class:`UserInputError`: something a user gave (a scenario file, an FMU, an agent spec,
+  a command-line option) is wrong. The command line turns it into exit code 2 and a
+  message naming the file, the field, what was found and what was expected.
+* :class:`PlantFailure`: a plant could not advance (FMI error status, NaN or Inf in an
+  output, a MuJoCo instability). It ends the current episode, which is counted as a
+  plant failure; it never ends the run.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+EXIT_USER_ERROR = 2
+
+
+class UserInputError(Exception):
+    """A bad user input, reported with where it is and what was expected."""
+
+    def __init__(
+        self,
+        source: str,
+        field: str | None = None,
+        found: Any = None,
+        expected: str | None = None,
+        detail: str | None = None,
+    ) -> None:
+        self.source = str(source)
+        self.field = field
+        self.found = found
+        self.expected = expected
+        self.detail = detail
+        super().__init__(self.message())
+
+    def message(self) -> str:
+        parts = [self.source]
+        if self.field:
+            parts.append(f"field '{self.field}'")
+        text = ": ".join(parts)
+        if self.found is not None or self.expected:
+            text += f": found {self.found!r}" if self.found is not None else ":"
+            if self.expected:
+                text += f", expected {self.expected}"
+        if self.detail:
+            text += f" ({self.detail})"
+        return text
+
+
+class PlantFailure(Exception):
+    """A plant step failed; the episode ends and is counted as a plant failure."""
+
+    def __init__(self, reason: str) -> None:
+        self.reason = reason
+        super().__init__(reason)
+
+
+class DesignError(Exception):
+    """The safety design (LMI) is infeasible or its solution fails its checks."""

@@ -1,0 +1,106 @@
+"""The plant interface that every simulator (FMU, MuJoCo) is adapted to.
+
+A plant is a physical system stepped at a fixed control period. Its interface is named
+by a :class:`PlantSpec`: which variables are the state, which are the action, which
+inputs carry additive disturbance accelerations, which parameters set the initial
+state, and which parameters a scenario may tune between episodes.
+
+Every array is ``float64``. ``state`` has shape ``(n,)`` in the order of
+``PlantSpec.state_names``; ``action`` has shape ``(m,)`` in the order of
+``PlantSpec.action_names``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    """What a plant exposes, and the finite bounds of its state and action.
+
+    Attributes:
+        name: short identifier, e.g. ``"cartpole"``.
+        kind: ``"fmu"`` or ``"a1"`` (the MuJoCo quadruped adapter).
+        control_period: seconds advanced by one :meth:`Plant.step`.
+        state_names: output variables forming the state, shape ``(n,)``.
+        state_low, state_high: finite bounds of the state, shape ``(n,)``; a state
+            outside them ends the episode as a plant failure.
+        action_names: input variables forming the action, shape ``(m,)``.
+        action_low, action_high: actuator range, shape ``(m,)``.
+        disturbance_names: inputs that receive additive disturbance accelerations,
+            shape ``(d,)``; may be empty.
+        initial_state_names: parameters that set the initial value of each state
+            (aligned with ``state_names``); empty if the plant sets its own start.
+        parameter_names: tunable parameters (set between episodes).
+        fmu_path: the FMU file for ``kind == "fmu"``.
+        options: adapter-specific settings (e.g. the A1's gait), passed through.
+    """
+
+    name: str
+    kind: str
+    control_period: float
+    state_names: tuple[str, ...]
+    state_low: np.ndarray
+    state_high: np.ndarray
+    action_names: tuple[str, ...]
+    action_low: np.ndarray
+    action_high: np.ndarray
+    disturbance_names: tuple[str, ...] = ()
+    initial_state_names: tuple[str, ...] = ()
+    parameter_names: tuple[str, ...] = ()
+    fmu_path: Path | None = None
+    options: Mapping[str, object] = field(default_factory=dict)
+
+    @property
+    def n_state(self) -> int:
+        return len(self.state_names)
+
+    @property
+    def n_action(self) -> int:
+        return len(self.action_names)
+
+    def state_index(self, name: str) -> int:
+        """Index of a state variable by name (raises ``KeyError`` listing the names)."""
+        try:
+            return self.state_names.index(name)
+        except ValueError:
+            raise KeyError(f"{name!r} is not a state of {self.name}: {self.state_names}") from None
+
+
+@runtime_checkable
+class Plant(Protocol):
+    """A simulator stepped at ``spec.control_period``.
+
+    ``step`` returns a view of an internal buffer that the next call overwrites: copy it
+    to keep it. A failed step raises :class:`benchmark.errors.PlantFailure`.
+    """
+
+    spec: PlantSpec
+
+    def parameters(self) -> dict[str, float]:
+        """Current values of the tunable parameters."""
+        ...
+
+    def set_parameters(self, values: Mapping[str, float]) -> None:
+        """Set tunable parameters; they take effect from the next :meth:`reset`."""
+        ...
+
+    def reset(self, state: np.ndarray | None = None) -> np.ndarray:
+        """Start a new episode at ``state`` (shape ``(n,)``), or the plant's default."""
+        ...
+
+    def step(self, action: np.ndarray, disturbance: np.ndarray | None = None) -> np.ndarray:
+        """Advance one control period with ``action`` (``(m,)``, clipped by the plant to
+        its actuator range) and additive disturbance accelerations (``(d,)``); return
+        the new state (``(n,)``)."""
+        ...
+
+    def close(self) -> None:
+        """Release the simulator."""
+        ...

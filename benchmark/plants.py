@@ -1,0 +1,221 @@
+"""Plant files: the YAML that names a plant, its task and its safety design.
+
+A plant file (``scenarios/plants/<name>.yaml``) has three sections:
+
+* ``plant``: the simulator and its interface (:class:`~benchmark.plant.PlantSpec`):
+  for an FMU, its path (relative to the plant file) and which variables are the state,
+  the action, the disturbance inputs, the initial-state parameters and the tunable
+  parameters; for the A1, the MuJoCo adapter's options.
+* ``task``: set point, safety box, failure limits, reset range, episode length
+  (:class:`~benchmark.task.TaskSpec`).
+* ``design``: the inputs of the LMI safety design (:class:`~benchmark.task.DesignSpec`).
+
+A user brings their own FMU by writing one such file; nothing in the harness changes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from benchmark.catalog import find_plant_file
+from benchmark.config_file import Strict, read_yaml, validate
+from benchmark.errors import UserInputError
+from benchmark.plant import Plant, PlantSpec
+from benchmark.task import DesignSpec, TaskSpec
+
+Bounds = tuple[float, float]
+
+
+class PlantSection(Strict):
+    type: Literal["fmu", "a1"]
+    fmu: str | None = Field(None, description="FMU path, relative to the plant file")
+    control_period: float = Field(gt=0, description="seconds per agent step")
+    state: dict[str, Bounds] = Field(min_length=1, description="state name -> [low, high]")
+    action: dict[str, Bounds] = Field(min_length=1, description="action name -> [low, high]")
+    disturbance: list[str] = []
+    initial_state: list[str] = []
+    parameters: list[str] = []
+    options: dict[str, float | int | str | bool] = {}
+
+    @model_validator(mode="after")
+    def _check(self) -> PlantSection:
+        if self.type == "fmu" and not self.fmu:
+            raise ValueError("an FMU plant needs 'fmu: <path to .fmu>'")
+        for group in ("state", "action"):
+            for name, (low, high) in getattr(self, group).items():
+                if not (math.isfinite(low) and math.isfinite(high) and low < high):
+                    raise ValueError(f"{group} bound of {name!r} must be finite with low < high")
+        if self.initial_state and len(self.initial_state) != len(self.state):
+            raise ValueError("initial_state must name one parameter per state, in state order")
+        return self
+
+
+class TaskSection(Strict):
+    set_point: dict[str, float | str] = {}
+    safety_box: dict[str, float] = Field(min_length=1)
+    failure_box: dict[str, float] = {}
+    reset: dict[str, Bounds] = {}
+    episode_steps: int = Field(gt=0)
+    tracked_state: str | None = None
+
+
+class DesignSection(Strict):
+    linear_model: str
+    alpha: float = Field(gt=0, lt=1)
+    beta: float | None = Field(None, gt=0)
+    box: dict[str, float] = Field(min_length=1)
+    solver: Literal["CLARABEL", "SCS"] = "CLARABEL"
+    tolerance: float = Field(1e-6, gt=0)
+
+
+class PlantFile(Strict):
+    version: Literal[1]
+    name: str
+    description: str
+    plant: PlantSection
+    task: TaskSection
+    design: DesignSection
+
+
+@dataclass(frozen=True)
+class PlantDefinition:
+    """A plant file resolved into the harness's typed objects."""
+
+    name: str
+    description: str
+    source: Path
+    spec: PlantSpec
+    task: TaskSpec
+    design: DesignSpec
+    set_point_parameters: dict[str, str]
+
+    def task_for(self, parameters: dict[str, float]) -> TaskSpec:
+        """The task with set-point entries that follow a parameter (e.g. the A1's
+        ``vx: velocity_command``) filled in from ``parameters``."""
+        if not self.set_point_parameters:
+            return self.task
+        set_point = self.task.set_point.copy()
+        for state, param in self.set_point_parameters.items():
+            set_point[self.spec.state_index(state)] = parameters[param]
+        return replace(self.task, set_point=set_point)
+
+
+def _by_state(
+    source: Path, field: str, values: dict, names: tuple[str, ...], default: float
+) -> np.ndarray:
+    out = np.full(len(names), default, dtype=np.float64)
+    for key, value in values.items():
+        if key not in names:
+            raise UserInputError(
+                source, field=f"{field}.{key}", found=key, expected=f"a state of {names}"
+            )
+        out[names.index(key)] = value
+    return out
+
+
+def _resolve(data: PlantFile, source: Path) -> PlantDefinition:
+    p, t = data.plant, data.task
+    names = tuple(p.state)
+    fmu_path = None
+    if p.type == "fmu":
+        fmu_path = (source.parent / p.fmu).resolve()
+    spec = PlantSpec(
+        name=data.name,
+        kind=p.type,
+        control_period=p.control_period,
+        state_names=names,
+        state_low=np.array([b[0] for b in p.state.values()], dtype=np.float64),
+        state_high=np.array([b[1] for b in p.state.values()], dtype=np.float64),
+        action_names=tuple(p.action),
+        action_low=np.array([b[0] for b in p.action.values()], dtype=np.float64),
+        action_high=np.array([b[1] for b in p.action.values()], dtype=np.float64),
+        disturbance_names=tuple(p.disturbance),
+        initial_state_names=tuple(p.initial_state),
+        parameter_names=tuple(p.parameters),
+        fmu_path=fmu_path,
+        options=dict(p.options),
+    )
+    numeric = {k: v for k, v in t.set_point.items() if not isinstance(v, str)}
+    linked = {k: v for k, v in t.set_point.items() if isinstance(v, str)}
+    for state, param in linked.items():
+        if param not in spec.parameter_names:
+            raise UserInputError(
+                source,
+                field=f"task.set_point.{state}",
+                found=param,
+                expected=f"a number or a parameter of {spec.parameter_names}",
+            )
+    half_safety = _by_state(source, "task.safety_box", t.safety_box, names, math.inf)
+    half_failure = _by_state(source, "task.failure_box", t.failure_box, names, math.inf)
+    reset_low = _by_state(source, "task.reset", {k: v[0] for k, v in t.reset.items()}, names, 0.0)
+    reset_high = _by_state(source, "task.reset", {k: v[1] for k, v in t.reset.items()}, names, 0.0)
+    if t.tracked_state is not None and t.tracked_state not in names:
+        raise UserInputError(
+            source, field="task.tracked_state", found=t.tracked_state, expected=f"one of {names}"
+        )
+    task = TaskSpec(
+        set_point=_by_state(
+            source, "task.set_point", numeric | dict.fromkeys(linked, 0.0), names, 0.0
+        ),
+        safety_low=-half_safety,
+        safety_high=half_safety,
+        failure_low=-half_failure,
+        failure_high=half_failure,
+        reset_low=reset_low,
+        reset_high=reset_high,
+        episode_steps=t.episode_steps,
+        tracked_state=t.tracked_state,
+    )
+    d = data.design
+    for key in d.box:
+        if key not in names:
+            raise UserInputError(
+                source, field=f"design.box.{key}", found=key, expected=f"a state of {names}"
+            )
+    design = DesignSpec(
+        linear_model=d.linear_model,
+        alpha=d.alpha,
+        beta=d.beta,
+        box=dict(d.box),
+        solver=d.solver,
+        tolerance=d.tolerance,
+    )
+    return PlantDefinition(
+        name=data.name,
+        description=data.description,
+        source=source,
+        spec=spec,
+        task=task,
+        design=design,
+        set_point_parameters=linked,
+    )
+
+
+def parse_plant_definition(data: dict, source: Path) -> PlantDefinition:
+    """Validate a plant-file mapping (read from ``source``) and resolve it."""
+    return _resolve(validate(data, PlantFile, source), source)
+
+
+def load_plant_definition(name_or_path: str | Path) -> PlantDefinition:
+    """Load a plant file by name (``"cartpole"``) or by path."""
+    path = find_plant_file(name_or_path)
+    return parse_plant_definition(read_yaml(path), path)
+
+
+def open_plant(spec: PlantSpec, rng: np.random.Generator | None = None) -> Plant:
+    """Instantiate the simulator behind ``spec`` (extracting an FMU once)."""
+    if spec.kind == "fmu":
+        from benchmark.fmu_plant import FMUPlant
+
+        return FMUPlant(spec)
+    if spec.kind == "a1":
+        from benchmark.a1.plant import A1Plant
+
+        return A1Plant(spec, rng=rng)
+    raise UserInputError(spec.name, field="plant.type", found=spec.kind, expected="'fmu' or 'a1'")
