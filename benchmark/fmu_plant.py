@@ -3,7 +3,9 @@
 The FMU is extracted and instantiated once per worker. Names in the plant spec are
 resolved to value references once, at construction; :meth:`FMUPlant.step` then costs
 three calls into the FMU's shared library (set inputs, do step, get outputs) on
-preallocated ctypes buffers, plus a finiteness check.
+preallocated ctypes buffers, plus a finiteness check. ``doStep`` is told that the state
+may be restored to an earlier point (``noSetFMUStatePriorToCurrentPoint = false``),
+since episodes may restart from a snapshot.
 
 Episodes start by an FMI reset and re-initialisation with the requested initial state
 (the ``initial_state`` parameters of the plant spec) and the current parameter values.
@@ -331,7 +333,7 @@ class FMUPlant:
         if status >= _FAILED:
             self._fail(status, "setting the inputs")
         t = self._k * self._h
-        status = self._do(c, t, self._h, True, *self._do_extra)
+        status = self._do(c, t, self._h, False, *self._do_extra)
         if status >= _FAILED:
             self._fail(status, f"doStep at t={t:.6g} s")
         self._k += 1

@@ -229,9 +229,16 @@ def test_each_parameter_and_input_takes_effect(slave, vr, log, name):
     assert np.max(np.abs(changed - base)) > TAKES_EFFECT
 
 
-def test_non_multiple_step_ends_at_requested_time(slave, vr, log):
-    h = 0.0123  # 3.69 solver steps: 4 substeps of 0.003075 s
-    start(slave, vr, log, START)
+@pytest.mark.parametrize(
+    ("h", "solver_step"),
+    [
+        (0.0123, 1.0 / 300.0),  # 3.69 solver steps: 4 substeps of 0.003075 s
+        (0.1, 0.04),  # 2.5 solver steps: 3 substeps (2 would differ by ~1e-4)
+    ],
+)
+def test_non_multiple_step_ends_at_requested_time(slave, vr, log, h, solver_step):
+    start(slave, vr, log, START | {"solver_step": solver_step})
+    p = PARAMETERS | {"solver_step": solver_step}
     t = 0.0
     for force in (2.0, -5.0):
         s = read_state(slave, vr)
@@ -239,7 +246,7 @@ def test_non_multiple_step_ends_at_requested_time(slave, vr, log):
         _, _, _, last_time = slave.doStep(t, h)
         t += h
         assert last_time == t and read_time(slave, vr) == t
-        expected = reference_step(PARAMETERS, s, {"force": force}, h)
+        expected = reference_step(p, s, {"force": force}, h)
         np.testing.assert_allclose(read_state(slave, vr), expected, atol=TOLERANCE)
 
 

@@ -27,6 +27,7 @@ task:
     theta: [-0.6, 0.6]
     theta_dot: [-0.4, 0.4]
   episode_steps: 1000
+  tracked_state: x                           # tracking error: the cart's distance from 0
 design:                                      # the authors' LMI script (METHOD §2)
   linear_model: cartpole
   alpha: 0.849

@@ -1,0 +1,36 @@
+"""The 12-D CoM state of the A1, read from the simulator (ground-truth estimation).
+
+The "CoM" is the trunk's body frame, whose origin is the trunk's centre of mass (as in
+the authors' controller, which tracks the base). The state is
+
+    [x, y, z, roll, pitch, yaw, vx, vy, vz, wx, wy, wz]
+
+with the trunk position in the world frame (m), Z-Y-X Euler angles roll, pitch, yaw
+(rad), the trunk's linear velocity in its own body frame (m/s), and the body-frame
+angular velocity (rad/s). MuJoCo's free joint stores the linear velocity in the world
+frame and the angular velocity in the body frame.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+STATE_NAMES = ("x", "y", "z", "roll", "pitch", "yaw", "vx", "vy", "vz", "wx", "wy", "wz")
+
+
+def read_com_state(
+    qpos: np.ndarray, qvel: np.ndarray, rotation: np.ndarray, out: np.ndarray
+) -> None:
+    """Write the CoM state into ``out`` (``(12,)``) and the trunk's body-to-world
+    rotation into ``rotation`` (``(3, 3)``), from the free joint's ``qpos[:7]`` and
+    ``qvel[:6]``."""
+    mujoco.mju_quat2Mat(rotation.reshape(9), qpos[3:7])
+    out[0:3] = qpos[0:3]
+    out[3] = math.atan2(rotation[2, 1], rotation[2, 2])
+    out[4] = math.asin(max(-1.0, min(1.0, -rotation[2, 0])))
+    out[5] = math.atan2(rotation[1, 0], rotation[0, 0])
+    out[6:9] = qvel[0:3] @ rotation
+    out[9:12] = qvel[3:6]

@@ -1,0 +1,194 @@
+"""Stance-foot force QP: ground reaction forces that realise a desired CoM acceleration.
+
+With ``k`` feet on the ground at positions ``r_i`` relative to the robot's centre of
+mass (world frame, m), the variables are the world-frame ground-reaction forces on
+those feet, ``f = (f_1, ..., f_k)`` (N, shape ``(3k,)``). A single rigid body of mass
+``m`` and world inertia ``I_w`` accelerates by
+
+    A f = [ sum_i f_i / m ; I_w^-1 sum_i r_i x f_i ] - [0, 0, g, 0, 0, 0].
+
+The QP asks for the desired acceleration ``a_des = (linear m/s^2, angular rad/s^2)``:
+
+    minimise    1/2 |A f - b|^2_W + 1/2 rho |f|^2,   b = a_des + (0, 0, g, 0, 0, 0),
+    subject to  |f_x| <= mu f_z,  |f_y| <= mu f_z,  f_min <= f_z <= f_max  (every foot),
+
+with the friction pyramid ``mu = 0.45``, ``f_min = 0.1 m g`` and ``f_max = 10 m g`` per
+stance foot, ``W = diag(1, 1, 1, 10, 10, 1)`` and ``rho = 1e-4`` (the weights of the
+authors' QP stance controller). In the form ``1/2 f^T H f + c^T f`` s.t. ``G f <= h``,
+``H = A^T W A + rho I`` is positive definite.
+
+Two solvers: :func:`solve_active_set`, a dense dual active-set method (Goldfarb and
+Idnani, 1983) for these small problems (the default), and :func:`solve_clarabel`, the
+interior-point reference.
+"""
+
+from __future__ import annotations
+
+import clarabel
+import numpy as np
+import scipy.sparse as sparse
+
+from benchmark.errors import PlantFailure
+
+GRAVITY = 9.81
+QP_SOLVERS = ("active_set", "clarabel")
+ACCELERATION_WEIGHTS = np.array([1.0, 1.0, 1.0, 10.0, 10.0, 1.0])
+FORCE_REGULARISATION = 1e-4
+
+
+def friction_constraints(
+    n_feet: int, mu: float, f_min: float, f_max: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(G, h)`` of the friction pyramid and normal-force bounds of ``n_feet`` feet:
+    six rows per foot, ``G`` shape ``(6 k, 3 k)``, ``h`` shape ``(6 k,)``."""
+    block = np.array(
+        [
+            [1.0, 0.0, -mu],
+            [-1.0, 0.0, -mu],
+            [0.0, 1.0, -mu],
+            [0.0, -1.0, -mu],
+            [0.0, 0.0, -1.0],
+            [0.0, 0.0, 1.0],
+        ]
+    )
+    G = np.kron(np.eye(n_feet), block)
+    h = np.tile([0.0, 0.0, 0.0, 0.0, -f_min, f_max], n_feet)
+    return G, h
+
+
+def solve_active_set(
+    H: np.ndarray, c: np.ndarray, G: np.ndarray, h: np.ndarray, max_iter: int = 100
+) -> np.ndarray:
+    """Minimise ``1/2 x^T H x + c^T x`` s.t. ``G x <= h`` (``H`` positive definite).
+
+    Dual active-set method: start at the unconstrained minimum and add the most violated
+    constraint, keeping the active constraints' multipliers non-negative (a constraint
+    whose multiplier would turn negative is dropped). The projections are recomputed
+    from ``H^-1`` at every step, which is cheap for the ``n <= 12`` variables here.
+    Raises :class:`PlantFailure` if the problem is infeasible or the iteration limit is
+    reached.
+    """
+    H_inv = np.linalg.inv(H)
+    x = -(H_inv @ c)
+    active: list[int] = []
+    multipliers: list[float] = []
+    iterations = 0
+    while True:
+        violation = G @ x - h
+        violation[active] = -np.inf
+        p = int(np.argmax(violation))
+        if violation[p] <= 1e-9 * (1.0 + abs(h[p])):
+            return x
+        g_p = G[p]
+        H_inv_g = H_inv @ g_p
+        multiplier_p = 0.0
+        while True:
+            iterations += 1
+            if iterations > max_iter:
+                raise PlantFailure(f"stance QP: active-set solver exceeded {max_iter} steps")
+            if active:
+                N = G[active]
+                H_inv_N = H_inv @ N.T
+                dual_step = np.linalg.solve(N @ H_inv_N, N @ H_inv_g)
+                primal_step = H_inv_g - H_inv_N @ dual_step
+            else:
+                dual_step = np.empty(0)
+                primal_step = H_inv_g
+            blocking, t_dual = -1, np.inf
+            for j, r_j in enumerate(dual_step):
+                if r_j > 0.0 and multipliers[j] / r_j < t_dual:
+                    blocking, t_dual = j, multipliers[j] / r_j
+            curvature = float(g_p @ primal_step)
+            if curvature <= 1e-12 * float(g_p @ H_inv_g):
+                if blocking < 0:
+                    raise PlantFailure("stance QP: constraints are infeasible")
+                t = t_dual
+            else:
+                t = min(t_dual, float(g_p @ x - h[p]) / curvature)
+                x = x - t * primal_step
+            multipliers = [lam - t * r for lam, r in zip(multipliers, dual_step, strict=True)]
+            multiplier_p += t
+            if t < t_dual:
+                active.append(p)
+                multipliers.append(multiplier_p)
+                break
+            del active[blocking]
+            del multipliers[blocking]
+
+
+def solve_clarabel(H: np.ndarray, c: np.ndarray, G: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """The same QP by Clarabel's interior-point method (tight tolerances); raises
+    :class:`PlantFailure` unless Clarabel reports it solved."""
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = 1e-9
+    solver = clarabel.DefaultSolver(
+        sparse.csc_matrix(np.triu(H)),
+        c,
+        sparse.csc_matrix(G),
+        h,
+        [clarabel.NonnegativeConeT(len(h))],
+        settings,
+    )
+    solution = solver.solve()
+    if solution.status != clarabel.SolverStatus.Solved:
+        raise PlantFailure(f"stance QP: Clarabel returned {solution.status}")
+    return np.array(solution.x)
+
+
+class StanceForceQP:
+    """Builds and solves the force QP for the current stance feet.
+
+    Args:
+        mass: robot mass the controller assumes, kg.
+        mu: friction-pyramid coefficient.
+        solver: ``"active_set"`` or ``"clarabel"``.
+    """
+
+    def __init__(self, mass: float, mu: float = 0.45, solver: str = "active_set") -> None:
+        if solver not in QP_SOLVERS:
+            raise ValueError(f"unknown QP solver {solver!r}; expected one of {QP_SOLVERS}")
+        self.mass = mass
+        self.solve_qp = solve_active_set if solver == "active_set" else solve_clarabel
+        weight = mass * GRAVITY
+        self._constraints = [
+            friction_constraints(k, mu, 0.1 * weight, 10.0 * weight) for k in range(5)
+        ]
+        self._linear_hessian = [
+            np.kron(np.ones((k, k)), np.eye(3)) / mass**2 + FORCE_REGULARISATION * np.eye(3 * k)
+            for k in range(5)
+        ]
+        # [r]x entries (row, col, component of r, sign), repeated per foot block.
+        rows, cols = np.array([0, 0, 1, 1, 2, 2]), np.array([1, 2, 0, 2, 0, 1])
+        self._skew_source = np.array([2, 1, 2, 0, 1, 0])
+        self._skew_sign = np.array([-1.0, 1.0, 1.0, -1.0, -1.0, 1.0])
+        self._skew_index = [
+            (np.tile(rows, k), (cols[None, :] + 3 * np.arange(k)[:, None]).ravel())
+            for k in range(5)
+        ]
+        self._moment_arms = [np.zeros((3, 3 * k)) for k in range(5)]
+
+    def problem(
+        self, feet: np.ndarray, inertia_inv: np.ndarray, acceleration: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(H, c, G, h)`` for stance feet at ``feet`` (``(k, 3)``, m, relative to the CoM,
+        world frame), world inverse inertia ``(3, 3)`` and desired ``acceleration``
+        ``(6,)`` (linear m/s^2, angular rad/s^2, world frame)."""
+        k = len(feet)
+        skew = self._moment_arms[k]
+        skew[self._skew_index[k]] = (feet[:, self._skew_source] * self._skew_sign).ravel()
+        angular = inertia_inv @ skew
+        weighted = ACCELERATION_WEIGHTS[3:, None] * angular
+        H = self._linear_hessian[k] + angular.T @ weighted
+        linear_target = acceleration[:3] + (0.0, 0.0, GRAVITY)
+        c = -(np.tile(linear_target / self.mass, k) + weighted.T @ acceleration[3:])
+        G, h = self._constraints[k]
+        return H, c, G, h
+
+    def solve(
+        self, feet: np.ndarray, inertia_inv: np.ndarray, acceleration: np.ndarray
+    ) -> np.ndarray:
+        """Ground-reaction forces on the stance feet, shape ``(k, 3)``, N (world frame)."""
+        if len(feet) == 0:
+            return np.zeros((0, 3))
+        return self.solve_qp(*self.problem(feet, inertia_inv, acceleration)).reshape(-1, 3)

@@ -1,0 +1,177 @@
+"""``python -m benchmark``: the command line.
+
+Commands::
+
+    run SCENARIO [--budget full|smoke] [--executor local|ray] [--workers N] [--run-dir DIR]
+    list                       the scenarios, with their descriptions
+    validate FILE...           check scenario files without running them
+    design TARGET              the safety design (JSON) of a scenario or a plant
+    tables RUN_DIR             rebuild tables and plots from a run's stored data
+
+A bad input (scenario, plant file, FMU, agent, option) exits with code 2 and a message
+naming the file, the field, what was found and what was expected; nothing is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from benchmark.errors import EXIT_USER_ERROR, DesignError, UserInputError
+
+
+def _run(args: argparse.Namespace) -> int:
+    from benchmark.runner import run_scenario
+    from benchmark.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario, args.budget)
+    summary = run_scenario(
+        scenario,
+        executor=args.executor,
+        workers=args.workers,
+        run_dir=Path(args.run_dir) if args.run_dir else None,
+        show_progress=not args.quiet,
+    )
+    root = summary.store.root
+    print(f"run folder: {root}")
+    print(
+        f"cells: {len(summary.ran)} ran, {len(summary.skipped)} already done, {len(summary.failed)} failed"
+    )
+    table = root / "table.md"
+    if table.is_file():
+        print(table.read_text())
+    for key, error in summary.failed.items():
+        print(f"FAILED {key}: {error.splitlines()[0]}", file=sys.stderr)
+    return 1 if summary.failed else 0
+
+
+def _list(args: argparse.Namespace) -> int:
+    from benchmark.catalog import list_scenario_files
+    from benchmark.config_file import read_yaml
+
+    for path in list_scenario_files():
+        data = read_yaml(path)
+        print(f"{path.stem:<22} {data.get('description', '')}")
+    return 0
+
+
+def _validate(args: argparse.Namespace) -> int:
+    from benchmark.scenario import load_scenario
+
+    for name in args.files:
+        scenario = load_scenario(name)
+        load_scenario(name, "smoke")
+        agents = ", ".join(a.name for a in scenario.file.agents)
+        conditions = ", ".join(t.name for t in scenario.file.test)
+        print(f"{scenario.source}: ok ({scenario.plant.name}; agents {agents}; test {conditions})")
+    return 0
+
+
+def _is_scenario(target: str) -> bool:
+    """A scenario name or file (it has ``agents``), as opposed to a plant file or name."""
+    from benchmark.catalog import scenario_dirs
+    from benchmark.config_file import read_yaml
+
+    path = Path(target)
+    if path.suffix in (".yaml", ".yml") or path.is_file():
+        return "agents" in read_yaml(path)
+    return any((d / f"{target}.yaml").is_file() for d in scenario_dirs())
+
+
+def _design(args: argparse.Namespace) -> int:
+    if _is_scenario(args.target):
+        from benchmark.runner import scenario_design
+        from benchmark.scenario import load_scenario
+
+        design = scenario_design(load_scenario(args.target))
+    else:
+        from benchmark.plants import load_plant_definition, open_plant
+        from benchmark.safety_design import design_for
+
+        definition = load_plant_definition(args.target)
+        plant = open_plant(definition.spec)
+        try:
+            design = design_for(definition, plant)
+        finally:
+            plant.close()
+    print(json.dumps(design.to_json(), indent=2))
+    return 0
+
+
+def _tables(args: argparse.Namespace) -> int:
+    from benchmark.results import RunStore
+    from benchmark.tables import write_tables
+
+    root = Path(args.run_dir)
+    if not (root / "manifest.json").is_file():
+        raise UserInputError(
+            root, found="no manifest.json", expected="a run folder (results/<scenario>/<run-id>)"
+        )
+    table = write_tables(RunStore(root))
+    if table is None:
+        raise UserInputError(
+            root, found="no finished cells", expected="a run with at least one finished cell"
+        )
+    print((root / "table.md").read_text())
+    return 0
+
+
+def _video(args: argparse.Namespace) -> int:
+    from benchmark.a1.video import render_run
+
+    print(render_run(Path(args.run_dir), Path(args.out) if args.out else None))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m benchmark", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run (or resume) a scenario")
+    run.add_argument("scenario", help="scenario name (see `list`) or path to a YAML file")
+    run.add_argument("--budget", default="full", choices=["full", "smoke"])
+    run.add_argument("--executor", default="local", choices=["local", "ray"])
+    run.add_argument(
+        "--workers", type=int, default=None, help="local worker processes (default: cores)"
+    )
+    run.add_argument(
+        "--run-dir",
+        default=None,
+        help="results folder (default: results/<scenario>/<budget>-<hash>)",
+    )
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=_run)
+    sub.add_parser("list", help="list the scenarios").set_defaults(func=_list)
+    val = sub.add_parser("validate", help="check scenario files without running them")
+    val.add_argument("files", nargs="+")
+    val.set_defaults(func=_validate)
+    des = sub.add_parser("design", help="print the safety design of a scenario or plant as JSON")
+    des.add_argument("target", help="scenario or plant name, or a path")
+    des.set_defaults(func=_design)
+    tab = sub.add_parser("tables", help="rebuild tables and plots of a run from its stored data")
+    tab.add_argument("run_dir")
+    tab.set_defaults(func=_tables)
+    vid = sub.add_parser("video", help="render an A1 episode of a run to MP4/GIF (MUJOCO_GL=egl)")
+    vid.add_argument("run_dir")
+    vid.add_argument("--out", default=None)
+    vid.set_defaults(func=_video)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "workers", None) is not None and args.workers < 1:
+        parser.exit(
+            EXIT_USER_ERROR,
+            f"error: --workers: found {args.workers}, expected a positive integer\n",
+        )
+    try:
+        return args.func(args)
+    except UserInputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except DesignError as exc:
+        print(f"error: safety design failed: {exc}", file=sys.stderr)
+        return EXIT_USER_ERROR

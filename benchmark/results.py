@@ -1,0 +1,179 @@
+"""The results store: one folder per run, written so that nothing is ever half-written.
+
+Layout of ``results/<scenario>/<run-id>/``::
+
+    manifest.json          git commit, package versions, resolved scenario, seeds, command
+    design.json            the safety design every agent of the run shares
+    cells/<key>.parquet    per-episode metrics of one agent × seed (all checkpoints)
+    cells/<key>.npz        kept evaluation trajectories of that cell
+    cells/<key>.json       the cell's summary; written last, it marks the cell finished
+    table.md / .tex / .csv the tables (rebuilt from the cells by `make tables`)
+    plots/*.png, *.pdf     the figures
+
+Every file is written to a temporary name in the same folder and renamed into place
+(:func:`atomic_write`), so a run killed at any moment (even by ``kill -9``) leaves only
+complete files; a restarted run skips the cells whose summary exists.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+from collections.abc import Callable
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+PACKAGES = ("numpy", "torch", "fmpy", "mujoco", "cvxpy", "clarabel", "gymnasium", "pandas", "ray")
+
+
+def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
+    """Call ``write(tmp)`` on a temporary path beside ``path``, then rename it over ``path``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_text(path: Path, text: str) -> None:
+    atomic_write(path, lambda tmp: tmp.write_text(text))
+
+
+def write_json(path: Path, data: Any) -> None:
+    write_text(path, json.dumps(data, indent=2, sort_keys=True, default=_json_default) + "\n")
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"cannot store {type(value).__name__} in JSON")
+
+
+def git_commit(root: Path) -> str | None:
+    """The checked-out commit of ``root`` (with ``+dirty`` if it has changes), or None."""
+    try:
+        sha = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return sha + ("+dirty" if dirty else "")
+
+
+def package_versions() -> dict[str, str | None]:
+    out: dict[str, str | None] = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+class RunStore:
+    """One run's folder."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = Path(root)
+        self.cells = self.root / "cells"
+        self.plots = self.root / "plots"
+
+    def write_manifest(
+        self, resolved: dict, seeds: list[int], repo_root: Path, extra: dict
+    ) -> None:
+        write_json(
+            self.root / "manifest.json",
+            {
+                "scenario": resolved,
+                "seeds": seeds,
+                "command": sys.argv,
+                "git_commit": git_commit(repo_root),
+                "packages": package_versions(),
+                "platform": platform.platform(),
+                **extra,
+            },
+        )
+
+    def manifest(self) -> dict:
+        return json.loads((self.root / "manifest.json").read_text())
+
+    def finished(self) -> set[str]:
+        """Keys of the cells whose summary exists (their data files came first)."""
+        return {p.stem for p in self.cells.glob("*.json")} if self.cells.is_dir() else set()
+
+    def write_cell(self, key: str, rows: list[dict], trajectories: list[dict], meta: dict) -> None:
+        """Store one cell: data first, summary last (the summary marks it finished)."""
+        frame = pd.DataFrame(rows)
+        atomic_write(self.cells / f"{key}.parquet", lambda tmp: frame.to_parquet(tmp, index=False))
+        arrays: dict[str, np.ndarray] = {}
+        for i, traj in enumerate(trajectories):
+            prefix = f"{i}__{traj['episode']}__{traj['condition']}"
+            arrays[f"{prefix}__errors"] = traj["errors"]
+            arrays[f"{prefix}__actions"] = traj["actions"]
+
+        def save_npz(tmp: Path) -> None:
+            buffer = io.BytesIO()
+            np.savez_compressed(buffer, **arrays)
+            tmp.write_bytes(buffer.getvalue())
+
+        atomic_write(self.cells / f"{key}.npz", save_npz)
+        write_json(self.cells / f"{key}.json", meta)
+
+    def cell_meta(self) -> list[dict]:
+        return [json.loads(p.read_text()) for p in sorted(self.cells.glob("*.json"))]
+
+    def episodes(self) -> pd.DataFrame:
+        """Every stored episode of the run (finished cells only)."""
+        frames = [pd.read_parquet(self.cells / f"{key}.parquet") for key in sorted(self.finished())]
+        return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+    def trajectories(self) -> list[dict]:
+        """Kept trajectories: ``{"agent_key", "condition", "episode", "errors", "actions"}``."""
+        out = []
+        for key in sorted(self.finished()):
+            path = self.cells / f"{key}.npz"
+            if not path.is_file():
+                continue
+            with np.load(path) as data:
+                for name in data.files:
+                    if not name.endswith("__errors"):
+                        continue
+                    _, episode, condition = name.removesuffix("__errors").split("__", 2)
+                    out.append(
+                        {
+                            "cell": key,
+                            "condition": condition,
+                            "episode": int(episode),
+                            "errors": data[name],
+                            "actions": data[name.replace("__errors", "__actions")],
+                        }
+                    )
+        return out

@@ -1,0 +1,309 @@
+"""The safety design of Phy-DRL (METHOD §2): the gain ``F`` and the envelope ``P``.
+
+Given a linear model ``(A, B)``, a decay rate ``alpha``, a design box and an optional
+action bound ``beta``, solve (cvxpy, Clarabel by default)::
+
+    maximise   log det Q          over Q = Qᵀ (n×n), R (m×n)
+    subject to [[α Q, (A Q + B R)ᵀ], [A Q + B R, Q]] ≽ 0     decay: ĀᵀPĀ ≼ αP
+               D Q Dᵀ ≼ I                                    envelope inside the box
+               [[Q, Rᵀ], [R, I/β]] ≽ 0                      ‖F s‖² ≤ 1/β on the envelope
+
+with ``D`` one row ``e_i / h_i`` per boxed state ``i`` (half-width ``h_i``), then
+``P = Q⁻¹`` and ``F = R P``; the residual action is ``a_phy = F s`` and
+``Ā = A + B F``. The envelope is ``Ω = {s : sᵀ P s ≤ 1}`` over the error ``s`` (state
+minus set point).
+
+The box condition is the matrix inequality of the authors' LMI script, which reproduces
+their cart-pole gain F ≈ [26.00, 19.42, 75.99, 13.86]. It implies the per-row condition
+``d_i Q d_iᵀ ≤ 1`` (Ω inside the box) and is stricter: Ω lies inside the ellipsoid
+``Σ (s_i / h_i)² ≤ 1`` inscribed in the box. (The per-row form gives a larger Ω and
+F ≈ [25.91, 19.60, 76.42, 13.95].)
+
+Every solution is checked before it is returned; a failed check raises
+:class:`~benchmark.errors.DesignError` naming the condition and what to relax.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import cvxpy as cp
+import numpy as np
+import scipy.linalg
+
+from benchmark.errors import DesignError, UserInputError
+from benchmark.linear_model import A1_COM_DESIGN_PERIOD, LinearModel, linear_model_for
+from benchmark.plant import Plant
+from benchmark.plants import PlantDefinition
+
+SOLVERS = ("CLARABEL", "SCS")
+SOLVER_OPTIONS: dict[str, dict[str, Any]] = {
+    "CLARABEL": {},
+    # SCS's default accuracy leaves decay violations near 3e-4, far above the 1e-6 check.
+    "SCS": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 200_000},
+}
+MAX_ENVELOPE_CONDITION = 1e12
+"""Largest accepted ``cond(P)``: beyond it the envelope is unbounded along some state."""
+
+RELAX_HINT = (
+    "relax: alpha closer to 1, a looser design.box, a smaller beta (larger action bound) "
+    "or none, or a linear model that matches the plant better"
+)
+
+
+@dataclass(frozen=True)
+class SafetyDesign:
+    """A solved design: ``a_phy = F s`` and the envelope ``Ω = {s : sᵀ P s ≤ 1}``.
+
+    Attributes:
+        model: the linear model it was designed on.
+        F: gain, shape ``(m, n)``; ``a = F s`` with ``s`` the error state.
+        P: envelope matrix, shape ``(n, n)``, positive definite.
+        alpha: decay rate used, ``ĀᵀPĀ ≼ alpha·P``.
+        beta: action bound used (``‖F s‖² ≤ 1/beta`` on Ω), or None.
+        box: design box, state name -> half-width.
+        solver: ``"CLARABEL"`` or ``"SCS"``.
+        status: the solver's status (``"optimal"``).
+        solve_time_s: seconds spent building and solving the problem.
+    """
+
+    model: LinearModel
+    F: np.ndarray
+    P: np.ndarray
+    alpha: float
+    beta: float | None
+    box: dict[str, float]
+    solver: str
+    status: str
+    solve_time_s: float
+
+    @property
+    def A_bar(self) -> np.ndarray:
+        """Closed-loop matrix ``A + B F``, shape ``(n, n)``."""
+        return self.model.A + self.model.B @ self.F
+
+    def half_widths(self) -> dict[str, float]:
+        """Extent of Ω along each state axis, ``sqrt((P⁻¹)_ii)``, by state name."""
+        extents = np.sqrt(np.diag(np.linalg.inv(self.P)))
+        return dict(zip(self.model.state_names, extents.tolist(), strict=True))
+
+    def contains(self, states: np.ndarray) -> np.ndarray:
+        """Whether error states (shape ``(..., n)``) lie in Ω; bool of shape ``(...)``."""
+        s = np.asarray(states, dtype=np.float64)
+        return np.einsum("...i,ij,...j->...", s, self.P, s) <= 1.0
+
+    def to_json(self) -> dict[str, Any]:
+        """The design as plain lists and numbers."""
+        return {
+            "state_names": list(self.model.state_names),
+            "action_names": list(self.model.action_names),
+            "dt": self.model.dt,
+            "A": self.model.A.tolist(),
+            "B": self.model.B.tolist(),
+            "F": self.F.tolist(),
+            "P": self.P.tolist(),
+            "alpha": self.alpha,
+            "beta": self.beta,
+            "box": dict(self.box),
+            "half_widths": self.half_widths(),
+            "solver": self.solver,
+            "status": self.status,
+            "solve_time_s": self.solve_time_s,
+        }
+
+
+def _box_rows(model: LinearModel, box: Mapping[str, float]) -> np.ndarray:
+    """``D``: one row ``e_i / h_i`` per boxed state, in state order; shape ``(k, n)``."""
+    rows = []
+    for name, half_width in box.items():
+        if name not in model.state_names:
+            raise UserInputError(
+                "design",
+                field=f"design.box.{name}",
+                found=name,
+                expected=f"a state of {model.state_names}",
+            )
+        if not (np.isfinite(half_width) and half_width > 0):
+            raise UserInputError(
+                "design",
+                field=f"design.box.{name}",
+                found=half_width,
+                expected="a finite half-width > 0",
+            )
+        rows.append((model.state_names.index(name), 1.0 / half_width))
+    d = np.zeros((len(rows), model.n_state))
+    for row, (index, inverse_width) in enumerate(sorted(rows)):
+        d[row, index] = inverse_width
+    return d
+
+
+def _check_inputs(alpha: float, beta: float | None, solver: str) -> None:
+    if not 0.0 < alpha < 1.0:
+        raise UserInputError("design", field="design.alpha", found=alpha, expected="0 < alpha < 1")
+    if beta is not None and not beta > 0.0:
+        raise UserInputError("design", field="design.beta", found=beta, expected="beta > 0 or none")
+    if solver not in SOLVERS:
+        raise UserInputError(
+            "design", field="design.solver", found=solver, expected=f"one of {SOLVERS}"
+        )
+
+
+def _symmetric(block: cp.Expression) -> cp.Expression:
+    return (block + block.T) / 2
+
+
+def _solve_lmi(
+    model: LinearModel, d: np.ndarray, alpha: float, beta: float | None, solver: str
+) -> tuple[np.ndarray, np.ndarray, str]:
+    """Solve the LMI; return ``(Q, R, status)``, raising DesignError on solver failure.
+
+    With an action bound the input is scaled by ``sqrt(beta)`` so that the bound block is
+    ``[[Q, R̃ᵀ], [R̃, I]]``; without it SCS stalls (Clarabel does not care).
+    """
+    n, m = model.n_state, model.n_action
+    action_scale = 1.0 if beta is None else np.sqrt(beta)
+    q = cp.Variable((n, n), symmetric=True)
+    r = cp.Variable((m, n))
+    closed_loop = model.A @ q + (model.B / action_scale) @ r
+    constraints = [
+        _symmetric(cp.bmat([[alpha * q, closed_loop.T], [closed_loop, q]])) >> 0,
+        np.eye(d.shape[0]) - d @ q @ d.T >> 0,
+    ]
+    if beta is not None:
+        constraints.append(_symmetric(cp.bmat([[q, r.T], [r, np.eye(m)]])) >> 0)
+    problem = cp.Problem(cp.Maximize(cp.log_det(q)), constraints)
+    try:
+        problem.solve(solver=solver, **SOLVER_OPTIONS[solver])
+    except cp.SolverError as error:
+        raise DesignError(f"the LMI solver {solver} failed ({error}); {RELAX_HINT}") from error
+    if problem.status != cp.OPTIMAL or q.value is None:
+        raise DesignError(
+            f"the LMI is not solved: {solver} returned status {problem.status!r} "
+            f"(alpha={alpha}, beta={beta}); {RELAX_HINT}"
+        )
+    return q.value, r.value / action_scale, problem.status
+
+
+def _check_solution(
+    model: LinearModel,
+    d: np.ndarray,
+    q: np.ndarray,
+    f: np.ndarray,
+    p: np.ndarray,
+    alpha: float,
+    beta: float | None,
+    tolerance: float,
+) -> None:
+    """Raise DesignError unless ``P ≻ 0``, the decay, the box and the action bound hold.
+
+    The decay and action conditions are measured as generalised eigenvalues relative to
+    ``P`` (scale-free): ``max_s (Ās)ᵀP(Ās) / sᵀPs ≤ alpha + tol``,
+    ``λmax(D Q Dᵀ) ≤ 1 + tol`` and ``λmax(β F Q Fᵀ) ≤ 1 + tol``.
+    """
+    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(f))):
+        raise DesignError(f"the LMI solution has non-finite entries; {RELAX_HINT}")
+    p_eigenvalues = np.linalg.eigvalsh(p)
+    if p_eigenvalues[0] <= 0.0:
+        raise DesignError(
+            f"P is not positive definite (smallest eigenvalue {p_eigenvalues[0]:.3g}); {RELAX_HINT}"
+        )
+    if p_eigenvalues[-1] / p_eigenvalues[0] > MAX_ENVELOPE_CONDITION:
+        extents = np.sqrt(np.diag(q))
+        widest = [model.state_names[i] for i in np.argsort(extents)[::-1][:3]]
+        raise DesignError(
+            f"the envelope is unbounded (cond(P) = {p_eigenvalues[-1] / p_eigenvalues[0]:.3g}"
+            f" > {MAX_ENVELOPE_CONDITION:.0e}): log det Q grows without limit along {widest}; "
+            "bound those states in design.box"
+        )
+    a_bar = model.A + model.B @ f
+    achieved_decay = scipy.linalg.eigh(a_bar.T @ p @ a_bar, p, eigvals_only=True)[-1]
+    if achieved_decay > alpha + tolerance:
+        raise DesignError(
+            f"decay condition ĀᵀPĀ ≼ alpha·P fails: achieved rate {achieved_decay:.9g} > "
+            f"alpha {alpha} + tolerance {tolerance:g}; {RELAX_HINT}"
+        )
+    box_extent = np.linalg.eigvalsh(d @ q @ d.T)[-1]
+    if box_extent > 1.0 + tolerance:
+        raise DesignError(
+            f"envelope condition D Q Dᵀ ≼ I fails: largest eigenvalue {box_extent:.9g} > "
+            f"1 + tolerance {tolerance:g}; {RELAX_HINT}"
+        )
+    if beta is not None:
+        action_extent = np.linalg.eigvalsh(beta * f @ q @ f.T)[-1]
+        if action_extent > 1.0 + tolerance:
+            raise DesignError(
+                f"action bound ‖F s‖² ≤ 1/beta fails on the envelope: β·λmax(F Q Fᵀ) = "
+                f"{action_extent:.9g} > 1 + tolerance {tolerance:g}; {RELAX_HINT}"
+            )
+
+
+def design_safety(
+    model: LinearModel,
+    box: Mapping[str, float],
+    alpha: float,
+    beta: float | None = None,
+    solver: str = "CLARABEL",
+    tolerance: float = 1e-6,
+) -> SafetyDesign:
+    """Solve and check the LMI of METHOD §2 on ``model``.
+
+    Args:
+        model: discrete-time ``(A, B)``.
+        box: half-widths of the design box by state name (states not named are free).
+        alpha: decay rate, ``0 < alpha < 1``.
+        beta: action bound (``‖F s‖² ≤ 1/beta`` on the envelope), or None.
+        solver: ``"CLARABEL"`` or ``"SCS"``.
+        tolerance: slack of the post-solve checks (dimensionless, see the checks).
+
+    Raises:
+        UserInputError: a box name that is not a state, or an out-of-range input.
+        DesignError: the LMI is infeasible, unbounded, inaccurately solved, or its
+            solution fails a check.
+    """
+    _check_inputs(alpha, beta, solver)
+    d = _box_rows(model, box)
+    started = time.perf_counter()
+    q, r, status = _solve_lmi(model, d, alpha, beta, solver)
+    solve_time_s = time.perf_counter() - started
+    q = (q + q.T) / 2
+    p = np.linalg.inv(q)
+    p = (p + p.T) / 2
+    f = r @ p
+    _check_solution(model, d, q, f, p, alpha, beta, tolerance)
+    return SafetyDesign(
+        model=model,
+        F=f,
+        P=p,
+        alpha=float(alpha),
+        beta=None if beta is None else float(beta),
+        box={name: float(width) for name, width in box.items()},
+        solver=solver,
+        status=status,
+        solve_time_s=solve_time_s,
+    )
+
+
+def design_for(definition: PlantDefinition, plant: Plant | None = None) -> SafetyDesign:
+    """The design that a plant definition's ``design`` section asks for.
+
+    The analytic ``cartpole`` model reads the plant's current parameters, so it needs
+    ``plant``; the ``a1_com`` model steps
+    :data:`~benchmark.linear_model.A1_COM_DESIGN_PERIOD` seconds, the others one control
+    period of the plant.
+    """
+    spec = definition.design
+    params = None if plant is None else plant.parameters()
+    task = definition.task if params is None else definition.task_for(params)
+    dt = A1_COM_DESIGN_PERIOD if spec.linear_model == "a1_com" else definition.spec.control_period
+    model = linear_model_for(spec.linear_model, plant, params, dt, task.set_point)
+    if model.state_names != definition.spec.state_names:
+        raise UserInputError(
+            definition.source,
+            field="design.linear_model",
+            found=f"{spec.linear_model} over {model.state_names}",
+            expected=f"a model over the plant's states {definition.spec.state_names}",
+        )
+    return design_safety(model, spec.box, spec.alpha, spec.beta, spec.solver, spec.tolerance)
