@@ -148,21 +148,22 @@ class FMUPlant:
 
         self._unzip_dir = Path(tempfile.mkdtemp(prefix=f"fmu-{spec.name}-"))
         extract(str(spec.fmu_path), str(self._unzip_dir))
-        cls = FMU3Slave if self._fmi3 else FMU2Slave
-        kwargs = dict(
+        self._slave_kwargs = dict(
             guid=md.guid,
             unzipDirectory=str(self._unzip_dir),
             modelIdentifier=md.coSimulation.modelIdentifier,
             instanceName=spec.name,
         )
-        self._fmu = cls(**kwargs)
-        self._bind_hot_path()
+        self._fmu = None
         self._can_snapshot = bool(getattr(md.coSimulation, "canGetAndSetFMUstate", False))
         self._snapshot = None
         self._instantiated = False
         self._failed = False
 
-    def _bind_hot_path(self) -> None:
+    def _load(self) -> None:
+        """Load the FMU's library and bind the three hot-path functions."""
+        cls = FMU3Slave if self._fmi3 else FMU2Slave
+        self._fmu = cls(**self._slave_kwargs)
         dll = self._fmu.dll
         ptr, u32p, dblp = (
             ctypes.c_void_p,
@@ -236,6 +237,8 @@ class FMUPlant:
         self._snapshot = None
 
     def _initialise(self, state: np.ndarray | None) -> None:
+        if self._fmu is None:
+            self._load()
         fmu = self._fmu
         if not self._instantiated:
             fmu.instantiate()
@@ -295,16 +298,16 @@ class FMUPlant:
         return self._state
 
     def _reinstantiate(self) -> None:
-        """Free a broken instance (its own errors are moot) and forget its snapshot."""
+        """Free a broken instance (FMPy unloads the library with it); the next
+        initialisation loads a fresh one."""
         self._snapshot = None
         if self._instantiated:
             self._instantiated = False
             try:
                 self._fmu.freeInstance()
             except Exception as exc:  # the instance is discarded either way; say so
-                warnings.warn(
-                    f"FMU {self.spec.name}: freeing a failed instance: {exc}", stacklevel=2
-                )
+                warnings.warn(f"FMU {self.spec.name}: freeing a failed instance: {exc}", stacklevel=2)
+        self._fmu = None
 
     def _read_state(self) -> None:
         n = len(self._out_buf)

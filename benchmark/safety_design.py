@@ -43,7 +43,7 @@ SOLVERS = ("CLARABEL", "SCS")
 SOLVER_OPTIONS: dict[str, dict[str, Any]] = {
     "CLARABEL": {},
     # SCS's default accuracy leaves decay violations near 3e-4, far above the 1e-6 check.
-    "SCS": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 200_000},
+    "SCS": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 100_000},
 }
 MAX_ENVELOPE_CONDITION = 1e12
 """Largest accepted ``cond(P)``: beyond it the envelope is unbounded along some state."""

@@ -199,6 +199,7 @@ class LocomotionController:
             forces = self.qp.solve(self._stance_feet[: len(stance_legs)], inertia_inv, accel)
             for force, leg in zip(forces, stance_legs, strict=True):
                 torque[3 * leg : 3 * leg + 3] = -(force @ self._leg_jacobians[leg])
+        torque += data.qfrc_bias[6:18]
         data.ctrl[:] = torque
         self.time += CONTROL_DT
 
@@ -233,7 +234,6 @@ class LocomotionController:
         swing_target(
             self.swing_start[leg],
             landing,
-            velocity_xy,
             progress,
             gait.swing_duration,
             swing.height,

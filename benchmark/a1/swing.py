@@ -58,7 +58,6 @@ def raibert_landing(
 def swing_target(
     start: np.ndarray,
     landing: tuple[float, float, float],
-    velocity_xy: tuple[float, float],
     progress: float,
     duration: float,
     height: float,
@@ -68,15 +67,16 @@ def swing_target(
     """Write the foot's desired world position (m) and velocity (m/s) at swing
     ``progress`` in ``[0, 1)`` into ``position`` and ``velocity`` (``(3,)`` each).
 
-    ``start`` is the lift-off point; the landing point moves with the trunk, whose
-    horizontal velocity ``velocity_xy`` enters the feed-forward velocity.
+    ``start`` is the lift-off point. The landing point is treated as fixed: at a steady
+    trunk velocity the Raibert point does not move, since ``hip_xy`` advances as fast
+    as ``v_xy * t_left`` shrinks; the foot thus lands at rest.
     """
     s = progress * progress * (3.0 - 2.0 * progress)
     s_rate = 6.0 * progress * (1.0 - progress) / duration
     for axis in range(3):
         delta = landing[axis] - start[axis]
         position[axis] = start[axis] + s * delta
-        velocity[axis] = s_rate * delta + (s * velocity_xy[axis] if axis < 2 else 0.0)
+        velocity[axis] = s_rate * delta
     phase = 2.0 * math.pi * progress
     position[2] += 0.5 * height * (1.0 - math.cos(phase))
     velocity[2] += 0.5 * height * math.sin(phase) * 2.0 * math.pi / duration

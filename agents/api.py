@@ -1,0 +1,203 @@
+"""The agent plug-in API: what an agent is given and what it must do.
+
+An agent is a class derived from :class:`Agent`, built from an :class:`AgentContext`.
+The harness calls, per training step::
+
+    action = agent.act(observation, explore=True)      # plant action (m,)
+    next_observation, ... = env.step(action)
+    agent.observe(observation, action, next_observation, terminated)
+    agent.update()
+
+and ``agent.act(observation, explore=False)`` to evaluate. Observations are state
+errors ``s − s*`` (shape ``(n,)``, float64, in ``context.spec.state_names`` order);
+actions are in the plant's units and must lie inside ``context.action_space``.
+An agent computes its own training reward from ``(s, a, s')``; the environment's reward
+is an evaluation figure only.
+
+Options come from the scenario file. An agent declares them in :meth:`Agent.option_schema`
+and reads the checked values from ``self.options``; an unknown option or a value of the
+wrong type or range is a :class:`~benchmark.errors.UserInputError` at construction.
+"""
+
+from __future__ import annotations
+
+import json
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import gymnasium
+import numpy as np
+
+from benchmark.errors import UserInputError
+from benchmark.plant import PlantSpec
+from benchmark.safety_design import SafetyDesign
+from benchmark.task import TaskSpec
+
+
+@dataclass
+class AgentContext:
+    """Everything an agent is built from.
+
+    Attributes:
+        spec: the plant's interface (names, bounds, control period).
+        task: set point, safety box, failure box, resets.
+        design: the safety design: ``F`` (m, n), ``P`` (n, n), ``alpha``, ``model.A/B``.
+        observation_space: finite bounds of the observation (the state error).
+        action_space: the plant's actuator range.
+        rng: the agent's seeded generator; every random draw of the agent comes from it.
+        options: the agent's options from the scenario file.
+        torch_threads: threads the agent may use for torch.
+    """
+
+    spec: PlantSpec
+    task: TaskSpec
+    design: SafetyDesign
+    observation_space: gymnasium.spaces.Box
+    action_space: gymnasium.spaces.Box
+    rng: np.random.Generator
+    options: dict[str, Any] = field(default_factory=dict)
+    torch_threads: int = 1
+
+
+@dataclass(frozen=True)
+class Option:
+    """One agent option.
+
+    Attributes:
+        default: value used when the scenario does not set the option.
+        types: accepted Python types (an ``int`` is accepted where ``float`` is; a
+            ``bool`` only where ``bool`` is listed).
+        help: what the option does, with units.
+        choices: the accepted values, or None.
+        low, high: inclusive bounds of a number (or of every item of a list), or None.
+        item: the type of every item when ``types`` is ``(list,)``.
+    """
+
+    default: Any
+    types: tuple[type, ...]
+    help: str
+    choices: tuple[Any, ...] | None = None
+    low: float | None = None
+    high: float | None = None
+    item: type | None = None
+
+
+def _type_ok(value: Any, types: tuple[type, ...]) -> bool:
+    if isinstance(value, bool):
+        return bool in types
+    if float in types and isinstance(value, int):
+        return True
+    return isinstance(value, types)
+
+
+def _describe(option: Option) -> str:
+    if option.choices is not None:
+        return "one of " + ", ".join(repr(c) for c in option.choices)
+    names = " or ".join(t.__name__ for t in option.types)
+    if option.item is not None:
+        names += f" of {option.item.__name__}"
+    if option.low is not None or option.high is not None:
+        low = "-inf" if option.low is None else f"{option.low:g}"
+        high = "inf" if option.high is None else f"{option.high:g}"
+        names += f" in [{low}, {high}]"
+    return names
+
+
+def check_options(
+    source: str, schema: Mapping[str, Option], given: Mapping[str, Any]
+) -> dict[str, Any]:
+    """The options ``given`` merged over the schema's defaults, after checking each one.
+
+    Raises:
+        UserInputError: an option the schema does not name, or a value of the wrong
+            type, outside the allowed values or outside its bounds.
+    """
+    values = {name: option.default for name, option in schema.items()}
+    for key, value in given.items():
+        if key not in schema:
+            raise UserInputError(
+                source,
+                field=f"options.{key}",
+                found=key,
+                expected="one of the options " + ", ".join(sorted(schema)) if schema else "none",
+            )
+        option = schema[key]
+        items = value if isinstance(value, list) and option.item is not None else [value]
+        item_types = (option.item,) if option.item is not None else option.types
+        ok = _type_ok(value, option.types) and all(_type_ok(v, item_types) for v in items)
+        if ok and option.choices is not None:
+            ok = value in option.choices
+        if ok and (option.low is not None or option.high is not None):
+            ok = all(
+                (option.low is None or v >= option.low) and (option.high is None or v <= option.high)
+                for v in items
+            )
+        if not ok:
+            raise UserInputError(
+                source, field=f"options.{key}", found=value, expected=_describe(option)
+            )
+        values[key] = value
+    return values
+
+
+class Agent(ABC):
+    """Base class of every agent.
+
+    Subclasses set ``name`` (used in messages) and ``trains``, declare their options in
+    :meth:`option_schema` and implement :meth:`act`. Agents that learn also implement
+    :meth:`observe`, :meth:`update`, :meth:`save`, :meth:`load` and
+    :meth:`parameter_count`; the defaults here suit an agent without learned state.
+    """
+
+    name: ClassVar[str | None] = None
+    trains: ClassVar[bool] = True
+
+    def __init__(self, context: AgentContext) -> None:
+        self.context = context
+        self.options = check_options(self.source(), self.option_schema(context), context.options)
+
+    @classmethod
+    def source(cls) -> str:
+        """How messages name this agent: ``"agent <name>"``."""
+        return f"agent {cls.name or cls.__name__}"
+
+    @classmethod
+    def option_schema(cls, context: AgentContext) -> dict[str, Option]:
+        """The options this agent accepts on ``context``'s plant (name -> Option)."""
+        return {}
+
+    @abstractmethod
+    def act(self, observation: np.ndarray, explore: bool) -> np.ndarray:
+        """The plant action (m,) for an observation (n,), inside ``action_space``."""
+
+    def observe(
+        self,
+        observation: np.ndarray,
+        action: np.ndarray,
+        next_observation: np.ndarray,
+        terminated: bool,
+    ) -> None:
+        """Record a real transition; ``action`` is what :meth:`act` returned."""
+
+    def update(self) -> dict[str, float]:
+        """One training update; returns its losses (empty when nothing was trained)."""
+        return {}
+
+    def save(self, path: Path) -> None:
+        """Write the agent's learned state to ``path`` (here: its name and options)."""
+        Path(path).write_text(json.dumps({"agent": self.source(), "options": self.options}))
+
+    def load(self, path: Path) -> None:
+        """Read a state written by :meth:`save` of the same agent class."""
+        saved = json.loads(Path(path).read_text())
+        if saved.get("agent") != self.source():
+            raise UserInputError(
+                str(path), field="agent", found=saved.get("agent"), expected=self.source()
+            )
+
+    def parameter_count(self) -> int:
+        """Number of trained parameters (0 for an agent that does not learn)."""
+        return 0
