@@ -17,6 +17,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import time
+
 import numpy as np
 
 from benchmark.env import PlantEnv
@@ -89,7 +91,7 @@ def evaluate(
     grid: tuple[tuple[str, str], int, int] | None = None,
     keep_trajectories: int = 0,
     progress: Callable[[int], None] | None = None,
-) -> tuple[list[dict], list[dict]]:
+) -> tuple[list[dict], list[dict], float]:
     """Evaluate under one condition.
 
     Args:
@@ -98,12 +100,19 @@ def evaluate(
         progress: called with the number of environment steps done, after each episode.
 
     Returns:
-        One metrics row per episode, and the kept trajectories
-        (``{"episode", "errors", "actions"}``).
+        One metrics row per episode, the kept trajectories
+        (``{"episode", "errors", "actions"}``) and the seconds spent in rollouts.
     """
     spec, task = env.plant_spec, env.task
     tracked = spec.state_index(task.tracked_state) if task.tracked_state else None
     rows, kept = [], []
+    clock = {"rollout_s": 0.0}
+
+    def timed_rollout(seed: int, steps: int, start: np.ndarray | None = None):
+        t0 = time.perf_counter()
+        result = rollout(env, act, seed, steps, start_error=start)
+        clock["rollout_s"] += time.perf_counter() - t0
+        return result
 
     def record(kind: str, index: int, result) -> dict:
         errors, actions, margins, failure = result
@@ -118,7 +127,7 @@ def evaluate(
         return row
 
     for k in range(episodes):
-        result = rollout(env, act, episode_seed(run_seed, condition, k), episode_steps)
+        result = timed_rollout(episode_seed(run_seed, condition, k), episode_steps)
         record("random", k, result)
         if k < keep_trajectories:
             kept.append({"episode": k, "errors": result[0], "actions": result[1]})
@@ -126,5 +135,5 @@ def evaluate(
         states, size, steps = grid
         for k, start in enumerate(grid_starts(env, states, size)):
             seed = episode_seed(run_seed, condition, episodes + k)
-            record("grid", k, rollout(env, act, seed, steps, start_error=start))
-    return rows, kept
+            record("grid", k, timed_rollout(seed, steps, start))
+    return rows, kept, clock["rollout_s"]

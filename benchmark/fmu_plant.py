@@ -306,7 +306,9 @@ class FMUPlant:
             try:
                 self._fmu.freeInstance()
             except Exception as exc:  # the instance is discarded either way; say so
-                warnings.warn(f"FMU {self.spec.name}: freeing a failed instance: {exc}", stacklevel=2)
+                warnings.warn(
+                    f"FMU {self.spec.name}: freeing a failed instance: {exc}", stacklevel=2
+                )
         self._fmu = None
 
     def _read_state(self) -> None:

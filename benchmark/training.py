@@ -112,6 +112,7 @@ def run_cell(
     rows: list[dict] = []
     trajectories: list[dict] = []
     train_wall = 0.0
+    rollout_wall = 0.0
     obs, _ = train_env.reset(seed=cell.seed)
     context = agent_context(train_env, design, cell.agent, cell.seed, torch_threads)
     agent = make_agent(cell.agent.agent, context)
@@ -130,7 +131,7 @@ def run_cell(
         with_grid = grid_cfg is not None and (last or grid_cfg.every_checkpoint)
         grid = (grid_cfg.states, scenario.grid_size, grid_cfg.steps) if with_grid else None
         for c_index, (cond, env) in enumerate(zip(spec.test, test_envs, strict=True)):
-            cond_rows, kept = evaluate(
+            cond_rows, kept, rollout_s = evaluate(
                 env,
                 lambda o: agent.act(o, explore=False),
                 design,
@@ -144,6 +145,7 @@ def run_cell(
             )
             for r in cond_rows:
                 r.update(condition=cond.name, step=checkpoint)
+            rollout_wall += rollout_s
             rows.extend(cond_rows)
             trajectories.extend({**t, "condition": cond.name} for t in kept)
         if not agent.trains and first_rows is None:
@@ -160,6 +162,7 @@ def run_cell(
         "status": "done",
         "wall_s": time.perf_counter() - started,
         "train_wall_s": train_wall,
+        "rollout_wall_s": rollout_wall,
         "train_steps": checkpoints[-1] if agent.trains else 0,
         "parameters": int(agent.parameter_count()),
         "train_episodes": stats["episodes"],

@@ -97,7 +97,9 @@ def a1_plant_spec(
         kind="a1",
         control_period=control_period,
         state_names=STATE_NAMES,
-        state_low=np.array([-1e3, -1e3, FAILURE_HEIGHT, -tilt, -tilt, -math.pi] + [-10.0] * 3 + [-30.0] * 3),
+        state_low=np.array(
+            [-1e3, -1e3, FAILURE_HEIGHT, -tilt, -tilt, -math.pi] + [-10.0] * 3 + [-30.0] * 3
+        ),
         state_high=np.array([1e3, 1e3, 1.0, tilt, tilt, math.pi] + [10.0] * 3 + [30.0] * 3),
         action_names=ACTION_NAMES,
         action_low=-ACCELERATION_LIMIT.copy(),
@@ -238,10 +240,14 @@ class A1Plant:
         lower = {"friction": 0.0, "payload_mass": 0.0, "motor_strength": 0.0}
         for name, value in values.items():
             if name not in DEFAULT_PARAMETERS:
-                raise UserInputError(source, "parameter", name, f"one of {tuple(DEFAULT_PARAMETERS)}")
+                raise UserInputError(
+                    source, "parameter", name, f"one of {tuple(DEFAULT_PARAMETERS)}"
+                )
             value = float(value)
-            if not math.isfinite(value) or (name in lower and value < lower[name]) or (
-                name in ("friction", "motor_strength") and value == 0.0
+            if (
+                not math.isfinite(value)
+                or (name in lower and value < lower[name])
+                or (name in ("friction", "motor_strength") and value == 0.0)
             ):
                 expected = "a finite number" + (
                     f" {'>' if name != 'payload_mass' else '>='} 0" if name in lower else ""
@@ -372,7 +378,11 @@ class A1Plant:
         wrench[3:6] = self._nominal_inertia @ disturbance[3:6]
 
     def _check_failure(self, state: np.ndarray) -> None:
-        if state[2] >= FAILURE_HEIGHT and abs(state[3]) <= FAILURE_TILT and abs(state[4]) <= FAILURE_TILT:
+        if (
+            state[2] >= FAILURE_HEIGHT
+            and abs(state[3]) <= FAILURE_TILT
+            and abs(state[4]) <= FAILURE_TILT
+        ):
             if math.isfinite(state[6] + state[7] + state[8] + state[9] + state[10] + state[11]):
                 return
         self._failed = True

@@ -51,7 +51,7 @@ def raibert_landing(
     lead = time_left + 0.5 * stance_duration
     return (
         hip_xy[0] + velocity_xy[0] * lead + gain * (velocity_xy[0] - command_xy[0]),
-        hip_xy[1] + velocity_xy[1] * lead + gain * (velocity_xy[1] - command_xy[1]),
+        hip_xy[1] + velocity_xy[1] * lead + 0.03 * (velocity_xy[1] - command_xy[1]),
     )
 
 

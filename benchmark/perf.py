@@ -1,0 +1,124 @@
+"""``make perf``: the speed and memory benchmarks, printed as ratios measured in one run.
+
+Not a test: figures depend on the machine and its load, so each target is a ratio of
+two measurements taken back to back in the same process.
+
+1. Environment step: µs per ``step`` of the FMU cart-pole env (through
+   ``gymnasium.make``), of a raw FMU ``doStep`` (the plant adapter), and of Gymnasium's
+   ``CartPole-v1``; target: FMU env / CartPole-v1 ≤ 1.0.
+2. Training throughput (``benchmark.perf_training``) and peak memory of a worker.
+3. The A1's real-time factor with the full controller beside bare ``mj_step``
+   (``benchmark.perf_a1``).
+4. Harness overhead of a smoke run: the share of wall time outside environment steps,
+   agent calls and training updates; target < 10 %.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import benchmark  # noqa: F401  (registers the environments)
+
+
+def _per_step_us(step, reset, n: int) -> float:
+    reset()
+    t0 = time.perf_counter()
+    for _ in range(n):
+        if step():
+            reset()
+    return (time.perf_counter() - t0) / n * 1e6
+
+
+def env_step_costs(n: int = 30000, repeats: int = 3) -> dict[str, float]:
+    """Best-of-``repeats`` µs per step of the three loops, interleaved."""
+    ours = gym.make("phydrl_bench/CartPole-v0")
+    theirs = gym.make("CartPole-v1")
+    plant = ours.unwrapped.plant
+    force = np.array([0.5])
+    start = np.zeros(4)
+
+    def ours_step() -> bool:
+        _, _, term, trunc, _ = ours.step(force)
+        return term or trunc
+
+    def theirs_step() -> bool:
+        _, _, term, trunc, _ = theirs.step(1)
+        return term or trunc
+
+    counter = {"k": 0}
+
+    def raw_step() -> bool:
+        plant.step(force)
+        counter["k"] += 1
+        return counter["k"] % 500 == 0
+
+    best = {"fmu_env_us": np.inf, "raw_fmu_step_us": np.inf, "gym_cartpole_us": np.inf}
+    for _ in range(repeats):
+        best["fmu_env_us"] = min(
+            best["fmu_env_us"], _per_step_us(ours_step, lambda: ours.reset(seed=0), n)
+        )
+        best["gym_cartpole_us"] = min(
+            best["gym_cartpole_us"], _per_step_us(theirs_step, lambda: theirs.reset(seed=0), n)
+        )
+        best["raw_fmu_step_us"] = min(
+            best["raw_fmu_step_us"], _per_step_us(raw_step, lambda: plant.reset(start), n)
+        )
+    ours.close()
+    theirs.close()
+    best["ratio_fmu_env_to_gym_cartpole"] = best["fmu_env_us"] / best["gym_cartpole_us"]
+    best["ratio_raw_fmu_to_gym_cartpole"] = best["raw_fmu_step_us"] / best["gym_cartpole_us"]
+    return best
+
+
+def harness_overhead() -> dict[str, float]:
+    """Wall time of a one-worker smoke run of ``cartpole_nominal`` against the time spent
+    in training steps and evaluation rollouts (environment + agent)."""
+    from benchmark.runner import run_scenario
+    from benchmark.scenario import load_scenario
+
+    scenario = load_scenario("cartpole_nominal", "smoke")
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        summary = run_scenario(scenario, workers=1, run_dir=Path(tmp) / "run", show_progress=False)
+        total = time.perf_counter() - t0
+        metas = summary.store.cell_meta()
+    inner = sum(m["train_wall_s"] + m["rollout_wall_s"] for m in metas)
+    return {"run_wall_s": total, "steps_and_rollouts_s": inner, "overhead_share": 1 - inner / total}
+
+
+def _optional(module: str, function: str) -> dict | str:
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as exc:
+        return f"not available: {exc}"
+    return getattr(mod, function)()
+
+
+def main() -> int:
+    report: dict[str, object] = {}
+    print("== environment step (µs, best of 3) ==", flush=True)
+    report["env_step"] = env_step_costs()
+    print(json.dumps(report["env_step"], indent=2), flush=True)
+    for name, module, function in (
+        ("training", "benchmark.perf_training", "measure_training"),
+        ("a1", "benchmark.perf_a1", "measure_a1"),
+    ):
+        print(f"== {name} ==", flush=True)
+        report[name] = _optional(module, function)
+        print(json.dumps(report[name], indent=2, default=str), flush=True)
+    print("== harness overhead (smoke run, 1 worker) ==", flush=True)
+    report["harness"] = harness_overhead()
+    print(json.dumps(report["harness"], indent=2), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
