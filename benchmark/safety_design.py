@@ -155,36 +155,101 @@ def _symmetric(block: cp.Expression) -> cp.Expression:
     return (block + block.T) / 2
 
 
-def _solve_lmi(
-    model: LinearModel, d: np.ndarray, alpha: float, beta: float | None, solver: str
-) -> tuple[np.ndarray, np.ndarray, str]:
-    """Solve the LMI; return ``(Q, R, status)``, raising DesignError on solver failure.
+def _decay_block(
+    model: LinearModel, q: cp.Variable, r: cp.Variable, alpha: float, action_scale: float
+) -> cp.Constraint:
+    """``[[α Q, (A Q + B̃ R)ᵀ], [A Q + B̃ R, Q]] ≽ 0`` with ``B̃ = B / action_scale``."""
+    closed_loop = model.A @ q + (model.B / action_scale) @ r
+    return _symmetric(cp.bmat([[alpha * q, closed_loop.T], [closed_loop, q]])) >> 0
 
-    With an action bound the input is scaled by ``sqrt(beta)`` so that the bound block is
-    ``[[Q, R̃ᵀ], [R̃, I]]``; without it SCS stalls (Clarabel does not care).
+
+def _envelope_problem(
+    model: LinearModel, d: np.ndarray, alpha: float, beta: float | None
+) -> tuple[cp.Problem, cp.Variable, cp.Variable, float]:
+    """The LMI of the module docstring; returns ``(problem, Q, R̃, action_scale)``.
+
+    With an action bound the input is scaled by ``sqrt(beta)`` (``R = R̃ / sqrt(beta)``)
+    so that the bound block is ``[[Q, R̃ᵀ], [R̃, I]]``: unscaled, SCS stalls.
     """
     n, m = model.n_state, model.n_action
-    action_scale = 1.0 if beta is None else np.sqrt(beta)
+    action_scale = 1.0 if beta is None else float(np.sqrt(beta))
     q = cp.Variable((n, n), symmetric=True)
     r = cp.Variable((m, n))
-    closed_loop = model.A @ q + (model.B / action_scale) @ r
-    constraints = [
-        _symmetric(cp.bmat([[alpha * q, closed_loop.T], [closed_loop, q]])) >> 0,
-        np.eye(d.shape[0]) - d @ q @ d.T >> 0,
-    ]
+    constraints = [_decay_block(model, q, r, alpha, action_scale)]
+    if len(d):
+        constraints.append(np.eye(len(d)) - d @ q @ d.T >> 0)
     if beta is not None:
         constraints.append(_symmetric(cp.bmat([[q, r.T], [r, np.eye(m)]])) >> 0)
-    problem = cp.Problem(cp.Maximize(cp.log_det(q)), constraints)
+    return cp.Problem(cp.Maximize(cp.log_det(q)), constraints), q, r, action_scale
+
+
+def _slow_uncontrollable_modes(model: LinearModel, alpha: float) -> list[complex]:
+    """Eigenvalues ``λ`` of ``A`` with ``|λ|² ≥ alpha`` that the input cannot move.
+
+    PBH test: ``λ`` is uncontrollable when ``[A − λI, B]`` loses rank. Such a mode stays an
+    eigenvalue of every ``Ā = A + B F``, so ``ĀᵀPĀ ≼ alpha·P`` has no solution; without
+    one the decay condition alone is feasible (pole placement).
+    """
+    n = model.n_state
+    modes = []
+    for eigenvalue in np.linalg.eigvals(model.A):
+        if abs(eigenvalue) ** 2 < alpha:
+            continue
+        pencil = np.hstack([model.A - eigenvalue * np.eye(n), model.B])
+        singular_values = np.linalg.svd(pencil, compute_uv=False)
+        if singular_values[-1] <= 1e-9 * max(1.0, singular_values[0]):
+            modes.append(complex(eigenvalue))
+    return modes
+
+
+def _solve(problem: cp.Problem, solver: str) -> str:
+    """Solve; return the status, or ``"solver error"`` when the solver gives up."""
     try:
         problem.solve(solver=solver, **SOLVER_OPTIONS[solver])
-    except cp.SolverError as error:
-        raise DesignError(f"the LMI solver {solver} failed ({error}); {RELAX_HINT}") from error
-    if problem.status != cp.OPTIMAL or q.value is None:
-        raise DesignError(
-            f"the LMI is not solved: {solver} returned status {problem.status!r} "
-            f"(alpha={alpha}, beta={beta}); {RELAX_HINT}"
+    except cp.SolverError:
+        return "solver error"
+    return problem.status
+
+
+def _diagnosis(
+    model: LinearModel,
+    d: np.ndarray,
+    box: Mapping[str, float],
+    alpha: float,
+    beta: float | None,
+    solver: str,
+    outcome: str,
+) -> str:
+    """Which condition makes the LMI fail, found by re-solving parts of it."""
+    failure = f"the LMI is not solved: {solver} gave {outcome!r} (alpha={alpha}, beta={beta})"
+    slow_modes = _slow_uncontrollable_modes(model, alpha)
+    if slow_modes:
+        return (
+            f"{failure}; the decay condition ĀᵀPĀ ≼ alpha·P has no solution: the modes "
+            f"{slow_modes} of A cannot be moved by the input and have |λ|² ≥ alpha; relax: "
+            "alpha above their |λ|², or a linear model whose input reaches them (model "
+            "mismatch)"
         )
-    return q.value, r.value / action_scale, problem.status
+    if beta is not None and _solve(_envelope_problem(model, d, alpha, None)[0], solver) == (
+        cp.OPTIMAL
+    ):
+        return (
+            f"{failure}; it solves without the action bound, so ‖F s‖² ≤ 1/beta is too "
+            "tight for decay at alpha; relax: a smaller beta (larger action bound) or none, "
+            "or alpha closer to 1"
+        )
+    free = [name for name in model.state_names if name not in box]
+    unbounded = (
+        f", or bound the states outside design.box (the envelope may be unbounded along "
+        f"them): {free}"
+        if free
+        else ""
+    )
+    return (
+        f"{failure}; decay at alpha inside the design box {dict(box)} needs an envelope "
+        f"too thin or too fast for the solver; relax: alpha closer to 1, a looser "
+        f"design.box{unbounded}, or a linear model that matches the plant better"
+    )
 
 
 def _check_solution(
@@ -225,7 +290,7 @@ def _check_solution(
             f"decay condition ĀᵀPĀ ≼ alpha·P fails: achieved rate {achieved_decay:.9g} > "
             f"alpha {alpha} + tolerance {tolerance:g}; {RELAX_HINT}"
         )
-    box_extent = np.linalg.eigvalsh(d @ q @ d.T)[-1]
+    box_extent = np.linalg.eigvalsh(d @ q @ d.T)[-1] if len(d) else 0.0
     if box_extent > 1.0 + tolerance:
         raise DesignError(
             f"envelope condition D Q Dᵀ ≼ I fails: largest eigenvalue {box_extent:.9g} > "
@@ -266,9 +331,13 @@ def design_safety(
     _check_inputs(alpha, beta, solver)
     d = _box_rows(model, box)
     started = time.perf_counter()
-    q, r, status = _solve_lmi(model, d, alpha, beta, solver)
+    problem, q_variable, r_variable, action_scale = _envelope_problem(model, d, alpha, beta)
+    status = _solve(problem, solver)
     solve_time_s = time.perf_counter() - started
-    q = (q + q.T) / 2
+    if status != cp.OPTIMAL or q_variable.value is None:
+        raise DesignError(_diagnosis(model, d, box, alpha, beta, solver, status))
+    q = (q_variable.value + q_variable.value.T) / 2
+    r = r_variable.value / action_scale
     p = np.linalg.inv(q)
     p = (p + p.T) / 2
     f = r @ p

@@ -216,14 +216,15 @@ class LocomotionController:
         foot: np.ndarray,
     ) -> None:
         geometry, gait, swing = self.geometry, self.gait, self.settings.swing
+        com = data.subtree_com[self.trunk]
         yaw_cos, yaw_sin = rotation[0, 0], rotation[1, 0]
         norm = math.hypot(yaw_cos, yaw_sin)
         yaw_cos, yaw_sin = yaw_cos / norm, yaw_sin / norm
         hip_x = geometry.hip_offsets[leg, 0]
         hip_y = geometry.hip_offsets[leg, 1] + geometry.lateral[leg]
         hip_xy = (
-            trunk_position[0] + yaw_cos * hip_x - yaw_sin * hip_y,
-            trunk_position[1] + yaw_sin * hip_x + yaw_cos * hip_y,
+            com[0] + yaw_cos * hip_x - yaw_sin * hip_y,
+            com[1] + yaw_sin * hip_x + yaw_cos * hip_y,
         )
         time_left = (1.0 - progress) * gait.swing_duration
         landing_xy = raibert_landing(

@@ -1,0 +1,99 @@
+"""The scenario runner end to end: tables, determinism, resume after kill -9, tables
+rebuilt from stored data alone."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from benchmark.results import RunStore
+from benchmark.runner import run_scenario
+from benchmark.scenario import load_scenario
+from benchmark.tables import write_tables
+
+ROOT = Path(__file__).resolve().parent.parent
+TINY = Path(__file__).parent / "data" / "tiny_cartpole.yaml"
+REQUIRED = [
+    "scenario", "condition", "agent", "seeds", "violation_rate_mean", "violation_rate_std",
+    "envelope_invariance_mean", "failure_rate_mean", "steps_to_safe_mean", "return_mean",
+    "wall_s_mean",
+]
+
+
+@pytest.fixture(scope="module")
+def first_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("run") / "a"
+    summary = run_scenario(load_scenario(TINY), workers=1, run_dir=root, show_progress=False)
+    return summary
+
+
+def _table(root: Path) -> pd.DataFrame:
+    return pd.read_csv(root / "table.csv").drop(columns=["wall_s_mean", "wall_s_std"])
+
+
+def test_run_writes_tables_and_plots(first_run):
+    root = first_run.store.root
+    assert not first_run.failed and len(first_run.ran) == 4
+    table = pd.read_csv(root / "table.csv")
+    for column in REQUIRED:
+        assert column in table.columns
+    assert set(table["agent"]) == {"lmi", "drl"} and set(table["condition"]) == {"beta", "delay"}
+    assert (table["seeds"] == 2).all()
+    assert table["violation_rate_mean"].between(0, 1).all()
+    assert table["envelope_invariance_mean"].notna().all()
+    assert "\\toprule" in (root / "table.tex").read_text()
+    assert "| condition | agent |" in (root / "table.md").read_text()
+    for name in ("curves_beta", "envelope_lmi_beta", "trajectories_beta"):
+        assert (root / "plots" / f"{name}.png").stat().st_size > 1000
+        assert (root / "plots" / f"{name}.pdf").is_file()
+    manifest = RunStore(root).manifest()
+    assert manifest["seeds"] == [0, 1] and manifest["scenario"]["name"] == "tiny_cartpole"
+    assert manifest["packages"]["torch"].startswith("2.13.0")
+
+
+def test_same_seeds_give_the_same_table(first_run, tmp_path):
+    again = run_scenario(load_scenario(TINY), workers=2, run_dir=tmp_path / "b", show_progress=False)
+    pd.testing.assert_frame_equal(_table(first_run.store.root), _table(again.store.root))
+
+
+def test_restart_skips_finished_cells(first_run):
+    again = run_scenario(load_scenario(TINY), workers=1, run_dir=first_run.store.root, show_progress=False)
+    assert again.ran == [] and len(again.skipped) == 4
+
+
+def test_tables_rebuild_from_stored_data(first_run, tmp_path):
+    root = first_run.store.root
+    before = (root / "table.csv").read_text()
+    (root / "table.csv").unlink()
+    for png in (root / "plots").glob("*.png"):
+        png.unlink()
+    write_tables(RunStore(root))
+    assert (root / "table.csv").read_text() == before
+    assert any((root / "plots").glob("*.png"))
+
+
+def test_kill_9_then_resume_completes_without_partial_files(tmp_path):
+    run_dir = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "benchmark", "run", str(TINY), "--run-dir", str(run_dir),
+           "--workers", "1", "--quiet"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and not list((run_dir / "cells").glob("*.json")):
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done_before = {p.stem for p in (run_dir / "cells").glob("*.json")}
+    assert 1 <= len(done_before) < 4
+    finished = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    assert finished.returncode == 0, finished.stderr
+    assert f"{len(done_before)} already done" in finished.stdout
+    assert not [p for p in run_dir.rglob("*") if p.name.endswith(".tmp")]
+    assert len(list((run_dir / "cells").glob("*.json"))) == 4
+    assert (run_dir / "table.csv").is_file()
