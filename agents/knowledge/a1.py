@@ -1,0 +1,44 @@
+"""Physics knowledge of the Unitree A1 (METHOD §5) for Phy-DRL's networks.
+
+Features. The 12 state errors (CoM position, roll/pitch/yaw, body-frame linear velocity,
+angular rates), each divided by its observation bound. The angle errors stay small in
+walking (a fall ends the episode), so they are fed as they are, not as sin/cos.
+
+No link cuts, and why:
+
+* the full sign flip ``(s, a) → (−s, −a)`` is not a symmetry: gravity acts on the
+  height error one way only, and the set point carries a commanded forward velocity;
+* the left-right mirror (``y``, roll, yaw, ``v_y``, roll and yaw rates flip) is a
+  symmetry of the robot, but not of what the agent sees: the trot's phase (which
+  diagonal pair is in stance) is not in the observation and is not mirrored, so the
+  optimal policy of the observed state need not be mirror-odd;
+* the linear CoM model decouples the axes (a double integrator per axis), but the true
+  robot couples them through the stance forces and the friction pyramid, so cutting
+  cross-axis links would contradict the plant, not just the model.
+
+The known critic part from the linear model applies as for every plant
+(:mod:`agents.knowledge.known_reward`).
+"""
+
+from __future__ import annotations
+
+import gymnasium
+
+from agents.knowledge.spec import KnowledgeSpec, observation_scale
+from benchmark.plant import PlantSpec
+
+RATIONALE = (
+    "no sound symmetry: gravity and the velocity command break (s, a) -> (-s, -a), the "
+    "hidden gait phase breaks the left-right mirror; no link cuts"
+)
+
+
+def a1_knowledge(spec: PlantSpec, observation_space: gymnasium.spaces.Box) -> KnowledgeSpec:
+    """The A1's 12 scaled state errors as features, without symmetry edits."""
+    return KnowledgeSpec(
+        plant=spec.name,
+        state_names=spec.state_names,
+        scale=observation_scale(observation_space.low, observation_space.high),
+        odd_symmetric=False,
+        rationale=RATIONALE,
+    )
