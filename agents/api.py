@@ -132,7 +132,8 @@ def check_options(
             ok = value in option.choices
         if ok and (option.low is not None or option.high is not None):
             ok = all(
-                (option.low is None or v >= option.low) and (option.high is None or v <= option.high)
+                (option.low is None or v >= option.low)
+                and (option.high is None or v <= option.high)
                 for v in items
             )
         if not ok:
@@ -173,7 +174,7 @@ class Agent(ABC):
     def act(self, observation: np.ndarray, explore: bool) -> np.ndarray:
         """The plant action (m,) for an observation (n,), inside ``action_space``."""
 
-    def observe(
+    def observe(  # noqa: B027 (a no-op default: agents that do not learn keep nothing)
         self,
         observation: np.ndarray,
         action: np.ndarray,

@@ -9,23 +9,27 @@ A PhyN layer maps an input ``x`` (shape ``(B, n)``) to ::
   The constant monomial's links are the bias ``b``.
 * ``K``: the known coefficients, a fixed buffer (never trained).
 * ``M``, ``M_b``: 0/1 masks that *cut links* the physics says are absent; ``W`` and
-  ``b`` are trained, and a cut link's effective weight ``M ⊙ W`` is exactly zero.
-* ``a``: *activation editing*, a 0/1 vector: the activation acts only on the trained
-  branch, and rows with ``a = 0`` carry known values unchanged.
+  ``b`` are trained, and a cut link's effective weight ``M ⊙ W`` is exactly zero (its
+  gradient is zero, and it starts at zero).
+* ``a``: *activation editing*: the activation acts only on the trained branch; rows
+  that carry known values pass without it.
 
-A network (:func:`phyn_network`) cascades such layers. The first layer augments its
-input to the requested order and computes the known part ``K₁ m(x)`` into reserved
-*knowledge rows*; every later layer copies those rows unchanged (its ``K`` is the block
-identity ``K_p`` on them), cuts every link from them into its trained rows, and the
-output layer adds them to its trained branch. So the network's output is exactly::
+Cascade (:func:`phyn_network`). The first layer augments its input and computes the
+known part ``K m(x)`` into knowledge rows (``a = 0``) beside its trained rows. Every
+later layer ``t`` has the block weight ``[[K_p, 0], [0, M_t ⊙ W_t]]``: the block
+identity ``K_p`` copies the knowledge rows unchanged, and every link from them into the
+trained rows is cut. The output layer adds the knowledge rows to its trained branch, so
+the network's output is exactly::
 
-    y(x) = K₁ m(x) + (trained branch of x)
+    y(x) = K m(x) + trained(x)
 
-and zeroing the trained branch leaves ``K₁ m(x)``. Later layers use order 1 (a linear
-map of the previous layer), as the authors' networks do.
+:class:`PhyNetwork` computes the two blocks separately (the identity blocks need no
+arithmetic): the known part once from the first layer's monomials, the trained branch
+through the :class:`PhyNLayer` cascade. Zeroing the trained branch leaves ``K m(x)``.
+Later layers use order 1 (a linear map of the previous layer).
 
 Symmetry edits (``input_parity``, ``output_parity``) cut links by parity under a sign
-flip of the inputs; what they keep sound is stated in :func:`phyn_network`. An MLP
+flip of the inputs; what they keep exact is stated in :func:`phyn_network`. An MLP
 (:func:`mlp_network`) is the special case with order 1 and no edits.
 """
 
@@ -86,83 +90,68 @@ class Augmentation(nn.Module):
             raise ValueError("augmentation terms must be grouped by degree")
         self.terms = [tuple(t) for t in terms]
         self.identity = self.terms == [(i,) for i in range(n_inputs)]
-        self.indices: list[torch.Tensor] = []
+        self.factors: list[list[torch.Tensor]] = []
         for degree in sorted(set(degrees)):
-            block = [t for t in self.terms if len(t) == degree]
-            self.indices.append(torch.tensor(block, dtype=torch.long).T.contiguous())
+            block = np.array([t for t in self.terms if len(t) == degree]).T
+            self.factors.append([torch.as_tensor(row, dtype=torch.long) for row in block])
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if self.identity:
             return x
         parts = []
-        for index in self.indices:
-            product = x.index_select(1, index[0])
-            for row in index[1:]:
-                product = product * x.index_select(1, row)
+        for factors in self.factors:
+            product = x.index_select(1, factors[0])
+            for index in factors[1:]:
+                product = product * x.index_select(1, index)
             parts.append(product)
         return parts[0] if len(parts) == 1 else torch.cat(parts, dim=1)
 
 
 class PhyNLayer(nn.Module):
-    """``y = K m(x) + a ⊙ act((M ⊙ W) m(x) + M_b ⊙ b)``.
+    """The trained branch of one layer: ``act((M ⊙ W) z + M_b ⊙ b)``, ``(B, n) -> (B, k)``.
 
     Args:
-        n_inputs: width of ``x``.
-        terms: the monomials ``m`` (see :func:`monomials`).
-        n_outputs: width of ``y``.
+        n_inputs, n_outputs: widths of ``z`` and of the output.
         activation: one of :data:`ACTIVATIONS`.
-        link_mask: ``M``, shape ``(n_outputs, len(terms))``, True where a link is kept.
+        link_mask: ``M``, shape ``(n_outputs, n_inputs)``, True where a link is kept.
         bias_mask: ``M_b``, shape ``(n_outputs,)``, True where a row has a bias.
-        known: ``K``, shape ``(n_outputs, len(terms))``, or None for zero.
-        trained_rows: ``a``, shape ``(n_outputs,)``, True where the trained branch is
-            added.
+        generator: torch generator for the initial weights.
 
-    Monomials with no kept link and no known coefficient are not computed at all.
+    Initial weights are uniform in ``±1/sqrt(fan-in)`` over the kept links; a cut
+    link's weight starts at zero and its effective weight ``M ⊙ W`` is zero always.
     """
 
     def __init__(
         self,
         n_inputs: int,
-        terms: Sequence[tuple[int, ...]],
         n_outputs: int,
         activation: str,
         link_mask: np.ndarray,
         bias_mask: np.ndarray,
-        known: np.ndarray | None,
-        trained_rows: np.ndarray,
+        generator: torch.Generator | None = None,
     ) -> None:
         super().__init__()
         if activation not in ACTIVATIONS:
             raise ValueError(f"activation {activation!r} is not one of {ACTIVATIONS}")
-        link_mask = np.asarray(link_mask, dtype=bool) & np.asarray(trained_rows, bool)[:, None]
-        bias_mask = np.asarray(bias_mask, dtype=bool) & np.asarray(trained_rows, bool)
-        known = np.zeros(link_mask.shape) if known is None else np.asarray(known, dtype=float)
-        used = link_mask.any(axis=0) | (known != 0).any(axis=0)
+        link_mask = np.asarray(link_mask, dtype=bool)
+        bias_mask = np.asarray(bias_mask, dtype=bool)
+        if link_mask.shape != (n_outputs, n_inputs) or bias_mask.shape != (n_outputs,):
+            raise ValueError("mask shapes do not match the layer")
         self.activation = activation
-        self.augment = Augmentation(n_inputs, [t for t, u in zip(terms, used, strict=True) if u])
-        link_mask, known = link_mask[:, used], known[:, used]
-
         fan_in = np.maximum(link_mask.sum(axis=1, keepdims=True), 1)
         bound = torch.as_tensor(1.0 / np.sqrt(fan_in), dtype=torch.float32)
-        mask = torch.as_tensor(link_mask, dtype=torch.float32)
-        self.weight = nn.Parameter((torch.rand(mask.shape) * 2 - 1) * bound * mask)
+        mask = torch.as_tensor(link_mask.copy(), dtype=torch.float32)
+        uniform = torch.rand(mask.shape, generator=generator) * 2 - 1
+        self.weight = nn.Parameter(uniform * bound * mask)
         self.register_buffer("link_mask", None if link_mask.all() else mask)
-        if bias_mask.any():
-            b_mask = torch.as_tensor(bias_mask, dtype=torch.float32)
-            self.bias = nn.Parameter((torch.rand(n_outputs) * 2 - 1) * bound[:, 0] * b_mask)
-            self.register_buffer("bias_mask", None if bias_mask.all() else b_mask)
-        else:
-            self.bias = None
-            self.bias_mask = None
-        has_known = bool((known != 0).any())
-        self.register_buffer("known", torch.as_tensor(known, dtype=torch.float32) if has_known else None)
-        rows = np.asarray(trained_rows, dtype=bool)
-        self.register_buffer(
-            "trained_rows", None if rows.all() else torch.as_tensor(rows, dtype=torch.float32)
-        )
+        b_mask = torch.as_tensor(bias_mask, dtype=torch.float32)
+        uniform = torch.rand(n_outputs, generator=generator) * 2 - 1
+        has_bias = bool(bias_mask.any())
+        self.bias = nn.Parameter(uniform * bound[:, 0] * b_mask) if has_bias else None
+        self.register_buffer("bias_mask", None if bias_mask.all() or not has_bias else b_mask)
 
     def effective_weight(self) -> torch.Tensor:
-        """``M ⊙ W``, shape ``(n_outputs, len(kept terms))``."""
+        """``M ⊙ W``, shape ``(n_outputs, n_inputs)``."""
         return self.weight if self.link_mask is None else self.weight * self.link_mask
 
     def effective_bias(self) -> torch.Tensor | None:
@@ -178,22 +167,33 @@ class PhyNLayer(nn.Module):
             return links
         return links + (self.bias.numel() if self.bias_mask is None else int(self.bias_mask.sum()))
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        m = self.augment(x)
-        y = _apply(self.activation, F.linear(m, self.effective_weight(), self.effective_bias()))
-        if self.trained_rows is not None:
-            y = y * self.trained_rows
-        if self.known is not None:
-            y = y + F.linear(m, self.known)
-        return y
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        return _apply(self.activation, F.linear(z, self.effective_weight(), self.effective_bias()))
 
 
 class PhyNetwork(nn.Module):
-    """A cascade of :class:`PhyNLayer`; ``(B, n_inputs) -> (B, n_outputs)``."""
+    """``y(x) = K m(x) + trained(m(x))``, ``(B, n_inputs) -> (B, n_outputs)``.
 
-    def __init__(self, layers: Sequence[PhyNLayer]) -> None:
+    ``m`` is the first layer's augmentation, ``K`` the known part (a buffer), and
+    ``trained`` the cascade of :class:`PhyNLayer` (see the module docstring for why this
+    is the cascade with the block matrices ``K_p``).
+    """
+
+    def __init__(
+        self, augment: Augmentation, known: np.ndarray | None, layers: Sequence[PhyNLayer]
+    ) -> None:
         super().__init__()
+        self.augment = augment
         self.layers = nn.ModuleList(layers)
+        has_known = known is not None and bool(np.any(known != 0))
+        self.register_buffer(
+            "known", torch.as_tensor(known, dtype=torch.float32) if has_known else None
+        )
+
+    @property
+    def terms(self) -> list[tuple[int, ...]]:
+        """The first layer's monomials (:func:`monomials` order)."""
+        return self.augment.terms
 
     @property
     def output_activation(self) -> str:
@@ -202,10 +202,21 @@ class PhyNetwork(nn.Module):
     def trained_parameter_count(self) -> int:
         return sum(layer.trained_parameter_count() for layer in self.layers)
 
+    def known_part(self, x: torch.Tensor) -> torch.Tensor:
+        """``K m(x)``, shape ``(B, n_outputs)`` (zero without knowledge)."""
+        m = self.augment(x)
+        if self.known is None:
+            return torch.zeros((x.shape[0], self.layers[-1].weight.shape[0]))
+        return F.linear(m, self.known)
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        m = self.augment(x)
+        y = m
         for layer in self.layers:
-            x = layer(x)
-        return x
+            y = layer(y)
+        if self.known is not None:
+            y = y + F.linear(m, self.known)
+        return y
 
 
 def phyn_network(
@@ -218,19 +229,21 @@ def phyn_network(
     input_parity: np.ndarray | None = None,
     output_parity: int | None = None,
     known: np.ndarray | None = None,
+    generator: torch.Generator | None = None,
 ) -> PhyNetwork:
     """A PhyN: first layer augmented to ``order``, then ``hidden`` widths, then the output.
 
     Args:
         n_inputs, n_outputs: widths of the input and the output.
-        hidden: widths of the hidden layers' trained rows.
+        hidden: widths of the hidden layers.
         order: augmentation order of the first layer (1: no augmentation).
         activation: hidden activation; ``output_activation``: the output layer's.
         input_parity: ``(n_inputs,)`` of ±1, each input's sign under the plant's
             symmetry (see below), or None for no symmetry edits.
         output_parity: +1 for an even function of the inputs, −1 for an odd one.
-        known: ``K₁``, shape ``(n_outputs, augmentation_width(n_inputs, order))``, the
+        known: ``K``, shape ``(n_outputs, augmentation_width(n_inputs, order))``, the
             known part over the first layer's monomials, or None.
+        generator: torch generator for the initial weights.
 
     Symmetry edits, and why they are exact:
 
@@ -242,63 +255,55 @@ def phyn_network(
     * odd output (−1): every layer keeps only odd monomials of odd rows, has no bias
       (the constant is even) and uses an odd activation (:data:`ODD_ACTIVATIONS`); a
       composition of odd maps is odd. ReLU or a bias would break it, so they are refused.
+      Width still buys any odd function: sums of ``tanh(w·z)`` without bias are dense in
+      the odd continuous functions (every odd Taylor coefficient of tanh is nonzero).
     * ``known`` must respect the parity: its nonzero columns must be monomials of the
       output's parity.
     """
     terms = monomials(n_inputs, order)
-    first_links = np.ones(len(terms), dtype=bool)
+    kept = np.ones(len(terms), dtype=bool)
     odd = output_parity == -1
     if output_parity is not None:
         if input_parity is None:
             raise ValueError("output_parity needs input_parity")
-        first_links = monomial_parity(terms, np.asarray(input_parity)) == output_parity
+        kept = monomial_parity(terms, np.asarray(input_parity)) == output_parity
         if odd and not {activation, output_activation} <= set(ODD_ACTIVATIONS):
             raise ValueError(f"an odd network needs activations in {ODD_ACTIVATIONS}")
-    has_known = known is not None and bool(np.any(known != 0))
-    if has_known:
+    if known is not None:
         known = np.asarray(known, dtype=float)
         if known.shape != (n_outputs, len(terms)):
             raise ValueError(f"known has shape {known.shape}, expected {(n_outputs, len(terms))}")
-        if output_parity is not None and np.any(known[:, ~first_links] != 0):
+        if np.any(known[:, ~kept] != 0):
             raise ValueError("known coefficients on monomials of the wrong parity")
-    k = n_outputs if has_known else 0
     widths = [*hidden, n_outputs]
     layers = []
-    in_width = n_inputs
+    in_width, links = len(terms), kept
     for t, width in enumerate(widths):
         last = t == len(widths) - 1
-        layer_terms = terms if t == 0 else monomials(in_width, 1)
-        out_width = width if last else k + width
-        trained_rows = np.ones(out_width, dtype=bool)
-        if not last:
-            trained_rows[:k] = False
-        links = np.zeros((out_width, len(layer_terms)), dtype=bool)
-        layer_known = np.zeros((out_width, len(layer_terms)))
-        if t == 0:
-            links[:] = first_links
-            if has_known:
-                layer_known[:k] = known
-        else:
-            links[:, k:] = True
-            layer_known[:k, :k] = np.eye(k)
         layers.append(
             PhyNLayer(
                 in_width,
-                layer_terms,
-                out_width,
+                width,
                 output_activation if last else activation,
-                link_mask=links,
-                bias_mask=np.full(out_width, not odd),
-                known=layer_known if has_known else None,
-                trained_rows=trained_rows,
+                link_mask=np.broadcast_to(links, (width, in_width)),
+                bias_mask=np.full(width, not odd),
+                generator=generator,
             )
         )
-        in_width = out_width
-    return PhyNetwork(layers)
+        in_width, links = width, np.ones(width, dtype=bool)
+    augment = Augmentation(n_inputs, terms)
+    return PhyNetwork(augment, known, layers)
 
 
 def mlp_network(
-    n_inputs: int, n_outputs: int, hidden: Sequence[int], activation: str, output_activation: str
+    n_inputs: int,
+    n_outputs: int,
+    hidden: Sequence[int],
+    activation: str,
+    output_activation: str,
+    generator: torch.Generator | None = None,
 ) -> PhyNetwork:
     """A plain MLP (dense layers with biases): a PhyN with order 1 and no edits."""
-    return phyn_network(n_inputs, n_outputs, hidden, 1, activation, output_activation)
+    return phyn_network(
+        n_inputs, n_outputs, hidden, 1, activation, output_activation, generator=generator
+    )

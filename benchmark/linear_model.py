@@ -27,8 +27,6 @@ CARTPOLE_PARAMETER_NAMES = ("mass_cart", "mass_pole", "length_pole", "gravity")
 
 A1_COM_STATE_NAMES = ("x", "y", "z", "roll", "pitch", "yaw", "vx", "vy", "vz", "wx", "wy", "wz")
 A1_COM_ACTION_NAMES = ("ax", "ay", "az", "droll", "dpitch", "dyaw")
-A1_COM_DESIGN_PERIOD = 0.1
-"""Seconds per step of the A1 CoM model in the LMI: the authors' ``T = 0.1`` (METHOD §5)."""
 
 LINEAR_MODEL_NAMES = ("cartpole", "a1_com", "finite_difference")
 
@@ -131,7 +129,9 @@ def a1_com_linear_model(dt: float) -> LinearModel:
     (body and world frames coincide, Euler-angle rates equal body rates) and without
     friction or gravity (the stance forces cancel gravity):
     ``position/orientation += dt·velocity``, ``velocity += dt·acceleration``.
-    The authors used ``dt = 0.1`` (:data:`A1_COM_DESIGN_PERIOD`).
+    The authors' LMI used ``dt = 0.1`` with a Lyapunov-only reward; the harness designs at
+    the agent's control period so that ``Ā = A + B F`` is the one-step closed loop that
+    the safety-embedded reward and Theorem 5.3 compare transitions against.
     """
     a = np.eye(12)
     a[:6, 6:] = dt * np.eye(6)

@@ -72,6 +72,7 @@ class DesignSection(Strict):
     box: dict[str, float] = Field(min_length=1)
     solver: Literal["CLARABEL", "SCS"] = "CLARABEL"
     tolerance: float = Field(1e-6, gt=0)
+    states: list[str] | None = Field(None, description="states the design acts on (default all)")
 
 
 class PlantFile(Strict):
@@ -173,7 +174,7 @@ def _resolve(data: PlantFile, source: Path) -> PlantDefinition:
         tracked_state=t.tracked_state,
     )
     d = data.design
-    for key in d.box:
+    for key in [*d.box, *(d.states or [])]:
         if key not in names:
             raise UserInputError(
                 source, field=f"design.box.{key}", found=key, expected=f"a state of {names}"
@@ -185,6 +186,7 @@ def _resolve(data: PlantFile, source: Path) -> PlantDefinition:
         box=dict(d.box),
         solver=d.solver,
         tolerance=d.tolerance,
+        states=tuple(d.states) if d.states else None,
     )
     return PlantDefinition(
         name=data.name,

@@ -26,8 +26,9 @@ Every solution is checked before it is returned; a failed check raises
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import cvxpy as cp
@@ -35,7 +36,7 @@ import numpy as np
 import scipy.linalg
 
 from benchmark.errors import DesignError, UserInputError
-from benchmark.linear_model import A1_COM_DESIGN_PERIOD, LinearModel, linear_model_for
+from benchmark.linear_model import LinearModel, linear_model_for
 from benchmark.plant import Plant
 from benchmark.plants import PlantDefinition
 
@@ -86,8 +87,11 @@ class SafetyDesign:
         return self.model.A + self.model.B @ self.F
 
     def half_widths(self) -> dict[str, float]:
-        """Extent of Ω along each state axis, ``sqrt((P⁻¹)_ii)``, by state name."""
-        extents = np.sqrt(np.diag(np.linalg.inv(self.P)))
+        """Extent of Ω along each state axis, ``sqrt((P⁻¹)_ii)``, by state name; ``inf``
+        along states the design leaves out (zero rows of ``P``)."""
+        active = np.any(self.P != 0.0, axis=1)
+        extents = np.full(len(self.P), np.inf)
+        extents[active] = np.sqrt(np.diag(np.linalg.inv(self.P[np.ix_(active, active)])))
         return dict(zip(self.model.state_names, extents.tolist(), strict=True))
 
     def contains(self, states: np.ndarray) -> np.ndarray:
@@ -108,7 +112,9 @@ class SafetyDesign:
             "alpha": self.alpha,
             "beta": self.beta,
             "box": dict(self.box),
-            "half_widths": self.half_widths(),
+            "half_widths": {
+                k: (v if np.isfinite(v) else None) for k, v in self.half_widths().items()
+            },
             "solver": self.solver,
             "status": self.status,
             "solve_time_s": self.solve_time_s,
@@ -140,7 +146,7 @@ def _box_rows(model: LinearModel, box: Mapping[str, float]) -> np.ndarray:
     return d
 
 
-def _check_inputs(alpha: float, beta: float | None, solver: str) -> None:
+def _check_inputs(alpha: float, beta: float | None, solver: str, tolerance: float) -> None:
     if not 0.0 < alpha < 1.0:
         raise UserInputError("design", field="design.alpha", found=alpha, expected="0 < alpha < 1")
     if beta is not None and not beta > 0.0:
@@ -148,6 +154,10 @@ def _check_inputs(alpha: float, beta: float | None, solver: str) -> None:
     if solver not in SOLVERS:
         raise UserInputError(
             "design", field="design.solver", found=solver, expected=f"one of {SOLVERS}"
+        )
+    if not 0.0 < tolerance < alpha:
+        raise UserInputError(
+            "design", field="design.tolerance", found=tolerance, expected="0 < tolerance < alpha"
         )
 
 
@@ -203,9 +213,15 @@ def _slow_uncontrollable_modes(model: LinearModel, alpha: float) -> list[complex
 
 
 def _solve(problem: cp.Problem, solver: str) -> str:
-    """Solve; return the status, or ``"solver error"`` when the solver gives up."""
+    """Solve; return the status, or ``"solver error"`` when the solver gives up.
+
+    cvxpy's warning on inaccurate solutions is silenced: the status it warns about is
+    returned and turned into a DesignError.
+    """
     try:
-        problem.solve(solver=solver, **SOLVER_OPTIONS[solver])
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+            problem.solve(solver=solver, **SOLVER_OPTIONS[solver])
     except cp.SolverError:
         return "solver error"
     return problem.status
@@ -219,6 +235,7 @@ def _diagnosis(
     beta: float | None,
     solver: str,
     outcome: str,
+    tolerance: float,
 ) -> str:
     """Which condition makes the LMI fail, found by re-solving parts of it."""
     failure = f"the LMI is not solved: {solver} gave {outcome!r} (alpha={alpha}, beta={beta})"
@@ -230,9 +247,9 @@ def _diagnosis(
             "alpha above their |λ|², or a linear model whose input reaches them (model "
             "mismatch)"
         )
-    if beta is not None and _solve(_envelope_problem(model, d, alpha, None)[0], solver) == (
-        cp.OPTIMAL
-    ):
+    if beta is not None and _solve(
+        _envelope_problem(model, d, alpha - tolerance, None)[0], solver
+    ) == (cp.OPTIMAL):
         return (
             f"{failure}; it solves without the action bound, so ‖F s‖² ≤ 1/beta is too "
             "tight for decay at alpha; relax: a smaller beta (larger action bound) or none, "
@@ -315,6 +332,10 @@ def design_safety(
 ) -> SafetyDesign:
     """Solve and check the LMI of METHOD §2 on ``model``.
 
+    The decay is imposed at ``alpha − tolerance`` and checked at ``alpha + tolerance``:
+    the margin absorbs the solver's round-off (up to ~1e-6 in the achieved rate on stiff
+    models such as the A1 at 50 Hz), so a feasible design is not refused for it.
+
     Args:
         model: discrete-time ``(A, B)``.
         box: half-widths of the design box by state name (states not named are free).
@@ -328,14 +349,16 @@ def design_safety(
         DesignError: the LMI is infeasible, unbounded, inaccurately solved, or its
             solution fails a check.
     """
-    _check_inputs(alpha, beta, solver)
+    _check_inputs(alpha, beta, solver, tolerance)
     d = _box_rows(model, box)
     started = time.perf_counter()
-    problem, q_variable, r_variable, action_scale = _envelope_problem(model, d, alpha, beta)
+    problem, q_variable, r_variable, action_scale = _envelope_problem(
+        model, d, alpha - tolerance, beta
+    )
     status = _solve(problem, solver)
     solve_time_s = time.perf_counter() - started
     if status != cp.OPTIMAL or q_variable.value is None:
-        raise DesignError(_diagnosis(model, d, box, alpha, beta, solver, status))
+        raise DesignError(_diagnosis(model, d, box, alpha, beta, solver, status, tolerance))
     q = (q_variable.value + q_variable.value.T) / 2
     r = r_variable.value / action_scale
     p = np.linalg.inv(q)
@@ -358,15 +381,13 @@ def design_safety(
 def design_for(definition: PlantDefinition, plant: Plant | None = None) -> SafetyDesign:
     """The design that a plant definition's ``design`` section asks for.
 
-    The analytic ``cartpole`` model reads the plant's current parameters, so it needs
-    ``plant``; the ``a1_com`` model steps
-    :data:`~benchmark.linear_model.A1_COM_DESIGN_PERIOD` seconds, the others one control
-    period of the plant.
+    The model steps one control period of the plant. The analytic ``cartpole`` model
+    reads the plant's current parameters, so it needs ``plant``.
     """
     spec = definition.design
     params = None if plant is None else plant.parameters()
     task = definition.task if params is None else definition.task_for(params)
-    dt = A1_COM_DESIGN_PERIOD if spec.linear_model == "a1_com" else definition.spec.control_period
+    dt = definition.spec.control_period
     model = linear_model_for(spec.linear_model, plant, params, dt, task.set_point)
     if model.state_names != definition.spec.state_names:
         raise UserInputError(
@@ -375,4 +396,34 @@ def design_for(definition: PlantDefinition, plant: Plant | None = None) -> Safet
             found=f"{spec.linear_model} over {model.state_names}",
             expected=f"a model over the plant's states {definition.spec.state_names}",
         )
-    return design_safety(model, spec.box, spec.alpha, spec.beta, spec.solver, spec.tolerance)
+    if spec.states is None:
+        return design_safety(model, spec.box, spec.alpha, spec.beta, spec.solver, spec.tolerance)
+    return _design_on_states(definition, model, spec)
+
+
+def _design_on_states(definition: PlantDefinition, model: LinearModel, spec) -> SafetyDesign:
+    """Design on the states ``spec.states`` and embed the result in the full state:
+    zero gain on, and no envelope along, the states left out."""
+    names = model.state_names
+    chosen = np.array([names.index(s) for s in spec.states])
+    others = np.setdiff1d(np.arange(len(names)), chosen)
+    if np.any(model.A[np.ix_(chosen, others)] != 0.0):
+        raise UserInputError(
+            definition.source,
+            field="design.states",
+            found=list(spec.states),
+            expected="states whose linear dynamics do not depend on the states left out",
+        )
+    sub = LinearModel(
+        A=model.A[np.ix_(chosen, chosen)],
+        B=model.B[chosen],
+        dt=model.dt,
+        state_names=tuple(spec.states),
+        action_names=model.action_names,
+    )
+    part = design_safety(sub, spec.box, spec.alpha, spec.beta, spec.solver, spec.tolerance)
+    f = np.zeros((model.n_action, len(names)))
+    f[:, chosen] = part.F
+    p = np.zeros((len(names), len(names)))
+    p[np.ix_(chosen, chosen)] = part.P
+    return replace(part, model=model, F=f, P=p)

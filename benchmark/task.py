@@ -49,6 +49,9 @@ class DesignSpec:
         box: half-widths of the design box by state name (states not named are free).
         solver: ``"CLARABEL"`` (default) or ``"SCS"``.
         tolerance: eigenvalue tolerance of the post-solve checks.
+        states: the states the design acts on (default: all). The others get zero gain
+            in ``F`` and zero rows in ``P`` (Ω does not bound them); the chosen states'
+            dynamics must not depend on the others (e.g. the A1's world x, y).
     """
 
     linear_model: str
@@ -57,3 +60,4 @@ class DesignSpec:
     box: dict[str, float] = field(default_factory=dict)
     solver: str = "CLARABEL"
     tolerance: float = 1e-6
+    states: tuple[str, ...] | None = None

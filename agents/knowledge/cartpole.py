@@ -19,9 +19,10 @@ exists (mirror any optimal policy's half-space choice). The critic therefore kee
 even first-layer monomials of ``[features, a]`` (``cos θ``, ``cos² θ`` and the 15
 products of two odd inputs: 17 of 27); the actor keeps only odd ones (the four odd
 features and their products with ``cos θ``: 8 of 20), has no biases and uses ``tanh``.
-:func:`agents.phyn.phyn_network` states why these edits are exact, and what they cost:
-none for the critic, a narrower (but still odd-complete in the limit) class for the
-actor.
+:func:`agents.phyn.phyn_network` states why these edits are exact; they lose nothing in
+the limit of width (an even function is a function of the degree-2 monomials; sums of
+``tanh(w·z)`` without bias are dense in the odd continuous functions, since every odd
+Taylor coefficient of tanh is nonzero).
 
 What is *not* cut. The dynamics do not depend on ``x`` (translation invariance), but
 the task does (the safety box bounds ``x`` and ``P`` couples ``x`` to the other

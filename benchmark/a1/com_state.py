@@ -23,14 +23,27 @@ STATE_NAMES = ("x", "y", "z", "roll", "pitch", "yaw", "vx", "vy", "vz", "wx", "w
 
 def read_com_state(
     qpos: np.ndarray, qvel: np.ndarray, rotation: np.ndarray, out: np.ndarray
-) -> None:
+) -> list[float]:
     """Write the CoM state into ``out`` (``(12,)``) and the trunk's body-to-world
     rotation into ``rotation`` (``(3, 3)``), from the free joint's ``qpos[:7]`` and
-    ``qvel[:6]``."""
+    ``qvel[:6]``; return the state as a list of floats too."""
     mujoco.mju_quat2Mat(rotation.reshape(9), qpos[3:7])
-    out[0:3] = qpos[0:3]
-    out[3] = math.atan2(rotation[2, 1], rotation[2, 2])
-    out[4] = math.asin(max(-1.0, min(1.0, -rotation[2, 0])))
-    out[5] = math.atan2(rotation[1, 0], rotation[0, 0])
-    out[6:9] = qvel[0:3] @ rotation
-    out[9:12] = qvel[3:6]
+    r = rotation.ravel().tolist()
+    x, y, z = qpos[0:3].tolist()
+    vx, vy, vz, wx, wy, wz = qvel[0:6].tolist()
+    state = [
+        x,
+        y,
+        z,
+        math.atan2(r[7], r[8]),
+        math.asin(max(-1.0, min(1.0, -r[6]))),
+        math.atan2(r[3], r[0]),
+        r[0] * vx + r[3] * vy + r[6] * vz,
+        r[1] * vx + r[4] * vy + r[7] * vz,
+        r[2] * vx + r[5] * vy + r[8] * vz,
+        wx,
+        wy,
+        wz,
+    ]
+    out[:] = state
+    return state

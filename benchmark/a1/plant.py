@@ -66,12 +66,19 @@ DEFAULT_PARAMETERS = {
     "motor_strength": 1.0,
     "velocity_command": 0.5,
 }
+PARAMETER_RANGES = {
+    "friction": (0.01, 5.0),
+    "payload_mass": (0.0, 20.0),
+    "motor_strength": (0.05, 2.0),
+    "velocity_command": (-3.0, 3.0),
+}
 OPTION_NAMES = (
     "desired_height",
     "gait_frequency",
     "duty",
     "swing_height",
-    "raibert_gain",
+    "raibert_gain_x",
+    "raibert_gain_y",
     "friction_coefficient",
     "qp_solver",
 )
@@ -133,7 +140,10 @@ def controller_settings(spec: PlantSpec) -> ControllerSettings:
         duty=number("duty", defaults.duty, 0.5, 0.9),
         swing=SwingSettings(
             height=number("swing_height", defaults.swing.height, 0.0, 0.15),
-            raibert_gain=number("raibert_gain", defaults.swing.raibert_gain, 0.0, 0.5),
+            raibert_gain=(
+                number("raibert_gain_x", defaults.swing.raibert_gain[0], 0.0, 0.5),
+                number("raibert_gain_y", defaults.swing.raibert_gain[1], 0.0, 0.5),
+            ),
         ),
         friction_coefficient=number(
             "friction_coefficient", defaults.friction_coefficient, 0.05, 2.0
@@ -181,7 +191,7 @@ class A1Plant:
         ]
         self._nominal_trunk_mass = float(self.model.body_mass[self._trunk])
         self._nominal_trunk_inertia = self.model.body_inertia[self._trunk].copy()
-        self._nominal_inertia = np.linalg.inv(self.controller.inertia_inv_body)
+        self._nominal_inertia = self.controller.inertia
         self._parameters = dict(DEFAULT_PARAMETERS)
         self._state = np.zeros(12)
         self._rotation = np.zeros((3, 3))
@@ -235,25 +245,16 @@ class A1Plant:
         return dict(self._parameters)
 
     def set_parameters(self, values: Mapping[str, float]) -> None:
-        """Set parameters (effective from the next :meth:`reset`)."""
+        """Set parameters (effective from the next :meth:`reset`); each must lie in
+        :data:`PARAMETER_RANGES`."""
         source = f"plant '{self.spec.name}'"
-        lower = {"friction": 0.0, "payload_mass": 0.0, "motor_strength": 0.0}
         for name, value in values.items():
-            if name not in DEFAULT_PARAMETERS:
-                raise UserInputError(
-                    source, "parameter", name, f"one of {tuple(DEFAULT_PARAMETERS)}"
-                )
-            value = float(value)
-            if (
-                not math.isfinite(value)
-                or (name in lower and value < lower[name])
-                or (name in ("friction", "motor_strength") and value == 0.0)
-            ):
-                expected = "a finite number" + (
-                    f" {'>' if name != 'payload_mass' else '>='} 0" if name in lower else ""
-                )
-                raise UserInputError(source, name, value, expected)
-            self._parameters[name] = value
+            if name not in PARAMETER_RANGES:
+                raise UserInputError(source, "parameter", name, f"one of {tuple(PARAMETER_RANGES)}")
+            low, high = PARAMETER_RANGES[name]
+            if not low <= float(value) <= high:
+                raise UserInputError(source, name, value, f"a number in [{low}, {high}]")
+            self._parameters[name] = float(value)
 
     def _apply_parameters(self) -> None:
         model, p = self.model, self._parameters
@@ -343,13 +344,13 @@ class A1Plant:
         np.clip(action, self.spec.action_low, self.spec.action_high, out=self._residual)
         self._apply_disturbance(disturbance)
         model, data, controller = self.model, self.data, self.controller
-        state, rotation, residual = self._state, self._rotation, self._residual
+        state, rotation, residual = self._state, self._rotation, self._residual.tolist()
         for _ in range(self.ticks_per_step):
             mujoco.mj_step1(model, data)
-            read_com_state(data.qpos, data.qvel, rotation, state)
-            self._check_failure(state)
+            state_list = read_com_state(data.qpos, data.qvel, rotation, state)
+            self._check_failure(state_list)
             try:
-                controller.compute_torques(data, state, rotation, residual)
+                controller.compute_torques(data, state_list, rotation, residual)
             except PlantFailure:
                 self._failed = True
                 raise
@@ -360,8 +361,7 @@ class A1Plant:
             if data.warning[warning].number > 0:
                 self._failed = True
                 raise PlantFailure(f"MuJoCo instability ({mujoco.mjtWarning(warning).name})")
-        read_com_state(data.qpos, data.qvel, rotation, state)
-        self._check_failure(state)
+        self._check_failure(read_com_state(data.qpos, data.qvel, rotation, state))
         return state
 
     def _apply_disturbance(self, disturbance: np.ndarray | None) -> None:
@@ -377,17 +377,17 @@ class A1Plant:
         wrench[0:3] = self.controller.mass * disturbance[0:3]
         wrench[3:6] = self._nominal_inertia @ disturbance[3:6]
 
-    def _check_failure(self, state: np.ndarray) -> None:
+    def _check_failure(self, state: list[float]) -> None:
         if (
             state[2] >= FAILURE_HEIGHT
             and abs(state[3]) <= FAILURE_TILT
             and abs(state[4]) <= FAILURE_TILT
+            and math.isfinite(sum(state))
         ):
-            if math.isfinite(state[6] + state[7] + state[8] + state[9] + state[10] + state[11]):
-                return
+            return
         self._failed = True
         time = f"at t = {self.controller.time:.3f} s"
-        if not np.all(np.isfinite(state)):
+        if not all(math.isfinite(value) for value in state):
             raise PlantFailure(f"non-finite A1 state {time}")
         if state[2] < FAILURE_HEIGHT:
             raise PlantFailure(f"trunk height {state[2]:.3f} m < {FAILURE_HEIGHT} m {time}")

@@ -24,9 +24,12 @@ interior-point reference.
 
 from __future__ import annotations
 
+import math
+
 import clarabel
 import numpy as np
 import scipy.sparse as sparse
+from scipy.linalg import lapack
 
 from benchmark.errors import PlantFailure
 
@@ -61,24 +64,27 @@ def solve_active_set(
 ) -> np.ndarray:
     """Minimise ``1/2 x^T H x + c^T x`` s.t. ``G x <= h`` (``H`` positive definite).
 
-    Dual active-set method: start at the unconstrained minimum and add the most violated
-    constraint, keeping the active constraints' multipliers non-negative (a constraint
-    whose multiplier would turn negative is dropped). The projections are recomputed
-    from ``H^-1`` at every step, which is cheap for the ``n <= 12`` variables here.
-    Raises :class:`PlantFailure` if the problem is infeasible or the iteration limit is
-    reached.
+    Dual active-set method (Goldfarb and Idnani): start at the unconstrained minimum
+    and add the most violated constraint, moving the primal point and the multipliers
+    so that the active constraints stay satisfied and their multipliers non-negative;
+    a constraint whose multiplier reaches zero first is dropped. The projections are
+    recomputed from ``H^-1`` at every step, cheap for the ``n <= 12`` variables here,
+    and ``H^-1`` is formed only when the unconstrained minimum is infeasible. Raises
+    :class:`PlantFailure` if the problem is infeasible or the step limit is reached.
     """
-    H_inv = np.linalg.inv(H)
-    x = -(H_inv @ c)
+    factor, info = lapack.dpotrf(H, lower=1)
+    if info != 0:
+        raise PlantFailure("stance QP: Hessian is not positive definite")
+    x = lapack.dpotrs(factor, -c, lower=1)[0]
+    violation = G @ x - h
+    p = int(np.argmax(violation))
+    if violation[p] <= 1e-9 * (1.0 + abs(h[p])):
+        return x
+    H_inv = lapack.dpotrs(factor, np.eye(len(c)), lower=1)[0]
     active: list[int] = []
     multipliers: list[float] = []
     iterations = 0
     while True:
-        violation = G @ x - h
-        violation[active] = -np.inf
-        p = int(np.argmax(violation))
-        if violation[p] <= 1e-9 * (1.0 + abs(h[p])):
-            return x
         g_p = G[p]
         H_inv_g = H_inv @ g_p
         multiplier_p = 0.0
@@ -89,12 +95,15 @@ def solve_active_set(
             if active:
                 N = G[active]
                 H_inv_N = H_inv @ N.T
-                dual_step = np.linalg.solve(N @ H_inv_N, N @ H_inv_g)
+                dual_step, info = lapack.dposv(N @ H_inv_N, N @ H_inv_g)[1:]
+                if info != 0:
+                    raise PlantFailure("stance QP: active constraints are degenerate")
+                dual_step = dual_step.tolist()
                 primal_step = H_inv_g - H_inv_N @ dual_step
             else:
-                dual_step = np.empty(0)
+                dual_step = []
                 primal_step = H_inv_g
-            blocking, t_dual = -1, np.inf
+            blocking, t_dual = -1, math.inf
             for j, r_j in enumerate(dual_step):
                 if r_j > 0.0 and multipliers[j] / r_j < t_dual:
                     blocking, t_dual = j, multipliers[j] / r_j
@@ -114,6 +123,11 @@ def solve_active_set(
                 break
             del active[blocking]
             del multipliers[blocking]
+        violation = G @ x - h
+        violation[active] = -np.inf
+        p = int(np.argmax(violation))
+        if violation[p] <= 1e-9 * (1.0 + abs(h[p])):
+            return x
 
 
 def solve_clarabel(H: np.ndarray, c: np.ndarray, G: np.ndarray, h: np.ndarray) -> np.ndarray:
@@ -154,10 +168,10 @@ class StanceForceQP:
         self._constraints = [
             friction_constraints(k, mu, 0.1 * weight, 10.0 * weight) for k in range(5)
         ]
-        self._linear_hessian = [
-            np.kron(np.ones((k, k)), np.eye(3)) / mass**2 + FORCE_REGULARISATION * np.eye(3 * k)
-            for k in range(5)
-        ]
+        # A = [[I/m, ..., I/m], [I_w^-1 [r_1]x, ..., I_w^-1 [r_k]x]], one buffer per k.
+        self._wrench_maps = [np.zeros((6, 3 * k)) for k in range(5)]
+        for k, wrench_map in enumerate(self._wrench_maps):
+            wrench_map[:3] = np.tile(np.eye(3), k) / mass
         # [r]x entries (row, col, component of r, sign), repeated per foot block.
         rows, cols = np.array([0, 0, 1, 1, 2, 2]), np.array([1, 2, 0, 2, 0, 1])
         self._skew_source = np.array([2, 1, 2, 0, 1, 0])
@@ -166,7 +180,8 @@ class StanceForceQP:
             (np.tile(rows, k), (cols[None, :] + 3 * np.arange(k)[:, None]).ravel())
             for k in range(5)
         ]
-        self._moment_arms = [np.zeros((3, 3 * k)) for k in range(5)]
+        self._skews = [np.zeros((3, 3 * k)) for k in range(5)]
+        self._gravity = np.array([0.0, 0.0, GRAVITY, 0.0, 0.0, 0.0])
 
     def problem(
         self, feet: np.ndarray, inertia_inv: np.ndarray, acceleration: np.ndarray
@@ -175,13 +190,14 @@ class StanceForceQP:
         world frame), world inverse inertia ``(3, 3)`` and desired ``acceleration``
         ``(6,)`` (linear m/s^2, angular rad/s^2, world frame)."""
         k = len(feet)
-        skew = self._moment_arms[k]
+        skew = self._skews[k]
         skew[self._skew_index[k]] = (feet[:, self._skew_source] * self._skew_sign).ravel()
-        angular = inertia_inv @ skew
-        weighted = ACCELERATION_WEIGHTS[3:, None] * angular
-        H = self._linear_hessian[k] + angular.T @ weighted
-        linear_target = acceleration[:3] + (0.0, 0.0, GRAVITY)
-        c = -(np.tile(linear_target / self.mass, k) + weighted.T @ acceleration[3:])
+        wrench_map = self._wrench_maps[k]
+        np.matmul(inertia_inv, skew, out=wrench_map[3:])
+        weighted = ACCELERATION_WEIGHTS[:, None] * wrench_map
+        H = wrench_map.T @ weighted
+        H.flat[:: 3 * k + 1] += FORCE_REGULARISATION
+        c = -((acceleration + self._gravity) @ weighted)
         G, h = self._constraints[k]
         return H, c, G, h
 

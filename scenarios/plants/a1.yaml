@@ -36,6 +36,9 @@ task:
   episode_steps: 500                             # 10 s
   tracked_state: vx
 design:
+  # METHOD §5: the LMI acts on (z, roll, pitch, yaw, v, w); the world x, y are free.
+  # alpha 0.956 = 0.8^(0.02/0.1): the authors' decay per 0.1 s at our 0.02 s step.
   linear_model: a1_com
-  alpha: 0.8
+  states: [z, roll, pitch, yaw, vx, vy, vz, wx, wy, wz]
+  alpha: 0.956
   box: {z: 0.13, roll: 0.5, pitch: 0.5, yaw: 0.17, vx: 0.6, vy: 1.0, vz: 1.0, wx: 3.0, wy: 3.0, wz: 3.0}

@@ -1,0 +1,308 @@
+"""DDPG, with TD3's twin critics and policy delay as options: the one learning core.
+
+Every learning agent (``phydrl``, ``drl``, ``mbdrl``) trains its actor and critic with
+:class:`DDPG`. It works on network inputs (features, float32) and DRL actions in
+[-1, 1]; the agent maps observations to features and DRL actions to plant actions.
+
+Defaults are the authors' settings (METHOD §4): Adam 3e-4 for actor and critic, batch
+128, γ = 0.4, soft target updates τ = 0.005, target-policy smoothing noise N(0, 0.3)
+clipped to ±0.5, one update per environment step after 128 prefill transitions, and
+no exploration noise.
+
+One update, top to bottom (:meth:`DDPG.update`)::
+
+    sample a batch (s, a, r, s', not_done) from the replay buffer
+    a' = clip(μ_target(s') + clip(N(0, σ), ±c), ±1)
+    y  = r + γ · not_done · min_i Q_target_i(s', a')
+    critic step on Σ_i mean (Q_i(s, a) − y)²
+    every policy_delay critic steps:
+        actor step on −mean Q_1(s, μ(s))   (gradients reach the actor only)
+        targets ← targets + τ (online − targets)
+
+Speed: each network's parameters are views into one flat tensor, so zeroing the
+gradients, the Adam step (:class:`FlatAdam`) and the soft target update are a few
+operations per network;
+batch indices come from the numpy generator and index one preallocated float32 tensor;
+``act`` runs under ``torch.inference_mode`` on a reused input tensor.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+
+@dataclass(frozen=True)
+class DDPGConfig:
+    """Hyperparameters of :class:`DDPG` (defaults: the authors', METHOD §4).
+
+    Attributes:
+        gamma: discount factor.
+        tau: soft target update rate per actor update.
+        actor_lr, critic_lr: Adam learning rates.
+        batch_size: transitions per update.
+        buffer_capacity: replay buffer rows (float32).
+        prefill: transitions stored before the first update.
+        target_noise, target_noise_clip: target-policy smoothing N(0, σ) clipped to ±c.
+        exploration_noise: std of Gaussian noise added to the DRL action when exploring.
+        twin_critics: TD3's two critics with the minimum as target.
+        policy_delay: critic updates per actor (and target) update.
+    """
+
+    gamma: float = 0.4
+    tau: float = 0.005
+    actor_lr: float = 3e-4
+    critic_lr: float = 3e-4
+    batch_size: int = 128
+    buffer_capacity: int = 1_000_000
+    prefill: int = 128
+    target_noise: float = 0.3
+    target_noise_clip: float = 0.5
+    exploration_noise: float = 0.0
+    twin_critics: bool = False
+    policy_delay: int = 1
+
+
+class ReplayBuffer:
+    """A ring buffer of transitions in one preallocated float32 tensor.
+
+    Row layout: ``[obs (d), action (m), reward, next_obs (d), not_done]``. The memory is
+    committed at construction (``capacity × (2d + m + 2) × 4`` bytes).
+    """
+
+    def __init__(self, capacity: int, obs_dim: int, act_dim: int) -> None:
+        self.capacity, self.obs_dim, self.act_dim = capacity, obs_dim, act_dim
+        self.data = torch.zeros((capacity, 2 * obs_dim + act_dim + 2), dtype=torch.float32)
+        self.rows = self.data.numpy()
+        self.size = 0
+        self.cursor = 0
+        d, m = obs_dim, act_dim
+        self._slices = (
+            slice(0, d),
+            slice(d, d + m),
+            slice(d + m, d + m + 1),
+            slice(d + m + 1, 2 * d + m + 1),
+            slice(2 * d + m + 1, 2 * d + m + 2),
+        )
+
+    def add(
+        self,
+        obs: np.ndarray,
+        action: np.ndarray,
+        reward: np.ndarray,
+        next_obs: np.ndarray,
+        terminated: np.ndarray,
+    ) -> None:
+        """Append ``k`` transitions: obs ``(k, d)``, action ``(k, m)``, reward, terminated
+        ``(k,)``, next_obs ``(k, d)``; the oldest rows are overwritten when full."""
+        k = len(obs)
+        index = (self.cursor + np.arange(k)) % self.capacity
+        o, a, r, o2, nd = self._slices
+        rows = self.rows
+        rows[index, o] = obs
+        rows[index, a] = action
+        rows[index, r] = np.asarray(reward).reshape(k, 1)
+        rows[index, o2] = next_obs
+        rows[index, nd] = 1.0 - np.asarray(terminated, dtype=np.float32).reshape(k, 1)
+        self.cursor = (self.cursor + k) % self.capacity
+        self.size = min(self.size + k, self.capacity)
+
+    def sample(self, rng: np.random.Generator, batch_size: int) -> torch.Tensor:
+        """``batch_size`` rows drawn uniformly with replacement, shape ``(B, width)``."""
+        return self.data[torch.from_numpy(rng.integers(0, self.size, batch_size))]
+
+    def split(self, rows: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        """Views ``(obs, action, reward, next_obs, not_done)`` of sampled rows."""
+        return tuple(rows[:, s] for s in self._slices)
+
+
+class FlatAdam:
+    """Adam (Kingma & Ba, 2015) on one flat parameter tensor.
+
+    The update of ``torch.optim.Adam`` (no weight decay, no amsgrad) in five in-place
+    operations, without its per-call overhead (which on a small network costs as much as
+    the update itself).
+    """
+
+    def __init__(
+        self,
+        param: nn.Parameter,
+        lr: float,
+        betas: tuple[float, float] = (0.9, 0.999),
+        eps: float = 1e-8,
+    ) -> None:
+        self.param, self.lr, self.betas, self.eps = param, lr, betas, eps
+        self.exp_avg = torch.zeros_like(param.data)
+        self.exp_avg_sq = torch.zeros_like(param.data)
+        self.denom = torch.zeros_like(param.data)
+        self.steps = 0
+
+    def step(self) -> None:
+        """One Adam step with the gradient in ``param.grad``."""
+        self.steps += 1
+        beta1, beta2 = self.betas
+        grad = self.param.grad
+        self.exp_avg.lerp_(grad, 1.0 - beta1)
+        self.exp_avg_sq.mul_(beta2).addcmul_(grad, grad, value=1.0 - beta2)
+        torch.sqrt(self.exp_avg_sq, out=self.denom)
+        self.denom.div_(math.sqrt(1.0 - beta2**self.steps)).add_(self.eps)
+        step_size = self.lr / (1.0 - beta1**self.steps)
+        self.param.data.addcdiv_(self.exp_avg, self.denom, value=-step_size)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"exp_avg": self.exp_avg, "exp_avg_sq": self.exp_avg_sq, "steps": self.steps}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.exp_avg.copy_(state["exp_avg"])
+        self.exp_avg_sq.copy_(state["exp_avg_sq"])
+        self.steps = int(state["steps"])
+
+
+def flatten_parameters(module: nn.Module, with_grad: bool) -> nn.Parameter:
+    """Make every parameter of ``module`` a view into one flat tensor (and, if
+    ``with_grad``, every gradient a view into the flat tensor's ``.grad``); returns it."""
+    params = list(module.parameters())
+    flat = nn.Parameter(torch.cat([p.detach().reshape(-1) for p in params]), with_grad)
+    if with_grad:
+        flat.grad = torch.zeros_like(flat)
+    offset = 0
+    for p in params:
+        n = p.numel()
+        p.data = flat.data[offset : offset + n].view_as(p)
+        if with_grad:
+            p.grad = flat.grad[offset : offset + n].view_as(p)
+        offset += n
+    return flat
+
+
+class DDPG:
+    """Actor, critic(s), their targets, the replay buffer and the update.
+
+    Args:
+        actor: ``(B, d) -> (B, m)`` in [-1, 1].
+        make_critic: builds a fresh critic ``(B, d), (B, m) -> (B, 1)``.
+        obs_dim, act_dim: ``d`` and ``m``.
+        config: hyperparameters.
+        rng: the agent's generator (batch indices, exploration noise).
+        generator: torch generator for the target-policy smoothing noise.
+    """
+
+    def __init__(
+        self,
+        actor: nn.Module,
+        make_critic: Callable[[], nn.Module],
+        obs_dim: int,
+        act_dim: int,
+        config: DDPGConfig,
+        rng: np.random.Generator,
+        generator: torch.Generator,
+    ) -> None:
+        self.config, self.rng, self.generator = config, rng, generator
+        self.actor = actor
+        self.critics = nn.ModuleList(
+            [make_critic() for _ in range(2 if config.twin_critics else 1)]
+        )
+        self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
+        self.critic_targets = copy.deepcopy(self.critics).requires_grad_(False)
+        self.actor_flat = flatten_parameters(self.actor, with_grad=True)
+        self.critic_flat = flatten_parameters(self.critics, with_grad=True)
+        self.actor_target_flat = flatten_parameters(self.actor_target, with_grad=False)
+        self.critic_target_flat = flatten_parameters(self.critic_targets, with_grad=False)
+        self.actor_params = list(self.actor.parameters())
+        self.actor_optimizer = FlatAdam(self.actor_flat, config.actor_lr)
+        self.critic_optimizer = FlatAdam(self.critic_flat, config.critic_lr)
+        self.buffer = ReplayBuffer(config.buffer_capacity, obs_dim, act_dim)
+        self.act_dim = act_dim
+        self._act_input = torch.zeros((1, obs_dim), dtype=torch.float32)
+        self.critic_updates = 0
+        self.actor_updates = 0
+
+    def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
+        """DRL action ``(m,)`` in [-1, 1] for network input ``obs`` ``(d,)``."""
+        with torch.inference_mode():
+            self._act_input[0] = torch.from_numpy(np.asarray(obs, dtype=np.float32))
+            action = self.actor(self._act_input)[0].numpy().astype(np.float64)
+        sigma = self.config.exploration_noise
+        if explore and sigma > 0:
+            action = np.clip(action + sigma * self.rng.standard_normal(self.act_dim), -1.0, 1.0)
+        return action
+
+    def actions(self, obs: torch.Tensor) -> torch.Tensor:
+        """Deterministic DRL actions for a batch of inputs ``(B, d) -> (B, m)``."""
+        with torch.no_grad():
+            return self.actor(obs)
+
+    def update(self, rows: torch.Tensor | None = None) -> dict[str, float]:
+        """One critic update (and an actor update every ``policy_delay``) on ``rows``
+        (default: a batch from the buffer); no-op before ``prefill`` transitions."""
+        config = self.config
+        if self.buffer.size < config.prefill:
+            return {}
+        if rows is None:
+            rows = self.buffer.sample(self.rng, config.batch_size)
+        obs, action, reward, next_obs, not_done = self.buffer.split(rows)
+
+        with torch.no_grad():
+            noise = torch.randn(action.shape, generator=self.generator)
+            noise.mul_(config.target_noise).clamp_(
+                -config.target_noise_clip, config.target_noise_clip
+            )
+            next_action = (self.actor_target(next_obs) + noise).clamp_(-1.0, 1.0)
+            next_q = self.critic_targets[0](next_obs, next_action)
+            for target in self.critic_targets[1:]:
+                next_q = torch.minimum(next_q, target(next_obs, next_action))
+            target_q = torch.addcmul(reward, not_done, next_q, value=config.gamma)
+
+        critic_loss = F.mse_loss(self.critics[0](obs, action), target_q)
+        for critic in self.critics[1:]:
+            critic_loss = critic_loss + F.mse_loss(critic(obs, action), target_q)
+        self.critic_flat.grad.zero_()
+        critic_loss.backward()
+        self.critic_optimizer.step()
+        self.critic_updates += 1
+        losses = {"critic_loss": critic_loss.item()}
+
+        if self.critic_updates % config.policy_delay == 0:
+            actor_loss = -self.critics[0](obs, self.actor(obs)).mean()
+            self.actor_flat.grad.zero_()
+            actor_loss.backward(inputs=self.actor_params)
+            self.actor_optimizer.step()
+            self.actor_updates += 1
+            with torch.no_grad():
+                self.actor_target_flat.lerp_(self.actor_flat, config.tau)
+                self.critic_target_flat.lerp_(self.critic_flat, config.tau)
+            losses["actor_loss"] = actor_loss.item()
+        return losses
+
+    def state_dict(self) -> dict[str, Any]:
+        """Networks, targets, optimiser states and counters (not the replay buffer)."""
+        return {
+            "config": asdict(self.config),
+            "actor": self.actor.state_dict(),
+            "critics": self.critics.state_dict(),
+            "actor_target": self.actor_target.state_dict(),
+            "critic_targets": self.critic_targets.state_dict(),
+            "actor_optimizer": self.actor_optimizer.state_dict(),
+            "critic_optimizer": self.critic_optimizer.state_dict(),
+            "critic_updates": self.critic_updates,
+            "actor_updates": self.actor_updates,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`state_dict` wrote (same architecture and config)."""
+        self.actor.load_state_dict(state["actor"])
+        self.critics.load_state_dict(state["critics"])
+        self.actor_target.load_state_dict(state["actor_target"])
+        self.critic_targets.load_state_dict(state["critic_targets"])
+        self.actor_optimizer.load_state_dict(state["actor_optimizer"])
+        self.critic_optimizer.load_state_dict(state["critic_optimizer"])
+        self.critic_updates = int(state["critic_updates"])
+        self.actor_updates = int(state["actor_updates"])
