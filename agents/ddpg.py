@@ -21,9 +21,9 @@ One update, top to bottom (:meth:`DDPG.update`)::
 
 Speed: each network's parameters are views into one flat tensor, so zeroing the
 gradients, the Adam step (:class:`FlatAdam`) and the soft target update are a few
-operations per network;
-batch indices come from the numpy generator and index one preallocated float32 tensor;
-``act`` runs under ``torch.inference_mode`` on a reused input tensor.
+operations per network; batch indices come from the numpy generator and index one
+preallocated float32 tensor; ``act`` runs the actor's numpy forward on one observation
+(no torch overhead); the target-smoothing noise is drawn for many updates at once.
 """
 
 from __future__ import annotations
@@ -38,6 +38,12 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
+
+from agents.phyn import PhyNetwork
+
+NOISE_TABLE_UPDATES = 1000
+"""Updates whose target-smoothing noise is drawn at once (one draw instead of three
+operations per update)."""
 
 
 @dataclass(frozen=True)
@@ -104,14 +110,18 @@ class ReplayBuffer:
         """Append ``k`` transitions: obs ``(k, d)``, action ``(k, m)``, reward, terminated
         ``(k,)``, next_obs ``(k, d)``; the oldest rows are overwritten when full."""
         k = len(obs)
-        index = (self.cursor + np.arange(k)) % self.capacity
+        if self.cursor + k > self.capacity:
+            head = self.capacity - self.cursor
+            self.add(obs[:head], action[:head], reward[:head], next_obs[:head], terminated[:head])
+            self.add(obs[head:], action[head:], reward[head:], next_obs[head:], terminated[head:])
+            return
+        rows = self.rows[self.cursor : self.cursor + k]
         o, a, r, o2, nd = self._slices
-        rows = self.rows
-        rows[index, o] = obs
-        rows[index, a] = action
-        rows[index, r] = np.asarray(reward).reshape(k, 1)
-        rows[index, o2] = next_obs
-        rows[index, nd] = 1.0 - np.asarray(terminated, dtype=np.float32).reshape(k, 1)
+        rows[:, o] = obs
+        rows[:, a] = action
+        rows[:, r] = np.reshape(reward, (k, 1))
+        rows[:, o2] = next_obs
+        rows[:, nd] = 1.0 - np.reshape(terminated, (k, 1))
         self.cursor = (self.cursor + k) % self.capacity
         self.size = min(self.size + k, self.capacity)
 
@@ -187,7 +197,8 @@ class DDPG:
     """Actor, critic(s), their targets, the replay buffer and the update.
 
     Args:
-        actor: ``(B, d) -> (B, m)`` in [-1, 1].
+        actor: ``(B, d) -> (B, m)`` in [-1, 1] (a PhyN or MLP: :meth:`act` uses its
+            numpy forward).
         make_critic: builds a fresh critic ``(B, d), (B, m) -> (B, 1)``.
         obs_dim, act_dim: ``d`` and ``m``.
         config: hyperparameters.
@@ -197,7 +208,7 @@ class DDPG:
 
     def __init__(
         self,
-        actor: nn.Module,
+        actor: PhyNetwork,
         make_critic: Callable[[], nn.Module],
         obs_dim: int,
         act_dim: int,
@@ -221,19 +232,28 @@ class DDPG:
         self.critic_optimizer = FlatAdam(self.critic_flat, config.critic_lr)
         self.buffer = ReplayBuffer(config.buffer_capacity, obs_dim, act_dim)
         self.act_dim = act_dim
-        self._act_input = torch.zeros((1, obs_dim), dtype=torch.float32)
+        self._actor_numpy = self.actor.numpy_forward()
+        self._noise = torch.empty((NOISE_TABLE_UPDATES, config.batch_size, act_dim))
         self.critic_updates = 0
         self.actor_updates = 0
 
     def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
         """DRL action ``(m,)`` in [-1, 1] for network input ``obs`` ``(d,)``."""
-        with torch.inference_mode():
-            self._act_input[0] = torch.from_numpy(np.asarray(obs, dtype=np.float32))
-            action = self.actor(self._act_input)[0].numpy().astype(np.float64)
+        action = self._actor_numpy(np.asarray(obs, dtype=np.float32)).astype(np.float64)
         sigma = self.config.exploration_noise
         if explore and sigma > 0:
             action = np.clip(action + sigma * self.rng.standard_normal(self.act_dim), -1.0, 1.0)
         return action
+
+    def _smoothing_noise(self) -> torch.Tensor:
+        """Target-policy smoothing noise ``clip(N(0, σ), ±c)`` for one update, ``(B, m)``,
+        drawn for :data:`NOISE_TABLE_UPDATES` updates at a time."""
+        k = self.critic_updates % NOISE_TABLE_UPDATES
+        if k == 0:
+            clip = self.config.target_noise_clip
+            torch.randn(self._noise.shape, generator=self.generator, out=self._noise)
+            self._noise.mul_(self.config.target_noise).clamp_(-clip, clip)
+        return self._noise[k]
 
     def actions(self, obs: torch.Tensor) -> torch.Tensor:
         """Deterministic DRL actions for a batch of inputs ``(B, d) -> (B, m)``."""
@@ -251,10 +271,7 @@ class DDPG:
         obs, action, reward, next_obs, not_done = self.buffer.split(rows)
 
         with torch.no_grad():
-            noise = torch.randn(action.shape, generator=self.generator)
-            noise.mul_(config.target_noise).clamp_(
-                -config.target_noise_clip, config.target_noise_clip
-            )
+            noise = self._smoothing_noise()[: len(rows)]
             next_action = (self.actor_target(next_obs) + noise).clamp_(-1.0, 1.0)
             next_q = self.critic_targets[0](next_obs, next_action)
             for target in self.critic_targets[1:]:

@@ -36,7 +36,7 @@ flip of the inputs; what they keep exact is stated in :func:`phyn_network`. An M
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import torch
@@ -77,34 +77,44 @@ def _apply(activation: str, z: torch.Tensor) -> torch.Tensor:
     return z
 
 
+def _apply_numpy(activation: str, z: np.ndarray) -> np.ndarray:
+    if activation == "relu":
+        return np.maximum(z, 0.0)
+    if activation == "tanh":
+        return np.tanh(z)
+    return z
+
+
 class Augmentation(nn.Module):
-    """``m(x)``: the given monomials of ``x``, ``(B, n) -> (B, len(terms))``.
+    """``m(x)``: every monomial of ``x`` of degree 1..order, ``(B, n) -> (B, width)``,
+    in :func:`monomials` order (degree 1 is ``x`` itself)."""
 
-    ``terms`` must be grouped by nondecreasing degree (as :func:`monomials` lists them).
-    """
-
-    def __init__(self, n_inputs: int, terms: Sequence[tuple[int, ...]]) -> None:
+    def __init__(self, n_inputs: int, order: int) -> None:
         super().__init__()
-        degrees = [len(t) for t in terms]
-        if degrees != sorted(degrees):
-            raise ValueError("augmentation terms must be grouped by degree")
-        self.terms = [tuple(t) for t in terms]
-        self.identity = self.terms == [(i,) for i in range(n_inputs)]
+        self.terms = monomials(n_inputs, order)
         self.factors: list[list[torch.Tensor]] = []
-        for degree in sorted(set(degrees)):
+        for degree in range(2, order + 1):
             block = np.array([t for t in self.terms if len(t) == degree]).T
             self.factors.append([torch.as_tensor(row, dtype=torch.long) for row in block])
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        if self.identity:
-            return x
-        parts = []
+        parts = [x]
         for factors in self.factors:
             product = x.index_select(1, factors[0])
             for index in factors[1:]:
                 product = product * x.index_select(1, index)
             parts.append(product)
-        return parts[0] if len(parts) == 1 else torch.cat(parts, dim=1)
+        return x if len(parts) == 1 else torch.cat(parts, dim=1)
+
+    def forward_numpy(self, x: np.ndarray) -> np.ndarray:
+        """:meth:`forward` on a numpy array ``(..., n)``."""
+        parts = [x]
+        for factors in self.factors:
+            product = x[..., factors[0].numpy()]
+            for index in factors[1:]:
+                product = product * x[..., index.numpy()]
+            parts.append(product)
+        return x if len(parts) == 1 else np.concatenate(parts, axis=-1)
 
 
 class PhyNLayer(nn.Module):
@@ -204,19 +214,48 @@ class PhyNetwork(nn.Module):
 
     def known_part(self, x: torch.Tensor) -> torch.Tensor:
         """``K m(x)``, shape ``(B, n_outputs)`` (zero without knowledge)."""
-        m = self.augment(x)
         if self.known is None:
             return torch.zeros((x.shape[0], self.layers[-1].weight.shape[0]))
-        return F.linear(m, self.known)
+        return F.linear(self.augment(x), self.known)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        m = self.augment(x)
+        # Sub-modules are called through .forward: no hooks are used, and __call__
+        # costs microseconds per module on every update.
+        m = self.augment.forward(x)
         y = m
         for layer in self.layers:
-            y = layer(y)
+            y = layer.forward(y)
         if self.known is not None:
             y = y + F.linear(m, self.known)
         return y
+
+    def numpy_forward(self) -> Callable[[np.ndarray], np.ndarray]:
+        """:meth:`forward` as a numpy function of ``(..., n_inputs)`` float32 arrays.
+
+        It reads the parameters through numpy views of their storage, so it follows
+        in-place updates (optimiser steps, ``load_state_dict``) and must be made again
+        if a parameter's storage is replaced. Acting on one observation this way avoids
+        torch's per-operation overhead.
+        """
+        known = None if self.known is None else self.known.numpy().T
+        layers = []
+        for layer in self.layers:
+            mask = None if layer.link_mask is None else layer.link_mask.numpy()
+            bias = None if layer.bias is None else layer.bias.detach().numpy()
+            bias_mask = None if layer.bias_mask is None else layer.bias_mask.numpy()
+            layers.append((layer.weight.detach().numpy(), mask, bias, bias_mask, layer.activation))
+
+        def forward(x: np.ndarray) -> np.ndarray:
+            m = self.augment.forward_numpy(x)
+            y = m
+            for weight, mask, bias, bias_mask, activation in layers:
+                y = y @ (weight if mask is None else weight * mask).T
+                if bias is not None:
+                    y = y + (bias if bias_mask is None else bias * bias_mask)
+                y = _apply_numpy(activation, y)
+            return y if known is None else y + m @ known
+
+        return forward
 
 
 def phyn_network(
@@ -291,7 +330,7 @@ def phyn_network(
             )
         )
         in_width, links = width, np.ones(width, dtype=bool)
-    augment = Augmentation(n_inputs, terms)
+    augment = Augmentation(n_inputs, order)
     return PhyNetwork(augment, known, layers)
 
 

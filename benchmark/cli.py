@@ -37,7 +37,8 @@ def _run(args: argparse.Namespace) -> int:
     root = summary.store.root
     print(f"run folder: {root}")
     print(
-        f"cells: {len(summary.ran)} ran, {len(summary.skipped)} already done, {len(summary.failed)} failed"
+        f"cells: {len(summary.ran)} ran, {len(summary.skipped)} already done, "
+        f"{len(summary.failed)} failed"
     )
     table = root / "table.md"
     if table.is_file():

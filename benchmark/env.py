@@ -13,8 +13,8 @@ otherwise. Learning agents compute their own training rewards (METHOD §1.2, §4
 An episode terminates on a fall (the error leaves the task's failure box), a plant
 failure (FMI error, NaN, a state outside its declared bounds), or, if asked, on the
 first safety violation; it is truncated after ``episode_steps``. ``info`` carries
-``violation`` (bool), ``margin`` (worst normalised distance to the safety box: 1 at the
-set point, ≤ 0 outside) and ``failure`` (None, ``"fall"`` or the plant's reason).
+``violation`` (bool) and ``failure`` (None, ``"fall"`` or the plant's reason). The
+failure box and the declared bounds are assumed to contain the safety box.
 
 Registered ids: ``phydrl_bench/CartPole-v0`` (``gymnasium.make`` after
 ``import benchmark``), with keyword arguments passed to :class:`PlantEnv`.
@@ -32,14 +32,6 @@ from benchmark.errors import PlantFailure
 from benchmark.plant import Plant
 from benchmark.plants import PlantDefinition, load_plant_definition, open_plant
 from benchmark.variations import Variation, VariationConfig, build_variations, overrides
-
-
-def _ratio_rows(low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Centre and inverse half-width of boxes, so that ``|e − c| · inv > 1`` is outside."""
-    finite = np.isfinite(low) & np.isfinite(high)
-    centre = np.where(finite, (np.where(finite, low, 0.0) + np.where(finite, high, 0.0)) / 2, 0.0)
-    inv = np.where(finite, 2.0 / np.where(finite, high - low, 1.0), 0.0)
-    return centre, inv
 
 
 class PlantEnv(gym.Env):
@@ -96,22 +88,34 @@ class PlantEnv(gym.Env):
         self.set_point = sp
         low, high = spec.state_low - sp, spec.state_high - sp
         self.observation_space = gym.spaces.Box(low, high, dtype=np.float64)
-        rows = [
-            _ratio_rows(task.safety_low, task.safety_high),
-            _ratio_rows(task.failure_low, task.failure_high),
-            _ratio_rows(low, high),
-        ]
-        self._centre = np.stack([r[0] for r in rows])
-        self._inv_half = np.stack([r[1] for r in rows])
-        self._ratio = np.zeros_like(self._centre)
+        # per state: (safety low, high, failure low, high, declared low, high) as floats,
+        # so that a step classifies its error with a few float comparisons
+        self._limits = list(
+            zip(
+                task.safety_low.tolist(),
+                task.safety_high.tolist(),
+                task.failure_low.tolist(),
+                task.failure_high.tolist(),
+                low.tolist(),
+                high.tolist(),
+                strict=True,
+            )
+        )
         self._obs_low, self._obs_high = low, high
 
-    def _classify(self, error: np.ndarray) -> np.ndarray:
-        """Worst normalised distance to the safety, failure and declared-bounds boxes."""
-        ratio = np.subtract(error, self._centre, out=self._ratio)
-        np.abs(ratio, out=ratio)
-        ratio *= self._inv_half
-        return ratio.max(axis=1)
+    def _classify(self, error: np.ndarray) -> tuple[bool, bool, bool]:
+        """Whether the error is outside the safety box, the failure box, or the declared
+        bounds. A NaN compares false, so it counts as outside all three. (A loop of
+        float comparisons: for a few states it is several times cheaper than numpy.)"""
+        unsafe = fallen = unbounded = False
+        for e, (s_lo, s_hi, f_lo, f_hi, b_lo, b_hi) in zip(error.tolist(), self._limits):  # noqa: B905
+            if not s_lo <= e <= s_hi:
+                unsafe = True
+            if not f_lo <= e <= f_hi:
+                fallen = True
+            if not b_lo <= e <= b_hi:
+                unbounded = True
+        return unsafe, fallen, unbounded
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -136,7 +140,7 @@ class PlantEnv(gym.Env):
         state = self.plant.reset(self.set_point + e0)
         np.subtract(state, self.set_point, out=self.error)
         self.steps = 0
-        return self._observe(), {"violation": bool(self._classify(self.error)[0] > 1.0)}
+        return self._observe(), {"violation": self._classify(self.error)[0]}
 
     def _observe(self) -> np.ndarray:
         obs = self.error.copy()
@@ -161,18 +165,17 @@ class PlantEnv(gym.Env):
         try:
             state = self.plant.step(applied, dist)
         except PlantFailure as failure:
-            info = {"violation": True, "margin": -np.inf, "failure": failure.reason}
+            info = {"violation": True, "failure": failure.reason}
             return self.error.copy(), 0.0, True, truncated, info
-        error = np.subtract(state, self.set_point, out=self.error)
-        safety, fall, bounds = self._classify(error)
-        violation = bool(safety > 1.0)
+        np.subtract(state, self.set_point, out=self.error)
+        violation, fall, unbounded = self._classify(self.error)
         failure = None
-        if not bounds <= 1.0:
+        if unbounded:
             failure = f"{self.plant_spec.name}: state {state.tolist()} outside its declared bounds"
-        elif fall > 1.0:
+        elif fall:
             failure = "fall"
         terminated = failure is not None or (violation and self.terminate_on_violation)
-        info = {"violation": violation, "margin": 1.0 - float(safety), "failure": failure}
+        info = {"violation": violation, "failure": failure}
         return self._observe(), 0.0 if violation else 1.0, terminated, truncated, info
 
     def close(self) -> None:

@@ -15,14 +15,13 @@ Agents act with ``explore=False``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import time
+from collections.abc import Callable
 
 import numpy as np
 
 from benchmark.env import PlantEnv
-from benchmark.metrics import episode_metrics
+from benchmark.metrics import episode_metrics, safety_margins
 from benchmark.safety_design import SafetyDesign
 
 
@@ -32,19 +31,18 @@ def rollout(
     seed: int,
     steps: int,
     start_error: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, str | None]:
+) -> tuple[np.ndarray, np.ndarray, str | None]:
     """One deterministic episode.
 
     Returns:
-        errors ``(T+1, n)`` (true errors, start included), actions ``(T, m)``,
-        margins ``(T,)`` and the failure (None, ``"fall"`` or the plant's reason).
+        errors ``(T+1, n)`` (true errors, start included), actions ``(T, m)`` and the
+        failure (None, ``"fall"`` or the plant's reason).
     """
     options = None if start_error is None else {"error": start_error}
     obs, _ = env.reset(seed=seed, options=options)
     n, m = env.plant_spec.n_state, env.plant_spec.n_action
     errors = np.empty((steps + 1, n))
     actions = np.empty((steps, m))
-    margins = np.empty(steps)
     errors[0] = env.error
     failure = None
     length = steps
@@ -53,12 +51,11 @@ def rollout(
         obs, _, terminated, truncated, info = env.step(action)
         errors[t + 1] = env.error
         actions[t] = action
-        margins[t] = info["margin"]
         if terminated or truncated:
             failure = info["failure"]
             length = t + 1
             break
-    return errors[: length + 1], actions[:length], margins[:length], failure
+    return errors[: length + 1], actions[:length], failure
 
 
 def episode_seed(run_seed: int, condition: int, episode: int) -> int:
@@ -115,7 +112,8 @@ def evaluate(
         return result
 
     def record(kind: str, index: int, result) -> dict:
-        errors, actions, margins, failure = result
+        errors, actions, failure = result
+        margins = safety_margins(errors[1:], task.safety_low, task.safety_high)
         row = {"kind": kind, "episode": index}
         row.update(
             {f"start_{name}": float(errors[0, i]) for i, name in enumerate(spec.state_names)}

@@ -140,8 +140,7 @@ class FMUPlant:
         self._init_buf = (ctypes.c_double * len(init_refs))()
         self._state = np.ctypeslib.as_array(self._out_buf)
         self._inputs = np.ctypeslib.as_array(self._in_buf)
-        self._action_in = self._inputs[: self._n_action]
-        self._action_low, self._action_high = spec.action_low, spec.action_high
+        self._action_low, self._action_high = spec.action_low.tolist(), spec.action_high.tolist()
         self._init = np.ctypeslib.as_array(self._init_buf)
         self._h = float(spec.control_period)
         self._k = 0
@@ -165,29 +164,20 @@ class FMUPlant:
         cls = FMU3Slave if self._fmi3 else FMU2Slave
         self._fmu = cls(**self._slave_kwargs)
         dll = self._fmu.dll
-        ptr, u32p, dblp = (
-            ctypes.c_void_p,
-            ctypes.POINTER(ctypes.c_uint32),
-            ctypes.POINTER(ctypes.c_double),
-        )
-        size = ctypes.c_size_t
+        ptr, dblp = ctypes.c_void_p, ctypes.POINTER(ctypes.c_double)
+        # dll[name] makes function objects of our own: FMPy keeps (and types) its own
+        names = ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep")
         if self._fmi3:
-            self._set = dll.fmi3SetFloat64
-            self._set.argtypes = [ptr, u32p, size, dblp, size]
-            self._get = dll.fmi3GetFloat64
-            self._get.argtypes = [ptr, u32p, size, dblp, size]
-            self._do = dll.fmi3DoStep
+            names = ("fmi3SetFloat64", "fmi3GetFloat64", "fmi3DoStep")
+        self._set, self._get, self._do = (dll[name] for name in names)
+        if self._fmi3:
             boolp = ctypes.POINTER(ctypes.c_bool)
-            self._do.argtypes = [
-                ptr,
-                ctypes.c_double,
-                ctypes.c_double,
-                ctypes.c_bool,
+            self._do.argtypes = (ptr, ctypes.c_double, ctypes.c_double, ctypes.c_bool) + (
                 boolp,
                 boolp,
                 boolp,
                 dblp,
-            ]
+            )
             self._event, self._terminate = ctypes.c_bool(), ctypes.c_bool()
             self._early, self._last_t = ctypes.c_bool(), ctypes.c_double()
             self._do_extra = (
@@ -197,15 +187,26 @@ class FMUPlant:
                 ctypes.byref(self._last_t),
             )
         else:
-            self._set = dll.fmi2SetReal
-            self._set.argtypes = [ptr, u32p, size, dblp]
-            self._get = dll.fmi2GetReal
-            self._get.argtypes = [ptr, u32p, size, dblp]
-            self._do = dll.fmi2DoStep
             self._do.argtypes = [ptr, ctypes.c_double, ctypes.c_double, ctypes.c_int]
             self._do_extra = ()
+        # set/get take only ctypes objects (bound once per instance in _bind_calls), so
+        # they need no per-call argument conversion
+        self._set.argtypes = self._get.argtypes = None
         for f in (self._set, self._get, self._do):
             f.restype = ctypes.c_int
+
+    def _bind_calls(self) -> None:
+        """Argument tuples of the hot-path calls for the current instance."""
+        c = ctypes.c_void_p(self._fmu.component)
+        self._c = self._fmu.component
+
+        def args(refs, buf) -> tuple:
+            n = ctypes.c_size_t(len(buf))
+            return (c, refs, n, buf, n) if self._fmi3 else (c, refs, n, buf)
+
+        self._set_inputs = args(self._in_vr, self._in_buf)
+        self._get_state = args(self._out_vr, self._out_buf)
+        self._set_initial = args(self._init_vr, self._init_buf)
 
     def parameters(self) -> dict[str, float]:
         return {
@@ -243,6 +244,7 @@ class FMUPlant:
         if not self._instantiated:
             fmu.instantiate()
             self._instantiated = True
+            self._bind_calls()
         else:
             fmu.reset()
         if not self._fmi3:
@@ -256,15 +258,9 @@ class FMUPlant:
                 fmu.setReal(refs, values)
         if state is not None:
             self._init[:] = state
-            self._check(self._set_init(), "setting the initial state")
+            self._check(self._set(*self._set_initial), "setting the initial state")
         fmu.enterInitializationMode()
         fmu.exitInitializationMode()
-
-    def _set_init(self) -> int:
-        n = len(self._init_buf)
-        if self._fmi3:
-            return self._set(self._fmu.component, self._init_vr, n, self._init_buf, n)
-        return self._set(self._fmu.component, self._init_vr, n, self._init_buf)
 
     def _check(self, status: int, what: str) -> None:
         if status >= _FAILED:
@@ -312,33 +308,23 @@ class FMUPlant:
         self._fmu = None
 
     def _read_state(self) -> None:
-        n = len(self._out_buf)
-        c = self._fmu.component
-        status = (
-            self._get(c, self._out_vr, n, self._out_buf, n)
-            if self._fmi3
-            else self._get(c, self._out_vr, n, self._out_buf)
-        )
-        self._check(status, "reading the state")
-        if not math.isfinite(self._state.sum()):
+        self._check(self._get(*self._get_state), "reading the state")
+        if not math.isfinite(sum(self._out_buf)):
             self._failed = True
             raise PlantFailure(f"FMU {self.spec.name}: non-finite state {self._state.tolist()}")
 
     def step(self, action: np.ndarray, disturbance: np.ndarray | None = None) -> np.ndarray:
         """Advance one control period; the action is clipped to the actuator range."""
-        np.clip(action, self._action_low, self._action_high, out=self._action_in)
+        buf, low, high = self._in_buf, self._action_low, self._action_high
+        for i, value in enumerate(action.tolist()):
+            buf[i] = low[i] if value < low[i] else high[i] if value > high[i] else value
         if disturbance is not None:
             self._inputs[self._n_action :] = disturbance
-        c = self._fmu.component
-        n_in = len(self._in_buf)
-        if self._fmi3:
-            status = self._set(c, self._in_vr, n_in, self._in_buf, n_in)
-        else:
-            status = self._set(c, self._in_vr, n_in, self._in_buf)
+        status = self._set(*self._set_inputs)
         if status >= _FAILED:
             self._fail(status, "setting the inputs")
         t = self._k * self._h
-        status = self._do(c, t, self._h, False, *self._do_extra)
+        status = self._do(self._c, t, self._h, False, *self._do_extra)
         if status >= _FAILED:
             self._fail(status, f"doStep at t={t:.6g} s")
         self._k += 1

@@ -34,6 +34,18 @@ from benchmark.safety_design import SafetyDesign
 OUTCOMES = ("stayed in envelope", "left envelope, stayed safe", "violated")
 
 
+def safety_margins(errors: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Worst normalised distance of each error to the safety box, shape ``(T,)`` for
+    errors ``(T, n)``: 1 at the box's centre, 0 on its boundary, < 0 outside. States
+    with an infinite bound do not count."""
+    finite = np.isfinite(low) & np.isfinite(high)
+    if not finite.any():
+        return np.ones(len(errors))
+    centre = (low[finite] + high[finite]) / 2
+    half = (high[finite] - low[finite]) / 2
+    return 1.0 - (np.abs(errors[:, finite] - centre) / half).max(axis=1)
+
+
 def episode_metrics(
     errors: np.ndarray,
     margins: np.ndarray,

@@ -64,14 +64,15 @@ class KnowledgeSpec:
     def features(self, observation: np.ndarray) -> np.ndarray:
         """Features of observations, ``(..., n) -> (..., n_features)``, float32."""
         s = np.asarray(observation, dtype=np.float64)
-        out = np.empty((*s.shape[:-1], self.n_features), dtype=np.float32)
+        if not self.angles:
+            return (s / self.scale).astype(np.float32)
         linear, sines, cosines = self._columns()
-        states = [i for i in range(len(self.state_names)) if i not in self.angles]
         angles = list(self.angles)
+        states = [i for i in range(len(self.state_names)) if i not in self.angles]
+        out = np.empty((*s.shape[:-1], self.n_features), dtype=np.float32)
         out[..., linear] = s[..., states] / self.scale[states]
-        if angles:
-            out[..., sines] = np.sin(s[..., angles])
-            out[..., cosines] = np.cos(s[..., angles])
+        out[..., sines] = np.sin(s[..., angles])
+        out[..., cosines] = np.cos(s[..., angles])
         return out
 
     def state_from_features(self) -> np.ndarray:

@@ -100,20 +100,28 @@ def solve_3x3(m: list[list[float]], b: tuple[float, float, float]) -> tuple[floa
 
 
 class LocomotionController:
-    """The trot controller for one model; call :meth:`reset` at each episode start."""
+    """The trot controller of one simulation (``model``, ``data``); call :meth:`reset`
+    at each episode start and :meth:`compute_torques` at every tick."""
 
-    def __init__(self, model: mujoco.MjModel, settings: ControllerSettings) -> None:
-        self.model = model
-        self.settings = settings
+    def __init__(
+        self, model: mujoco.MjModel, data: mujoco.MjData, settings: ControllerSettings
+    ) -> None:
+        self.model, self.data, self.settings = model, data, settings
         self.gait = TrotGait(settings.gait_frequency, settings.duty)
-        self.geometry = LegGeometry.from_model(model)
+        self.geometry = geometry = LegGeometry.from_model(model)
         self.mass, self.inertia = standing_composite_inertia(model)
         self.inertia_inv_body = np.linalg.inv(self.inertia)
         self.qp = StanceForceQP(self.mass, settings.friction_coefficient, settings.qp_solver)
         self.trunk = model.body("trunk").id
         self.feet = np.array([model.geom(f"{leg}_foot").id for leg in LEG_NAMES])
-        self.calves = [model.body(f"{leg}_calf").id for leg in LEG_NAMES]
-        geometry = self.geometry
+        self.velocity_command = 0.0
+        self.velocity_target = 0.0
+        self.time = 0.0
+        self.reference_xy = [0.0, 0.0]
+        self.swing_start = [(0.0, 0.0, 0.0)] * 4
+        self.in_stance = [True] * 4
+        self.desired_acceleration = [0.0] * 6
+        # Constants as plain floats, for the scalar arithmetic of a tick.
         self._hip_under_thigh = [
             (geometry.hip_offsets[leg, 0], geometry.hip_offsets[leg, 1] + geometry.lateral[leg])
             for leg in range(4)
@@ -122,36 +130,27 @@ class LocomotionController:
         self._lateral = geometry.lateral.tolist()
         self._joint_low = geometry.joint_low.tolist()
         self._joint_high = geometry.joint_high.tolist()
-        self.velocity_command = 0.0
-        self.velocity_target = 0.0
-        self.time = 0.0
-        self.reference_xy = [0.0, 0.0]
-        self.swing_start: list[tuple[float, float, float]] = [(0.0, 0.0, 0.0)] * 4
-        self.in_stance = [True] * 4
-        self.desired_acceleration = [0.0] * 6
-        self._jacobians = np.zeros((4, 3, model.nv))
-        # Flat indices of each leg's 3x3 block (foot rows, that leg's joint columns).
-        self._leg_blocks = (
-            np.array(
-                [
-                    [[row * model.nv + 6 + 3 * leg + j for j in range(3)] for row in range(3)]
-                    for leg in range(4)
-                ]
-            )
-            + (3 * model.nv) * np.arange(4)[:, None, None]
-        )
-        self._stance_rows = {}
         self._limit = ACCELERATION_LIMIT.tolist()
+        # Preallocated buffers and views into ``data`` (valid as long as ``data`` is).
+        self._jacobians = np.zeros((4, 3, model.nv))
+        self._jacobian_rows = list(self._jacobians)
+        blocks = np.arange(3)[:, None] * model.nv + 6 + np.arange(3)[None, :]
+        self._leg_blocks = np.array([leg * 3 * model.nv + 3 * leg + blocks for leg in range(4)])
         self._world_acceleration = np.zeros(6)
+        self._qpos, self._qvel, self._ctrl = data.qpos, data.qvel, data.ctrl
+        self._leg_bias = data.qfrc_bias[6:18]
+        self._geom_xpos = data.geom_xpos
+        self._com = data.subtree_com[self.trunk]
 
-    def reset(self, data: mujoco.MjData, velocity_command: float) -> None:
+    def reset(self, velocity_command: float) -> None:
         """Start the gait at phase 0, the x-y reference at the trunk and the velocity
-        target at the trunk's forward velocity."""
+        target at the trunk's forward velocity (``data`` must hold the initial
+        kinematics)."""
         self.velocity_command = velocity_command
-        rotation = data.xmat[self.trunk].reshape(3, 3)
-        self.velocity_target = float(data.qvel[0:3] @ rotation[:, 0])
+        forward_axis = self.data.xmat[self.trunk].reshape(3, 3)[:, 0]
+        self.velocity_target = float(self._qvel[0:3] @ forward_axis)
         self.time = 0.0
-        self.reference_xy = [float(data.qpos[0]), float(data.qpos[1])]
+        self.reference_xy = self._qpos[0:2].tolist()
         self.in_stance = [True] * 4
 
     def com_acceleration(
@@ -181,14 +180,14 @@ class LocomotionController:
             -COM_KP[4] * state[4] - COM_KD[4] * state[10],
             -COM_KP[5] * math.remainder(state[5], 2.0 * math.pi) - COM_KD[5] * state[11],
         )
+        limit = self._limit
         self.desired_acceleration = [
-            min(limit, max(-limit, value + extra))
-            for value, extra, limit in zip(pd, residual, self._limit, strict=True)
+            min(limit[i], max(-limit[i], pd[i] + residual[i])) for i in range(6)
         ]
         return self.desired_acceleration
 
     def compute_torques(
-        self, data: mujoco.MjData, state: list[float], rotation: np.ndarray, residual: list[float]
+        self, state: list[float], rotation: np.ndarray, residual: list[float]
     ) -> None:
         """One controller tick: write the 12 joint torques into ``data.ctrl``.
 
@@ -196,8 +195,8 @@ class LocomotionController:
         CoM state (12 floats), ``rotation`` the trunk's body-to-world rotation
         ``(3, 3)`` and ``residual`` the agent's 6 accelerations.
         """
-        model, gait = self.model, self.gait
-        qpos, qvel = data.qpos.tolist(), data.qvel.tolist()
+        model, data, gait = self.model, self.data, self.gait
+        qpos, qvel = self._qpos.tolist(), self._qvel.tolist()
         r = rotation.ravel().tolist()
         a = self.com_acceleration(state, qvel[0:3], residual)
         cos_yaw, sin_yaw = math.cos(state[5]), math.sin(state[5])
@@ -210,41 +209,39 @@ class LocomotionController:
             r[6] * a[3] + r[7] * a[4] + r[8] * a[5],
         )
 
-        com = data.subtree_com[self.trunk]
-        feet = data.geom_xpos[self.feet]
-        for leg in range(4):
-            mujoco.mj_jac(model, data, self._jacobians[leg], None, feet[leg], self.calves[leg])
+        for leg, jacobian in enumerate(self._jacobian_rows):
+            mujoco.mj_jacGeom(model, data, jacobian, None, self.feet[leg])
         # Each leg's 3x3 block: the foot's velocity per joint velocity of that leg.
-        leg_jacobians = (
-            self._jacobians[:, :, 6:18].reshape(4, 3, 4, 3)[self._legs, :, self._legs, :].tolist()
-        )
-        feet_list, com_list = feet.tolist(), com.tolist()
-        torque = data.qfrc_bias[6:18].tolist()
-        stance_legs = []
+        leg_jacobians = self._jacobians.take(self._leg_blocks).tolist()
+        feet = self._geom_xpos[self.feet].tolist()
+        com = self._com.tolist()
+        torque = self._leg_bias.tolist()
+        stance_feet, stance_legs = [], []
         for leg in range(4):
             was_stance = self.in_stance[leg]
             self.in_stance[leg], progress = gait.leg_phase(leg, self.time)
+            foot = feet[leg]
             if self.in_stance[leg]:
                 stance_legs.append(leg)
+                stance_feet.append((foot[0] - com[0], foot[1] - com[1], foot[2] - com[2]))
                 continue
             if was_stance:
-                self.swing_start[leg] = tuple(feet_list[leg])
-            swing = self._swing_torque(
-                leg, progress, qpos, qvel, r, com_list, feet_list[leg], leg_jacobians[leg]
+                self.swing_start[leg] = tuple(foot)
+            tau_ab, tau_hip, tau_knee = self._swing_torque(
+                leg, progress, qpos, qvel, r, com, foot, leg_jacobians[leg]
             )
-            for joint in range(3):
-                torque[3 * leg + joint] += swing[joint]
+            torque[3 * leg] += tau_ab
+            torque[3 * leg + 1] += tau_hip
+            torque[3 * leg + 2] += tau_knee
         if stance_legs:
             inertia_inv = rotation @ self.inertia_inv_body @ rotation.T
-            pattern = tuple(stance_legs)
-            if pattern not in self._stance_rows:
-                self._stance_rows[pattern] = np.array(pattern)
-            relative = (feet - com)[self._stance_rows[pattern]]
-            forces = self.qp.solve(relative, inertia_inv, self._world_acceleration).tolist()
+            forces = self.qp.solve(stance_feet, inertia_inv, self._world_acceleration).tolist()
             for (fx, fy, fz), leg in zip(forces, stance_legs, strict=True):
-                for joint, (jx, jy, jz) in enumerate(zip(*leg_jacobians[leg], strict=True)):
-                    torque[3 * leg + joint] -= fx * jx + fy * jy + fz * jz
-        data.ctrl[:] = torque
+                (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = leg_jacobians[leg]
+                torque[3 * leg] -= fx * a0 + fy * b0 + fz * c0
+                torque[3 * leg + 1] -= fx * a1 + fy * b1 + fz * c1
+                torque[3 * leg + 2] -= fx * a2 + fy * b2 + fz * c2
+        self._ctrl[:] = torque
         self.time += CONTROL_DT
 
     def _swing_torque(
@@ -265,13 +262,12 @@ class LocomotionController:
         norm = math.hypot(r[0], r[3])
         cos_yaw, sin_yaw = r[0] / norm, r[3] / norm
         hip_x, hip_y = self._hip_under_thigh[leg]
-        hip_xy = (
-            com[0] + cos_yaw * hip_x - sin_yaw * hip_y,
-            com[1] + sin_yaw * hip_x + cos_yaw * hip_y,
-        )
         command = self.velocity_target
         landing_x, landing_y = raibert_landing(
-            hip_xy,
+            (
+                com[0] + cos_yaw * hip_x - sin_yaw * hip_y,
+                com[1] + sin_yaw * hip_x + cos_yaw * hip_y,
+            ),
             (qvel[0], qvel[1]),
             (cos_yaw * command, sin_yaw * command),
             (1.0 - progress) * gait.swing_duration,
@@ -309,11 +305,10 @@ class LocomotionController:
                 target_velocity[2] - qvel[2] - (wx * fy - wy * fx),
             ),
         )
-        low, high = self._joint_low[leg], self._joint_high[leg]
-        kp, kd = swing.kp, swing.kd
-        base = 3 * leg
-        return tuple(
-            kp[j] * (min(high[j], max(low[j], q_des[j])) - qpos[7 + base + j])
-            + kd[j] * (dq_des[j] - qvel[6 + base + j])
-            for j in range(3)
+        low, high, kp, kd = self._joint_low[leg], self._joint_high[leg], swing.kp, swing.kd
+        q, dq = qpos[7 + 3 * leg : 10 + 3 * leg], qvel[6 + 3 * leg : 9 + 3 * leg]
+        return (
+            kp[0] * (min(high[0], max(low[0], q_des[0])) - q[0]) + kd[0] * (dq_des[0] - dq[0]),
+            kp[1] * (min(high[1], max(low[1], q_des[1])) - q[1]) + kd[1] * (dq_des[1] - dq[1]),
+            kp[2] * (min(high[2], max(low[2], q_des[2])) - q[2]) + kd[2] * (dq_des[2] - dq[2]),
         )

@@ -181,7 +181,7 @@ class A1Plant:
         self.rng = rng
         self.model = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
         self.data = mujoco.MjData(self.model)
-        self.controller = LocomotionController(self.model, controller_settings(spec))
+        self.controller = LocomotionController(self.model, self.data, controller_settings(spec))
         self.geometry = LegGeometry.from_model(self.model)
         self.ticks_per_step = round(spec.control_period / CONTROL_DT)
         self.steps_per_tick = round(CONTROL_DT / self.model.opt.timestep)
@@ -325,7 +325,7 @@ class A1Plant:
         data.qvel[0:3] = rotation @ initial[6:9]
         data.qvel[3:6] = initial[9:12]
         mujoco.mj_forward(model, data)
-        self.controller.reset(data, self._parameters["velocity_command"])
+        self.controller.reset(self._parameters["velocity_command"])
         read_com_state(data.qpos, data.qvel, rotation, self._state)
         self._failed = False
         return self._state
@@ -350,7 +350,7 @@ class A1Plant:
             state_list = read_com_state(data.qpos, data.qvel, rotation, state)
             self._check_failure(state_list)
             try:
-                controller.compute_torques(data, state_list, rotation, residual)
+                controller.compute_torques(state_list, rotation, residual)
             except PlantFailure:
                 self._failed = True
                 raise

@@ -25,6 +25,7 @@ interior-point reference.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import clarabel
 import numpy as np
@@ -172,37 +173,47 @@ class StanceForceQP:
         self._wrench_maps = [np.zeros((6, 3 * k)) for k in range(5)]
         for k, wrench_map in enumerate(self._wrench_maps):
             wrench_map[:3] = np.tile(np.eye(3), k) / mass
-        # [r]x entries (row, col, component of r, sign), repeated per foot block.
+        # Entries (0,1), (0,2), (1,0), (1,2), (2,0), (2,1) of each foot's [r]x block,
+        # filled with (-z, y, z, -x, -y, x).
         rows, cols = np.array([0, 0, 1, 1, 2, 2]), np.array([1, 2, 0, 2, 0, 1])
-        self._skew_source = np.array([2, 1, 2, 0, 1, 0])
-        self._skew_sign = np.array([-1.0, 1.0, 1.0, -1.0, -1.0, 1.0])
         self._skew_index = [
             (np.tile(rows, k), (cols[None, :] + 3 * np.arange(k)[:, None]).ravel())
             for k in range(5)
         ]
         self._skews = [np.zeros((3, 3 * k)) for k in range(5)]
-        self._gravity = np.array([0.0, 0.0, GRAVITY, 0.0, 0.0, 0.0])
+        self._weights = ACCELERATION_WEIGHTS[:, None].copy()
+        self._target = np.zeros(6)
 
     def problem(
-        self, feet: np.ndarray, inertia_inv: np.ndarray, acceleration: np.ndarray
+        self,
+        feet: Sequence[Sequence[float]],
+        inertia_inv: np.ndarray,
+        acceleration: Sequence[float],
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(H, c, G, h)`` for stance feet at ``feet`` (``(k, 3)``, m, relative to the CoM,
-        world frame), world inverse inertia ``(3, 3)`` and desired ``acceleration``
-        ``(6,)`` (linear m/s^2, angular rad/s^2, world frame)."""
+        """``(H, c, G, h)`` for ``k`` stance feet at ``feet`` (``k`` rows ``(x, y, z)``, m,
+        relative to the CoM, world frame), world inverse inertia ``(3, 3)`` and desired
+        ``acceleration`` (6: linear m/s^2, angular rad/s^2, world frame)."""
         k = len(feet)
         skew = self._skews[k]
-        skew[self._skew_index[k]] = (feet[:, self._skew_source] * self._skew_sign).ravel()
+        skew[self._skew_index[k]] = [v for x, y, z in feet for v in (-z, y, z, -x, -y, x)]
         wrench_map = self._wrench_maps[k]
         np.matmul(inertia_inv, skew, out=wrench_map[3:])
-        weighted = ACCELERATION_WEIGHTS[:, None] * wrench_map
+        weighted = self._weights * wrench_map
         H = wrench_map.T @ weighted
         H.flat[:: 3 * k + 1] += FORCE_REGULARISATION
-        c = -((acceleration + self._gravity) @ weighted)
+        target = self._target
+        target[:] = acceleration
+        target[2] += GRAVITY
+        c = target @ weighted
+        np.negative(c, out=c)
         G, h = self._constraints[k]
         return H, c, G, h
 
     def solve(
-        self, feet: np.ndarray, inertia_inv: np.ndarray, acceleration: np.ndarray
+        self,
+        feet: Sequence[Sequence[float]],
+        inertia_inv: np.ndarray,
+        acceleration: Sequence[float],
     ) -> np.ndarray:
         """Ground-reaction forces on the stance feet, shape ``(k, 3)``, N (world frame)."""
         if len(feet) == 0:
