@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from benchmark.a1 import A1Plant, a1_plant_spec
-from benchmark.a1.stance_qp import solve_active_set, solve_clarabel
+from benchmark.a1.stance_qp import GRAVITY, solve_active_set, solve_clarabel
 
 
 def measure_a1(sim_seconds: float = 5.0, warmup_seconds: float = 1.0, seed: int = 0) -> dict:
@@ -97,7 +97,7 @@ def measure_a1_qp(sim_seconds: float = 2.0, seed: int = 0) -> dict:
         fast = solve_active_set(H, c, G, h)
         fast_times.append(time.perf_counter() - start)
         start = time.perf_counter()
-        reference = solve_clarabel(H, c, G, h)
+        reference = solve_clarabel(H, c, G, h, force_scale=qp.mass * GRAVITY)
         reference_times.append(time.perf_counter() - start)
         force_error = max(force_error, float(np.abs(fast - reference).max()))
         objective_fast = 0.5 * fast @ H @ fast + c @ fast

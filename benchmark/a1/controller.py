@@ -182,7 +182,12 @@ class LocomotionController:
         )
         limit = self._limit
         self.desired_acceleration = [
-            min(limit[i], max(-limit[i], pd[i] + residual[i])) for i in range(6)
+            min(limit[0], max(-limit[0], pd[0] + residual[0])),
+            min(limit[1], max(-limit[1], pd[1] + residual[1])),
+            min(limit[2], max(-limit[2], pd[2] + residual[2])),
+            min(limit[3], max(-limit[3], pd[3] + residual[3])),
+            min(limit[4], max(-limit[4], pd[4] + residual[4])),
+            min(limit[5], max(-limit[5], pd[5] + residual[5])),
         ]
         return self.desired_acceleration
 

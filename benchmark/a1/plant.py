@@ -46,12 +46,7 @@ from benchmark.a1.controller import (
     ControllerSettings,
     LocomotionController,
 )
-from benchmark.a1.kinematics import (
-    LEG_NAMES,
-    LegGeometry,
-    leg_forward_kinematics,
-    leg_inverse_kinematics,
-)
+from benchmark.a1.kinematics import LEG_NAMES, leg_forward_kinematics, leg_inverse_kinematics
 from benchmark.a1.stance_qp import QP_SOLVERS
 from benchmark.a1.swing import SwingSettings
 from benchmark.errors import PlantFailure, UserInputError
@@ -182,7 +177,7 @@ class A1Plant:
         self.model = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
         self.data = mujoco.MjData(self.model)
         self.controller = LocomotionController(self.model, self.data, controller_settings(spec))
-        self.geometry = LegGeometry.from_model(self.model)
+        self.geometry = self.controller.geometry
         self.ticks_per_step = round(spec.control_period / CONTROL_DT)
         self.steps_per_tick = round(CONTROL_DT / self.model.opt.timestep)
         self._trunk = self.model.body("trunk").id

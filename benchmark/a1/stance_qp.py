@@ -24,6 +24,7 @@ interior-point reference.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
@@ -131,24 +132,28 @@ def solve_active_set(
             return x
 
 
-def solve_clarabel(H: np.ndarray, c: np.ndarray, G: np.ndarray, h: np.ndarray) -> np.ndarray:
-    """The same QP by Clarabel's interior-point method (tight tolerances); raises
-    :class:`PlantFailure` unless Clarabel reports it solved."""
+def solve_clarabel(
+    H: np.ndarray, c: np.ndarray, G: np.ndarray, h: np.ndarray, force_scale: float = 1.0
+) -> np.ndarray:
+    """The same QP by Clarabel's interior-point method, in units of ``force_scale``
+    (the robot's weight keeps the scaled problem near unit size, which Clarabel needs
+    for its 1e-10 tolerances); raises :class:`PlantFailure` unless Clarabel reports it
+    solved."""
     settings = clarabel.DefaultSettings()
     settings.verbose = False
-    settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = 1e-9
+    settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = 1e-10
     solver = clarabel.DefaultSolver(
-        sparse.csc_matrix(np.triu(H)),
-        c,
+        sparse.csc_matrix(np.triu(H) * force_scale**2),
+        c * force_scale,
         sparse.csc_matrix(G),
-        h,
+        h / force_scale,
         [clarabel.NonnegativeConeT(len(h))],
         settings,
     )
     solution = solver.solve()
     if solution.status != clarabel.SolverStatus.Solved:
         raise PlantFailure(f"stance QP: Clarabel returned {solution.status}")
-    return np.array(solution.x)
+    return np.array(solution.x) * force_scale
 
 
 class StanceForceQP:
@@ -164,8 +169,12 @@ class StanceForceQP:
         if solver not in QP_SOLVERS:
             raise ValueError(f"unknown QP solver {solver!r}; expected one of {QP_SOLVERS}")
         self.mass = mass
-        self.solve_qp = solve_active_set if solver == "active_set" else solve_clarabel
         weight = mass * GRAVITY
+        self.solve_qp = (
+            solve_active_set
+            if solver == "active_set"
+            else functools.partial(solve_clarabel, force_scale=weight)
+        )
         self._constraints = [
             friction_constraints(k, mu, 0.1 * weight, 10.0 * weight) for k in range(5)
         ]

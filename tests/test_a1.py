@@ -1,0 +1,270 @@
+"""The MuJoCo A1 plant: model, controller, stance QP, parameters, failures, resets."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from benchmark.a1 import A1Plant, a1_plant_spec
+from benchmark.a1.controller import solve_3x3
+from benchmark.a1.kinematics import (
+    LEG_NAMES,
+    LegGeometry,
+    leg_forward_kinematics,
+    leg_inverse_kinematics,
+)
+from benchmark.a1.plant import MODEL_PATH
+from benchmark.a1.stance_qp import StanceForceQP, solve_active_set, solve_clarabel
+from benchmark.errors import PlantFailure, UserInputError
+from benchmark.plant import Plant
+
+NOMINAL_MASS = 4.713 + 4 * (0.696 + 1.013 + 0.226)
+
+
+@pytest.fixture(scope="module")
+def model() -> mujoco.MjModel:
+    return mujoco.MjModel.from_xml_path(str(MODEL_PATH))
+
+
+def walk(plant: A1Plant, seconds: float, action: np.ndarray | None = None) -> np.ndarray:
+    """States after each control period, shape ``(steps, 12)``."""
+    action = np.zeros(6) if action is None else action
+    steps = round(seconds / plant.spec.control_period)
+    return np.array([plant.step(action).copy() for _ in range(steps)])
+
+
+def test_model_dimensions_masses_ranges_and_motors(model: mujoco.MjModel) -> None:
+    assert model.opt.timestep == pytest.approx(0.001)
+    assert model.body_mass.sum() == pytest.approx(NOMINAL_MASS, abs=1e-6)
+    assert model.body("trunk").mass[0] == pytest.approx(4.713)
+    for leg in LEG_NAMES:
+        assert model.body(f"{leg}_hip").mass[0] == pytest.approx(0.696)
+        assert model.body(f"{leg}_thigh").mass[0] == pytest.approx(1.013)
+        assert model.body(f"{leg}_calf").mass[0] == pytest.approx(0.226)
+        assert np.allclose(model.joint(f"{leg}_hip_joint").range, [-0.8029, 0.8029])
+        assert np.allclose(model.joint(f"{leg}_thigh_joint").range, [-1.0472, 4.1888])
+        assert np.allclose(model.joint(f"{leg}_calf_joint").range, [-2.6965, -0.9163])
+        assert model.geom(f"{leg}_foot").size[0] == pytest.approx(0.02)
+    assert model.nu == 12
+    assert np.allclose(model.actuator_ctrlrange, [[-33.5, 33.5]] * 12)
+    assert np.all(model.actuator_ctrllimited)
+    geometry = LegGeometry.from_model(model)
+    assert np.allclose(np.abs(geometry.hip_offsets[:, :2]), [[0.183, 0.047]] * 4)
+    assert np.allclose(geometry.lateral, [-0.08505, 0.08505, -0.08505, 0.08505])
+    assert geometry.thigh == pytest.approx(0.2) and geometry.calf == pytest.approx(0.2)
+
+
+def test_leg_kinematics_match_mujoco_and_invert(model: mujoco.MjModel) -> None:
+    geometry = LegGeometry.from_model(model)
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        q = rng.uniform(geometry.joint_low, geometry.joint_high)
+        q[:, 1] = rng.uniform(-0.5, 1.5, 4)
+        data.qpos[:] = 0.0
+        data.qpos[3] = 1.0
+        data.qpos[7:] = q.ravel()
+        mujoco.mj_kinematics(model, data)
+        for leg, name in enumerate(LEG_NAMES):
+            foot = data.geom(f"{name}_foot").xpos - data.qpos[:3] - geometry.hip_offsets[leg]
+            args = (geometry.lateral[leg], geometry.thigh, geometry.calf)
+            assert np.allclose(leg_forward_kinematics(*q[leg], *args), foot, atol=1e-12)
+            joints = leg_inverse_kinematics(*foot, *args)
+            assert np.allclose(leg_forward_kinematics(*joints, *args), foot, atol=1e-9)
+
+
+def test_solve_3x3_matches_numpy() -> None:
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        matrix, rhs = rng.normal(size=(3, 3)), rng.normal(size=3)
+        expected = np.linalg.solve(matrix, rhs)
+        assert np.allclose(solve_3x3(matrix.tolist(), tuple(rhs)), expected, atol=1e-10)
+
+
+def test_plant_satisfies_protocol_and_resets_to_standing() -> None:
+    plant = A1Plant(a1_plant_spec())
+    assert isinstance(plant, Plant)
+    state = plant.reset()
+    assert plant.spec.state_names == (
+        "x", "y", "z", "roll", "pitch", "yaw", "vx", "vy", "vz", "wx", "wy", "wz",
+    )  # fmt: skip
+    assert np.allclose(plant.data.qpos[7:], [0.0, 0.9, -1.8] * 4)
+    assert state[2] == pytest.approx(0.2687, abs=1e-3)
+    assert np.allclose(state[3:], 0.0)
+    feet = plant.data.geom_xpos[plant.controller.feet]
+    assert np.allclose(feet[:, 2], 0.02, atol=1e-9)
+
+
+def test_controller_alone_walks_and_tracks_velocity() -> None:
+    """Acceptance: 20 s at 0.5 m/s on friction 0.8 with zero residual, no fall, v_x RMS
+    error below 0.1 m/s after the first second."""
+    plant = A1Plant(a1_plant_spec(), rng=np.random.default_rng(0))
+    plant.set_parameters({"velocity_command": 0.5, "friction": 0.8})
+    plant.reset()
+    states = walk(plant, 20.0)
+    after_first_second = states[round(1.0 / plant.spec.control_period) :]
+    rms = math.sqrt(np.mean((after_first_second[:, 6] - 0.5) ** 2))
+    assert rms < 0.1, rms
+    assert states[-1, 0] > 0.8 * 0.5 * 19.0
+    assert np.all(states[:, 2] > 0.2)
+    assert np.all(np.abs(states[:, 3:5]) < 0.2)
+
+
+def test_walks_backwards_on_command() -> None:
+    plant = A1Plant(a1_plant_spec())
+    plant.set_parameters({"velocity_command": -0.4})
+    plant.reset()
+    states = walk(plant, 3.0)
+    assert np.mean(states[50:, 6]) == pytest.approx(-0.4, abs=0.1)
+    assert states[-1, 0] < -0.6
+
+
+def random_qp(rng: np.random.Generator, qp: StanceForceQP) -> tuple[np.ndarray, ...]:
+    k = int(rng.integers(1, 5))
+    feet = np.column_stack(
+        [rng.uniform(-0.25, 0.25, k), rng.uniform(-0.18, 0.18, k), rng.uniform(-0.3, -0.15, k)]
+    )
+    rotation = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    inertia = rotation @ np.diag(rng.uniform(0.05, 0.5, 3)) @ rotation.T
+    acceleration = rng.uniform(-1.0, 1.0, 6) * 1.8 * np.array([10, 10, 10, 20, 20, 20])
+    return qp.problem(feet, np.linalg.inv(inertia), acceleration)
+
+
+def test_fast_qp_agrees_with_clarabel() -> None:
+    qp = StanceForceQP(NOMINAL_MASS)
+    rng = np.random.default_rng(1)
+    with_active = 0
+    for _ in range(150):
+        H, c, G, h = random_qp(rng, qp)
+        fast = solve_active_set(H, c, G, h)
+        reference = solve_clarabel(H, c, G, h, force_scale=NOMINAL_MASS * 9.81)
+        assert np.all(G @ fast - h <= 1e-7 * (1.0 + np.abs(h)))
+        objective_fast = 0.5 * fast @ H @ fast + c @ fast
+        objective_reference = 0.5 * reference @ H @ reference + c @ reference
+        assert objective_fast <= objective_reference + 1e-7 * abs(objective_reference)
+        assert np.allclose(fast, reference, atol=0.05), np.abs(fast - reference).max()
+        with_active += bool(np.any(G @ fast - h > -1e-6))
+    assert with_active > 50
+
+
+def test_clarabel_is_selectable_and_gives_the_same_walk() -> None:
+    fast = A1Plant(a1_plant_spec())
+    reference = A1Plant(a1_plant_spec(options={"qp_solver": "clarabel"}))
+    fast.reset()
+    reference.reset()
+    assert np.allclose(walk(fast, 0.3), walk(reference, 0.3), atol=1e-4)
+
+
+def test_friction_reaches_floor_feet_and_contacts() -> None:
+    plant = A1Plant(a1_plant_spec())
+    plant.set_parameters({"friction": 0.37})
+    plant.reset()
+    model, data = plant.model, plant.data
+    geoms = ["floor"] + [f"{leg}_foot" for leg in LEG_NAMES]
+    assert [model.geom(name).friction[0] for name in geoms] == pytest.approx([0.37] * 5)
+    walk(plant, 0.1)
+    assert data.ncon > 0
+    assert [data.contact[i].friction[0] for i in range(data.ncon)] == pytest.approx(
+        [0.37] * data.ncon
+    )
+
+
+def test_payload_sets_total_mass_without_accumulating() -> None:
+    plant = A1Plant(a1_plant_spec())
+    plant.set_parameters({"payload_mass": 3.0})
+    plant.reset()
+    plant.reset()
+    assert plant.model.body_mass.sum() == pytest.approx(NOMINAL_MASS + 3.0)
+    plant.set_parameters({"payload_mass": 0.0})
+    plant.reset()
+    assert plant.model.body_mass.sum() == pytest.approx(NOMINAL_MASS)
+
+
+def test_motor_strength_scales_applied_torque() -> None:
+    plant = A1Plant(a1_plant_spec())
+    plant.set_parameters({"motor_strength": 0.5})
+    plant.reset()
+    walk(plant, 0.1)
+    commanded = np.clip(plant.data.ctrl, -33.5, 33.5)
+    assert np.allclose(plant.data.qfrc_actuator[6:], 0.5 * commanded)
+    assert np.abs(commanded).max() > 1.0
+
+
+def test_disturbance_pushes_trunk_sideways() -> None:
+    pushed, free = A1Plant(a1_plant_spec()), A1Plant(a1_plant_spec())
+    pushed.reset()
+    free.reset()
+    push = np.array([0.0, 4.0, 0.0, 0.0, 0.0, 0.0])
+    for _ in range(10):
+        pushed_state = pushed.step(np.zeros(6), push)
+        free_state = free.step(np.zeros(6))
+    assert pushed_state[1] - free_state[1] > 0.01
+    assert pushed_state[7] - free_state[7] > 0.1
+
+
+def test_failures_raise_plant_failure() -> None:
+    plant = A1Plant(a1_plant_spec())
+    with pytest.raises(PlantFailure, match="before reset"):
+        plant.step(np.zeros(6))
+    plant.reset()
+    with pytest.raises(PlantFailure, match="height"):
+        walk(plant, 1.0, np.array([0.0, 0.0, -1e3, 0.0, 0.0, 0.0]))
+    with pytest.raises(PlantFailure, match="after a failure"):
+        plant.step(np.zeros(6))
+    plant.reset()
+    roll_push = np.array([0.0, 0.0, 0.0, 80.0, 0.0, 0.0])
+    with pytest.raises(PlantFailure, match="tilt"):
+        for _ in range(50):
+            plant.step(np.zeros(6), roll_push)
+    plant.reset()
+    with pytest.raises(PlantFailure, match="non-finite"):
+        plant.step(np.array([np.nan, 0.0, 0.0, 0.0, 0.0, 0.0]))
+
+
+def test_pushed_over_start_fails_on_first_step() -> None:
+    plant = A1Plant(a1_plant_spec())
+    start = np.zeros(12)
+    start[2], start[3] = 0.26, math.radians(31.0)
+    plant.reset(start)
+    with pytest.raises(PlantFailure, match="roll 3"):
+        plant.step(np.zeros(6))
+
+
+def test_reset_from_state_sets_pose_velocity_and_grounds_feet() -> None:
+    plant = A1Plant(a1_plant_spec())
+    start = np.array([0.1, -0.2, 0.25, 0.05, -0.03, 0.2, 0.3, -0.1, 0.05, 0.2, -0.1, 0.3])
+    state = plant.reset(start)
+    assert np.allclose(state, start, atol=1e-12)
+    feet = plant.data.geom_xpos[plant.controller.feet]
+    assert np.allclose(feet[:, 2], 0.02, atol=1e-9)
+    with pytest.raises(UserInputError):
+        plant.reset(np.array([0.0, 0.0, 0.45] + [0.0] * 9))
+
+
+def test_reset_with_same_seed_gives_same_state() -> None:
+    first = A1Plant(a1_plant_spec(), rng=np.random.default_rng(7))
+    second = A1Plant(a1_plant_spec(), rng=np.random.default_rng(7))
+    start = first.reset().copy()
+    assert np.array_equal(start, second.reset())
+    assert np.array_equal(walk(first, 0.2), walk(second, 0.2))
+    assert not np.allclose(start, first.reset())
+    other = A1Plant(a1_plant_spec(), rng=np.random.default_rng(8))
+    assert not np.allclose(start, other.reset())
+
+
+def test_bad_spec_options_and_parameters_are_user_errors() -> None:
+    spec = a1_plant_spec()
+    with pytest.raises(UserInputError, match="options.gait"):
+        A1Plant(a1_plant_spec(options={"gait": "bound"}))
+    with pytest.raises(UserInputError, match="control_period"):
+        A1Plant(a1_plant_spec(control_period=0.003))
+    with pytest.raises(UserInputError, match="qp_solver"):
+        A1Plant(a1_plant_spec(options={"qp_solver": "osqp"}))
+    plant = A1Plant(spec)
+    with pytest.raises(UserInputError, match="friction"):
+        plant.set_parameters({"friction": -1.0})
+    with pytest.raises(UserInputError, match="parameter"):
+        plant.set_parameters({"gravity": 9.8})
