@@ -9,7 +9,8 @@ two measurements taken back to back in the same process.
 2. Training throughput (``benchmark.perf_training``) and peak memory of a worker.
 3. The A1's real-time factor with the full controller beside bare ``mj_step``
    (``benchmark.perf_a1``).
-4. Harness overhead of a smoke run: the share of wall time outside environment steps,
+4. Executor scaling: an 8-cell grid with 1 and 2 local workers and on Ray (2 CPUs).
+5. Harness overhead of a smoke run: the share of wall time outside environment steps,
    agent calls and training updates; target < 10 %.
 """
 
@@ -94,6 +95,36 @@ def harness_overhead() -> dict[str, float]:
     return {"run_wall_s": total, "steps_and_rollouts_s": inner, "overhead_share": 1 - inner / total}
 
 
+def executor_scaling() -> dict[str, float]:
+    """Wall time of the 8-cell grid ``scenarios/perf/grid8.yaml`` with 1 and 2 local
+    workers and on a local Ray instance with 2 CPUs (target: 2 workers ≥ 1.7× faster)."""
+    from benchmark.catalog import SCENARIO_DIR
+    from benchmark.runner import run_scenario
+    from benchmark.scenario import load_scenario
+
+    scenario = load_scenario(SCENARIO_DIR / "perf" / "grid8.yaml", "smoke")
+    walls = {}
+    for label, executor, workers in (
+        ("local_1", "local", 1),
+        ("local_2", "local", 2),
+        ("ray_2", "ray", 2),
+    ):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            run_scenario(
+                scenario,
+                executor=executor,
+                workers=workers,
+                run_dir=Path(tmp) / "run",
+                show_progress=False,
+                build_tables=False,
+            )
+            walls[f"{label}_wall_s"] = time.perf_counter() - t0
+    walls["speedup_local_2_over_1"] = walls["local_1_wall_s"] / walls["local_2_wall_s"]
+    walls["speedup_ray_2_over_local_1"] = walls["local_1_wall_s"] / walls["ray_2_wall_s"]
+    return walls
+
+
 def _optional(module: str, function: str) -> dict | str:
     try:
         mod = importlib.import_module(module)
@@ -114,6 +145,9 @@ def main() -> int:
         print(f"== {name} ==", flush=True)
         report[name] = _optional(module, function)
         print(json.dumps(report[name], indent=2, default=str), flush=True)
+    print("== executor scaling (8-cell grid) ==", flush=True)
+    report["executors"] = executor_scaling()
+    print(json.dumps(report["executors"], indent=2), flush=True)
     print("== harness overhead (smoke run, 1 worker) ==", flush=True)
     report["harness"] = harness_overhead()
     print(json.dumps(report["harness"], indent=2), flush=True)

@@ -240,6 +240,10 @@ def test_reset_from_state_sets_pose_velocity_and_grounds_feet() -> None:
     assert np.allclose(state, start, atol=1e-12)
     feet = plant.data.geom_xpos[plant.controller.feet]
     assert np.allclose(feet[:, 2], 0.02, atol=1e-9)
+    jacobian = np.zeros((3, plant.model.nv))
+    for foot in plant.controller.feet:
+        mujoco.mj_jacGeom(plant.model, plant.data, jacobian, None, foot)
+        assert np.allclose(jacobian @ plant.data.qvel, 0.0, atol=1e-9)
     with pytest.raises(UserInputError):
         plant.reset(np.array([0.0, 0.0, 0.45] + [0.0] * 9))
 

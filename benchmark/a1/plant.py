@@ -23,8 +23,8 @@ multiple of the 2 ms controller tick; 0.02 s by default = 10 ticks of the 500 Hz
   by draws from the plant's generator if it has one (height +-5 mm, roll/pitch/yaw
   +-0.02 rad, body velocities +-0.05 m/s, angular rates +-0.1 rad/s, uniform). With a
   state, its x, y, z, roll, pitch, yaw set the trunk pose, the legs are solved by
-  inverse kinematics to keep the feet on the floor, and its body-frame velocities set
-  the trunk's; joint velocities start at 0.
+  inverse kinematics to keep the feet on the floor, its body-frame velocities set the
+  trunk's, and the leg joints get the velocities that keep the feet still.
 * Failure (:class:`~benchmark.errors.PlantFailure`): trunk height below 0.12 m, roll or
   pitch beyond 30 degrees, a non-finite state, a MuJoCo instability warning, or a stance
   QP failure.
@@ -320,10 +320,22 @@ class A1Plant:
         data.qvel[0:3] = rotation @ initial[6:9]
         data.qvel[3:6] = initial[9:12]
         mujoco.mj_forward(model, data)
+        self._plant_feet()
         self.controller.reset(self._parameters["velocity_command"])
         read_com_state(data.qpos, data.qvel, rotation, self._state)
         self._failed = False
         return self._state
+
+    def _plant_feet(self) -> None:
+        """Give the leg joints the velocities that hold every foot still on the floor
+        while the trunk moves (``data`` must hold the kinematics)."""
+        model, data = self.model, self.data
+        jacobian = np.zeros((3, model.nv))
+        for leg, foot in enumerate(self.controller.feet):
+            mujoco.mj_jacGeom(model, data, jacobian, None, foot)
+            dofs = slice(6 + 3 * leg, 9 + 3 * leg)
+            data.qvel[dofs] = np.linalg.solve(jacobian[:, dofs], -jacobian[:, :6] @ data.qvel[:6])
+        mujoco.mj_forward(model, data)
 
     def step(self, action: np.ndarray, disturbance: np.ndarray | None = None) -> np.ndarray:
         """Advance one control period with the residual ``action`` (``(6,)``) and the
