@@ -29,7 +29,6 @@ preallocated float32 tensor; ``act`` runs the actor's numpy forward on one obser
 from __future__ import annotations
 
 import copy
-import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -137,9 +136,9 @@ class ReplayBuffer:
 class FlatAdam:
     """Adam (Kingma & Ba, 2015) on one flat parameter tensor.
 
-    The update of ``torch.optim.Adam`` (no weight decay, no amsgrad) in five in-place
-    operations, without its per-call overhead (which on a small network costs as much as
-    the update itself).
+    It runs the fused kernel that ``torch.optim.Adam(fused=True)`` runs (no weight
+    decay, no amsgrad), without the optimiser's per-call Python work, which on a small
+    network costs as much as the update itself.
     """
 
     def __init__(
@@ -152,28 +151,34 @@ class FlatAdam:
         self.param, self.lr, self.betas, self.eps = param, lr, betas, eps
         self.exp_avg = torch.zeros_like(param.data)
         self.exp_avg_sq = torch.zeros_like(param.data)
-        self.denom = torch.zeros_like(param.data)
-        self.steps = 0
+        self.step_count = torch.zeros((), dtype=torch.float32)
 
     def step(self) -> None:
         """One Adam step with the gradient in ``param.grad``."""
-        self.steps += 1
-        beta1, beta2 = self.betas
-        grad = self.param.grad
-        self.exp_avg.lerp_(grad, 1.0 - beta1)
-        self.exp_avg_sq.mul_(beta2).addcmul_(grad, grad, value=1.0 - beta2)
-        torch.sqrt(self.exp_avg_sq, out=self.denom)
-        self.denom.div_(math.sqrt(1.0 - beta2**self.steps)).add_(self.eps)
-        step_size = self.lr / (1.0 - beta1**self.steps)
-        self.param.data.addcdiv_(self.exp_avg, self.denom, value=-step_size)
+        self.step_count += 1
+        torch._fused_adam_(
+            [self.param.data],
+            [self.param.grad],
+            [self.exp_avg],
+            [self.exp_avg_sq],
+            [],
+            [self.step_count],
+            lr=self.lr,
+            beta1=self.betas[0],
+            beta2=self.betas[1],
+            weight_decay=0.0,
+            eps=self.eps,
+            amsgrad=False,
+            maximize=False,
+        )
 
     def state_dict(self) -> dict[str, Any]:
-        return {"exp_avg": self.exp_avg, "exp_avg_sq": self.exp_avg_sq, "steps": self.steps}
+        return {"exp_avg": self.exp_avg, "exp_avg_sq": self.exp_avg_sq, "step": self.step_count}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.exp_avg.copy_(state["exp_avg"])
         self.exp_avg_sq.copy_(state["exp_avg_sq"])
-        self.steps = int(state["steps"])
+        self.step_count.copy_(state["step"])
 
 
 def flatten_parameters(module: nn.Module, with_grad: bool) -> nn.Parameter:

@@ -270,13 +270,14 @@ class DDPGAgent(Agent):
         next_observation: np.ndarray,
         terminated: bool,
     ) -> None:
-        obs = np.asarray(observation, dtype=np.float64)[None]
-        next_obs = np.asarray(next_observation, dtype=np.float64)[None]
+        pair = np.stack([observation, next_observation]).astype(np.float64)
+        features = self.knowledge.features(pair)
+        obs, next_obs = pair[:1], pair[1:]
         self.ddpg.buffer.add(
-            self.knowledge.features(obs),
+            features[:1],
             self.drl_action(obs, np.asarray(action)[None]),
             self.training_reward(obs, next_obs),
-            self.knowledge.features(next_obs),
+            features[1:],
             np.array([terminated]),
         )
 

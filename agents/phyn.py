@@ -86,35 +86,51 @@ def _apply_numpy(activation: str, z: np.ndarray) -> np.ndarray:
 
 
 class Augmentation(nn.Module):
-    """``m(x)``: every monomial of ``x`` of degree 1..order, ``(B, n) -> (B, width)``,
-    in :func:`monomials` order (degree 1 is ``x`` itself)."""
+    """``m(x)``: the given monomials of ``x``, ``(B, n) -> (B, len(terms))``.
 
-    def __init__(self, n_inputs: int, order: int) -> None:
+    ``terms`` (index tuples, see :func:`monomials`) must be grouped by nondecreasing
+    degree, as :func:`monomials` lists them.
+    """
+
+    def __init__(self, n_inputs: int, terms: Sequence[tuple[int, ...]]) -> None:
         super().__init__()
-        self.terms = monomials(n_inputs, order)
-        self.factors: list[list[torch.Tensor]] = []
-        for degree in range(2, order + 1):
-            block = np.array([t for t in self.terms if len(t) == degree]).T
-            self.factors.append([torch.as_tensor(row, dtype=torch.long) for row in block])
+        self.terms = [tuple(t) for t in terms]
+        degrees = [len(t) for t in self.terms]
+        if degrees != sorted(degrees):
+            raise ValueError("augmentation terms must be grouped by degree")
+        self.factors: list[list[torch.Tensor] | None] = []
+        for degree in sorted(set(degrees)):
+            block = [t for t in self.terms if len(t) == degree]
+            if block == [(i,) for i in range(n_inputs)]:
+                self.factors.append(None)
+                continue
+            rows = np.array(block).T
+            self.factors.append([torch.as_tensor(row, dtype=torch.long) for row in rows])
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        parts = [x]
+        parts = []
         for factors in self.factors:
+            if factors is None:
+                parts.append(x)
+                continue
             product = x.index_select(1, factors[0])
             for index in factors[1:]:
                 product = product * x.index_select(1, index)
             parts.append(product)
-        return x if len(parts) == 1 else torch.cat(parts, dim=1)
+        return parts[0] if len(parts) == 1 else torch.cat(parts, dim=1)
 
     def forward_numpy(self, x: np.ndarray) -> np.ndarray:
         """:meth:`forward` on a numpy array ``(..., n)``."""
-        parts = [x]
+        parts = []
         for factors in self.factors:
+            if factors is None:
+                parts.append(x)
+                continue
             product = x[..., factors[0].numpy()]
             for index in factors[1:]:
                 product = product * x[..., index.numpy()]
             parts.append(product)
-        return x if len(parts) == 1 else np.concatenate(parts, axis=-1)
+        return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=-1)
 
 
 class PhyNLayer(nn.Module):
@@ -202,7 +218,8 @@ class PhyNetwork(nn.Module):
 
     @property
     def terms(self) -> list[tuple[int, ...]]:
-        """The first layer's monomials (:func:`monomials` order)."""
+        """The monomials the first layer computes (:func:`monomials` order, without
+        those whose every link is cut)."""
         return self.augment.terms
 
     @property
@@ -268,6 +285,7 @@ def phyn_network(
     input_parity: np.ndarray | None = None,
     output_parity: int | None = None,
     known: np.ndarray | None = None,
+    link_mask: np.ndarray | None = None,
     generator: torch.Generator | None = None,
 ) -> PhyNetwork:
     """A PhyN: first layer augmented to ``order``, then ``hidden`` widths, then the output.
@@ -282,6 +300,9 @@ def phyn_network(
         output_parity: +1 for an even function of the inputs, −1 for an odd one.
         known: ``K``, shape ``(n_outputs, augmentation_width(n_inputs, order))``, the
             known part over the first layer's monomials, or None.
+        link_mask: the first layer's ``M`` over all its monomials, shape
+            ``(first width, augmentation_width(n_inputs, order))``, True where a link
+            is kept (combined with the symmetry cuts), or None.
         generator: torch generator for the initial weights.
 
     Symmetry edits, and why they are exact:
@@ -298,25 +319,35 @@ def phyn_network(
       the odd continuous functions (every odd Taylor coefficient of tanh is nonzero).
     * ``known`` must respect the parity: its nonzero columns must be monomials of the
       output's parity.
+
+    A monomial whose every link is cut and that has no known coefficient is not
+    computed (its links would carry zero anyway).
     """
     terms = monomials(n_inputs, order)
-    kept = np.ones(len(terms), dtype=bool)
+    widths = [*hidden, n_outputs]
+    links = np.ones((widths[0], len(terms)), dtype=bool)
+    if link_mask is not None:
+        links &= np.asarray(link_mask, dtype=bool)
     odd = output_parity == -1
     if output_parity is not None:
         if input_parity is None:
             raise ValueError("output_parity needs input_parity")
-        kept = monomial_parity(terms, np.asarray(input_parity)) == output_parity
+        links &= monomial_parity(terms, np.asarray(input_parity)) == output_parity
         if odd and not {activation, output_activation} <= set(ODD_ACTIVATIONS):
             raise ValueError(f"an odd network needs activations in {ODD_ACTIVATIONS}")
+    used = links.any(axis=0)
     if known is not None:
         known = np.asarray(known, dtype=float)
         if known.shape != (n_outputs, len(terms)):
             raise ValueError(f"known has shape {known.shape}, expected {(n_outputs, len(terms))}")
-        if np.any(known[:, ~kept] != 0):
-            raise ValueError("known coefficients on monomials of the wrong parity")
-    widths = [*hidden, n_outputs]
+        if output_parity is not None:
+            parity = monomial_parity(terms, np.asarray(input_parity))
+            if np.any(known[:, parity != output_parity] != 0):
+                raise ValueError("known coefficients on monomials of the wrong parity")
+        used |= (known != 0).any(axis=0)
+        known = known[:, used]
     layers = []
-    in_width, links = len(terms), kept
+    in_width, layer_links = int(used.sum()), links[:, used]
     for t, width in enumerate(widths):
         last = t == len(widths) - 1
         layers.append(
@@ -324,13 +355,15 @@ def phyn_network(
                 in_width,
                 width,
                 output_activation if last else activation,
-                link_mask=np.broadcast_to(links, (width, in_width)),
+                link_mask=layer_links,
                 bias_mask=np.full(width, not odd),
                 generator=generator,
             )
         )
-        in_width, links = width, np.ones(width, dtype=bool)
-    augment = Augmentation(n_inputs, order)
+        in_width = width
+        if not last:
+            layer_links = np.ones((widths[t + 1], width), dtype=bool)
+    augment = Augmentation(n_inputs, [term for term, u in zip(terms, used, strict=True) if u])
     return PhyNetwork(augment, known, layers)
 
 

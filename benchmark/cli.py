@@ -7,6 +7,7 @@ Commands::
     validate FILE...           check scenario files without running them
     design TARGET              the safety design (JSON) of a scenario or a plant
     tables RUN_DIR             rebuild tables and plots from a run's stored data
+    video RUN_DIR              render an A1 episode of a run to a GIF (MUJOCO_GL=egl)
 
 A bad input (scenario, plant file, FMU, agent, option) exits with code 2 and a message
 naming the file, the field, what was found and what was expected; nothing is written.
@@ -120,9 +121,10 @@ def _tables(args: argparse.Namespace) -> int:
 
 
 def _video(args: argparse.Namespace) -> int:
-    from benchmark.a1.video import render_run
+    from benchmark.video import render_run
 
-    print(render_run(Path(args.run_dir), Path(args.out) if args.out else None))
+    out = Path(args.out) if args.out else None
+    print(render_run(Path(args.run_dir), out, cell=args.cell, condition=args.condition))
     return 0
 
 
@@ -155,7 +157,9 @@ def build_parser() -> argparse.ArgumentParser:
     tab.set_defaults(func=_tables)
     vid = sub.add_parser("video", help="render an A1 episode of a run to MP4/GIF (MUJOCO_GL=egl)")
     vid.add_argument("run_dir")
-    vid.add_argument("--out", default=None)
+    vid.add_argument("--out", default=None, help="GIF path (default: <run>/videos/...)")
+    vid.add_argument("--cell", default=None, help="cell key, e.g. lmi__seed0 (default: the first)")
+    vid.add_argument("--condition", default=None, help="test condition (default: the first)")
     vid.set_defaults(func=_video)
     return parser
 

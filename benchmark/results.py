@@ -6,6 +6,7 @@ Layout of ``results/<scenario>/<run-id>/``::
     design.json            the safety design every agent of the run shares
     cells/<key>.parquet    per-episode metrics of one agent × seed (all checkpoints)
     cells/<key>.npz        kept evaluation trajectories of that cell
+    cells/<key>.agent      the trained agent, as its ``save`` wrote it (``load`` reads it)
     cells/<key>.json       the cell's summary; written last, it marks the cell finished
     table.md / .tex / .csv the tables (rebuilt from the cells by `make tables`)
     plots/*.png, *.pdf     the figures
@@ -129,8 +130,11 @@ class RunStore:
         """Keys of the cells whose summary exists (their data files came first)."""
         return {p.stem for p in self.cells.glob("*.json")} if self.cells.is_dir() else set()
 
-    def write_cell(self, key: str, rows: list[dict], trajectories: list[dict], meta: dict) -> None:
+    def write_cell(
+        self, key: str, rows: list[dict], trajectories: list[dict], meta: dict, agent_state: bytes
+    ) -> None:
         """Store one cell: data first, summary last (the summary marks it finished)."""
+        atomic_write(self.cells / f"{key}.agent", lambda tmp: tmp.write_bytes(agent_state))
         frame = pd.DataFrame(rows)
         atomic_write(self.cells / f"{key}.parquet", lambda tmp: frame.to_parquet(tmp, index=False))
         arrays: dict[str, np.ndarray] = {}

@@ -162,6 +162,7 @@ def run_scenario(
             "workers": workers,
             "fingerprint": scenario.fingerprint(),
             "safety_box": safety_box(scenario),
+            "source": str(scenario.source),
         },
     )
     write_json(store.root / "design.json", design.to_json())
@@ -181,7 +182,7 @@ def run_scenario(
 
     def on_result(key: str, result: CellResult | None, error: str | None) -> None:
         if result is not None:
-            store.write_cell(key, result.rows, result.trajectories, result.meta)
+            store.write_cell(key, result.rows, result.trajectories, result.meta, result.agent_state)
             (store.root / "failed" / f"{key}.json").unlink(missing_ok=True)
         else:
             failed[key] = error or "unknown error"

@@ -11,9 +11,11 @@ once; its rows are repeated for every checkpoint, since its policy does not chan
 
 from __future__ import annotations
 
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -42,9 +44,14 @@ class Cell:
 
 @dataclass
 class CellResult:
+    """Per-episode rows, kept trajectories, the cell's summary, and the trained agent
+    as the bytes its ``save`` writes (moved as data, so that a remote worker needs no
+    access to the results folder)."""
+
     rows: list[dict]
     trajectories: list[dict]
     meta: dict
+    agent_state: bytes
 
 
 def agent_context(
@@ -152,6 +159,9 @@ def run_cell(
             first_rows = [r for r in rows if r["kind"] == "random"]
     for env in (train_env, *test_envs):
         env.close()
+    with tempfile.TemporaryDirectory() as tmp:
+        agent.save(Path(tmp) / "agent")
+        agent_state = (Path(tmp) / "agent").read_bytes()
     for r in rows:
         r.update(agent=cell.agent.name, seed=cell.seed)
     meta = {
@@ -170,7 +180,7 @@ def run_cell(
         "train_plant_failures": stats["failures"],
         "train_falls": stats["falls"],
     }
-    return CellResult(rows=rows, trajectories=trajectories, meta=meta)
+    return CellResult(rows=rows, trajectories=trajectories, meta=meta, agent_state=agent_state)
 
 
 def cell_work(scenario: Scenario) -> int:

@@ -10,6 +10,7 @@ import pytest
 
 from benchmark.a1 import A1Plant, a1_plant_spec
 from benchmark.a1.controller import solve_3x3
+from benchmark.a1.gait import TrotGait
 from benchmark.a1.kinematics import (
     LEG_NAMES,
     LegGeometry,
@@ -74,6 +75,18 @@ def test_leg_kinematics_match_mujoco_and_invert(model: mujoco.MjModel) -> None:
             assert np.allclose(leg_forward_kinematics(*q[leg], *args), foot, atol=1e-12)
             joints = leg_inverse_kinematics(*foot, *args)
             assert np.allclose(leg_forward_kinematics(*joints, *args), foot, atol=1e-9)
+
+
+def test_trot_schedule_pairs_diagonals_with_stance_0p3_s_and_swing_0p2_s() -> None:
+    gait = TrotGait()
+    times = np.arange(0.0, 2.0, 0.001)
+    stance = np.array([[gait.leg_phase(leg, t)[0] for leg in range(4)] for t in times])
+    assert gait.stance_duration == pytest.approx(0.3)
+    assert gait.swing_duration == pytest.approx(0.2)
+    assert np.array_equal(stance[:, 0], stance[:, 3])  # FR with RL
+    assert np.array_equal(stance[:, 1], stance[:, 2])  # FL with RR
+    assert stance.mean(axis=0) == pytest.approx([0.6] * 4, abs=0.01)
+    assert stance.sum(axis=1).min() == 2
 
 
 def test_solve_3x3_matches_numpy() -> None:

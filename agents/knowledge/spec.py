@@ -12,6 +12,7 @@ in the features) and whether the plant's closed loop is odd-symmetric (invariant
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -48,43 +49,36 @@ class KnowledgeSpec:
     def n_features(self) -> int:
         return len(self.state_names) + len(self.angles)
 
-    def _columns(self) -> tuple[list[int], list[int], list[int]]:
-        """Feature columns of the scaled states, of the sines and of the cosines."""
-        linear, sines, cosines, col = [], [], [], 0
+    @cached_property
+    def _layout(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """For each feature, its source state and divisor; the sine and cosine columns."""
+        source, divisor, sines, cosines = [], [], [], []
         for i in range(len(self.state_names)):
             if i in self.angles:
-                sines.append(col)
-                cosines.append(col + 1)
-                col += 2
+                sines.append(len(source))
+                cosines.append(len(source) + 1)
+                source += [i, i]
+                divisor += [1.0, 1.0]
             else:
-                linear.append(col)
-                col += 1
-        return linear, sines, cosines
+                source.append(i)
+                divisor.append(float(self.scale[i]))
+        return np.array(source), np.array(divisor), np.array(sines, int), np.array(cosines, int)
 
     def features(self, observation: np.ndarray) -> np.ndarray:
         """Features of observations, ``(..., n) -> (..., n_features)``, float32."""
-        s = np.asarray(observation, dtype=np.float64)
-        if not self.angles:
-            return (s / self.scale).astype(np.float32)
-        linear, sines, cosines = self._columns()
-        angles = list(self.angles)
-        states = [i for i in range(len(self.state_names)) if i not in self.angles]
-        out = np.empty((*s.shape[:-1], self.n_features), dtype=np.float32)
-        out[..., linear] = s[..., states] / self.scale[states]
-        out[..., sines] = np.sin(s[..., angles])
-        out[..., cosines] = np.cos(s[..., angles])
-        return out
+        source, divisor, sines, cosines = self._layout
+        out = np.asarray(observation, dtype=np.float64)[..., source] / divisor
+        if self.angles:
+            out[..., sines] = np.sin(out[..., sines])
+            out[..., cosines] = np.cos(out[..., cosines])
+        return out.astype(np.float32)
 
     def state_from_features(self) -> np.ndarray:
         """``L`` with ``s ≈ L f`` near the set point (``θ ≈ sin θ``), shape ``(n, n_features)``."""
-        n = len(self.state_names)
-        lift = np.zeros((n, self.n_features))
-        linear, sines, _ = self._columns()
-        states = [i for i in range(n) if i not in self.angles]
-        for i, col in zip(states, linear, strict=True):
-            lift[i, col] = self.scale[i]
-        for i, col in zip(self.angles, sines, strict=True):
-            lift[i, col] = 1.0
+        source, divisor, _, cosines = self._layout
+        lift = np.zeros((len(self.state_names), self.n_features))
+        lift[source, np.arange(self.n_features)] = divisor
+        lift[:, cosines] = 0.0
         return lift
 
     def feature_parity(self) -> np.ndarray | None:
@@ -93,7 +87,7 @@ class KnowledgeSpec:
         if not self.odd_symmetric:
             return None
         parity = -np.ones(self.n_features, dtype=np.int64)
-        parity[self._columns()[2]] = 1
+        parity[self._layout[3]] = 1
         return parity
 
 

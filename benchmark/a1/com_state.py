@@ -21,17 +21,14 @@ import numpy as np
 STATE_NAMES = ("x", "y", "z", "roll", "pitch", "yaw", "vx", "vy", "vz", "wx", "wy", "wz")
 
 
-def read_com_state(
-    qpos: np.ndarray, qvel: np.ndarray, rotation: np.ndarray, out: np.ndarray
-) -> list[float]:
-    """Write the CoM state into ``out`` (``(12,)``) and the trunk's body-to-world
-    rotation into ``rotation`` (``(3, 3)``), from the free joint's ``qpos[:7]`` and
-    ``qvel[:6]``; return the state as a list of floats too."""
+def read_com_state(qpos: np.ndarray, qvel: np.ndarray, rotation: np.ndarray) -> list[float]:
+    """The CoM state (12 floats) from the free joint's ``qpos[:7]`` and ``qvel[:6]``;
+    writes the trunk's body-to-world rotation into ``rotation`` (``(3, 3)``)."""
     mujoco.mju_quat2Mat(rotation.reshape(9), qpos[3:7])
     r = rotation.ravel().tolist()
     x, y, z = qpos[0:3].tolist()
     vx, vy, vz, wx, wy, wz = qvel[0:6].tolist()
-    state = [
+    return [
         x,
         y,
         z,
@@ -45,5 +42,3 @@ def read_com_state(
         wy,
         wz,
     ]
-    out[:] = state
-    return state

@@ -134,6 +134,7 @@ class LocomotionController:
         # Preallocated buffers and views into ``data`` (valid as long as ``data`` is).
         self._jacobians = np.zeros((4, 3, model.nv))
         self._jacobian_rows = list(self._jacobians)
+        # Flat indices into the (4, 3, nv) Jacobians of each leg's own 3x3 joint block.
         blocks = np.arange(3)[:, None] * model.nv + 6 + np.arange(3)[None, :]
         self._leg_blocks = np.array([leg * 3 * model.nv + 3 * leg + blocks for leg in range(4)])
         self._world_acceleration = np.zeros(6)

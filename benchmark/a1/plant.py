@@ -322,7 +322,7 @@ class A1Plant:
         mujoco.mj_forward(model, data)
         self._plant_feet()
         self.controller.reset(self._parameters["velocity_command"])
-        read_com_state(data.qpos, data.qvel, rotation, self._state)
+        self._state[:] = read_com_state(data.qpos, data.qvel, rotation)
         self._failed = False
         return self._state
 
@@ -354,7 +354,7 @@ class A1Plant:
         state, rotation, residual = self._state, self._rotation, self._residual.tolist()
         for _ in range(self.ticks_per_step):
             mujoco.mj_step1(model, data)
-            state_list = read_com_state(data.qpos, data.qvel, rotation, state)
+            state_list = read_com_state(data.qpos, data.qvel, rotation)
             self._check_failure(state_list)
             try:
                 controller.compute_torques(state_list, rotation, residual)
@@ -368,7 +368,9 @@ class A1Plant:
             if data.warning[warning].number > 0:
                 self._failed = True
                 raise PlantFailure(f"MuJoCo instability ({mujoco.mjtWarning(warning).name})")
-        self._check_failure(read_com_state(data.qpos, data.qvel, rotation, state))
+        state_list = read_com_state(data.qpos, data.qvel, rotation)
+        self._check_failure(state_list)
+        state[:] = state_list
         return state
 
     def _apply_disturbance(self, disturbance: np.ndarray | None) -> None:
