@@ -26,7 +26,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import gymnasium
 import numpy as np
@@ -35,6 +35,9 @@ from benchmark.errors import UserInputError
 from benchmark.plant import PlantSpec
 from benchmark.safety_design import SafetyDesign
 from benchmark.task import TaskSpec
+
+if TYPE_CHECKING:
+    from benchmark.env import PlantEnv
 
 
 @dataclass
@@ -60,6 +63,29 @@ class AgentContext:
     rng: np.random.Generator
     options: dict[str, Any] = field(default_factory=dict)
     torch_threads: int = 1
+
+    @classmethod
+    def for_env(
+        cls,
+        env: PlantEnv,
+        design: SafetyDesign,
+        rng: np.random.Generator,
+        options: dict[str, Any] | None = None,
+        torch_threads: int = 1,
+    ) -> AgentContext:
+        """The context of an agent on a :class:`benchmark.env.PlantEnv`: its plant spec,
+        task and spaces (as they are now: reset it first if its set point follows a
+        parameter)."""
+        return cls(
+            spec=env.plant_spec,
+            task=env.task,
+            design=design,
+            observation_space=env.observation_space,
+            action_space=env.action_space,
+            rng=rng,
+            options=dict(options or {}),
+            torch_threads=torch_threads,
+        )
 
 
 @dataclass(frozen=True)

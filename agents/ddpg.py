@@ -12,7 +12,7 @@ no exploration noise.
 One update, top to bottom (:meth:`DDPG.update`)::
 
     sample a batch (s, a, r, s', not_done) from the replay buffer
-    a' = clip(μ_target(s') + clip(N(0, σ), ±c), ±1)
+    a' = clip(μ_target(s') + clip(N(0, σ), ±c), ±1)          (DDPG.targets)
     y  = r + γ · not_done · min_i Q_target_i(s', a')
     critic step on Σ_i mean (Q_i(s, a) − y)²
     every policy_delay critic steps:
@@ -22,8 +22,10 @@ One update, top to bottom (:meth:`DDPG.update`)::
 Speed: each network's parameters are views into one flat tensor, so zeroing the
 gradients, the Adam step (:class:`FlatAdam`) and the soft target update are a few
 operations per network; batch indices come from the numpy generator and index one
-preallocated float32 tensor; ``act`` runs the actor's numpy forward on one observation
-(no torch overhead); the target-smoothing noise is drawn for many updates at once.
+preallocated float32 array; ``act`` runs the actor's numpy forward on one observation,
+since a torch operation costs several microseconds of overhead (larger batches stay in
+torch: numpy's BLAS would start threads); the target-smoothing noise is drawn for many
+updates at once.
 """
 
 from __future__ import annotations
@@ -77,7 +79,7 @@ class DDPGConfig:
 
 
 class ReplayBuffer:
-    """A ring buffer of transitions in one preallocated float32 tensor.
+    """A ring buffer of transitions in one preallocated float32 array.
 
     Row layout: ``[obs (d), action (m), reward, next_obs (d), not_done]``. The memory is
     committed at construction (``capacity × (2d + m + 2) × 4`` bytes).
@@ -85,8 +87,7 @@ class ReplayBuffer:
 
     def __init__(self, capacity: int, obs_dim: int, act_dim: int) -> None:
         self.capacity, self.obs_dim, self.act_dim = capacity, obs_dim, act_dim
-        self.data = torch.zeros((capacity, 2 * obs_dim + act_dim + 2), dtype=torch.float32)
-        self.rows = self.data.numpy()
+        self.rows = np.zeros((capacity, 2 * obs_dim + act_dim + 2), dtype=np.float32)
         self.size = 0
         self.cursor = 0
         d, m = obs_dim, act_dim
@@ -124,12 +125,13 @@ class ReplayBuffer:
         self.cursor = (self.cursor + k) % self.capacity
         self.size = min(self.size + k, self.capacity)
 
-    def sample(self, rng: np.random.Generator, batch_size: int) -> torch.Tensor:
+    def sample(self, rng: np.random.Generator, batch_size: int) -> np.ndarray:
         """``batch_size`` rows drawn uniformly with replacement, shape ``(B, width)``."""
-        return self.data[torch.from_numpy(rng.integers(0, self.size, batch_size))]
+        return self.rows[rng.integers(0, self.size, batch_size)]
 
-    def split(self, rows: torch.Tensor) -> tuple[torch.Tensor, ...]:
-        """Views ``(obs, action, reward, next_obs, not_done)`` of sampled rows."""
+    def split(self, rows: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Views ``(obs, action, reward, next_obs, not_done)`` of sampled rows (numpy
+        arrays or torch tensors alike)."""
         return tuple(rows[:, s] for s in self._slices)
 
 
@@ -198,33 +200,42 @@ def flatten_parameters(module: nn.Module, with_grad: bool) -> nn.Parameter:
     return flat
 
 
+class Critic(nn.Module):
+    """``Q(x, a) = net([x, a])``, ``(B, d), (B, m) -> (B, 1)``."""
+
+    def __init__(self, net: PhyNetwork) -> None:
+        super().__init__()
+        self.net = net
+
+    def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return self.net(torch.cat([obs, action], dim=1))
+
+
 class DDPG:
     """Actor, critic(s), their targets, the replay buffer and the update.
 
     Args:
         actor: ``(B, d) -> (B, m)`` in [-1, 1] (a PhyN or MLP: :meth:`act` uses its
             numpy forward).
-        make_critic: builds a fresh critic ``(B, d), (B, m) -> (B, 1)``.
+        make_critic: builds a fresh critic network ``(B, d + m) -> (B, 1)`` of ``[x, a]``.
         obs_dim, act_dim: ``d`` and ``m``.
         config: hyperparameters.
-        rng: the agent's generator (batch indices, exploration noise).
-        generator: torch generator for the target-policy smoothing noise.
+        rng: the agent's generator (batch indices, noises).
     """
 
     def __init__(
         self,
         actor: PhyNetwork,
-        make_critic: Callable[[], nn.Module],
+        make_critic: Callable[[], PhyNetwork],
         obs_dim: int,
         act_dim: int,
         config: DDPGConfig,
         rng: np.random.Generator,
-        generator: torch.Generator,
     ) -> None:
-        self.config, self.rng, self.generator = config, rng, generator
+        self.config, self.rng = config, rng
         self.actor = actor
         self.critics = nn.ModuleList(
-            [make_critic() for _ in range(2 if config.twin_critics else 1)]
+            [Critic(make_critic()) for _ in range(2 if config.twin_critics else 1)]
         )
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_targets = copy.deepcopy(self.critics).requires_grad_(False)
@@ -238,7 +249,7 @@ class DDPG:
         self.buffer = ReplayBuffer(config.buffer_capacity, obs_dim, act_dim)
         self.act_dim = act_dim
         self._actor_numpy = self.actor.numpy_forward()
-        self._noise = torch.empty((NOISE_TABLE_UPDATES, config.batch_size, act_dim))
+        self._noise = np.zeros((NOISE_TABLE_UPDATES, config.batch_size, act_dim), np.float32)
         self.critic_updates = 0
         self.actor_updates = 0
 
@@ -250,22 +261,33 @@ class DDPG:
             action = np.clip(action + sigma * self.rng.standard_normal(self.act_dim), -1.0, 1.0)
         return action
 
-    def _smoothing_noise(self) -> torch.Tensor:
+    def _smoothing_noise(self) -> np.ndarray:
         """Target-policy smoothing noise ``clip(N(0, σ), ±c)`` for one update, ``(B, m)``,
         drawn for :data:`NOISE_TABLE_UPDATES` updates at a time."""
         k = self.critic_updates % NOISE_TABLE_UPDATES
         if k == 0:
             clip = self.config.target_noise_clip
-            torch.randn(self._noise.shape, generator=self.generator, out=self._noise)
-            self._noise.mul_(self.config.target_noise).clamp_(-clip, clip)
+            noise = self.config.target_noise * self.rng.standard_normal(self._noise.shape)
+            self._noise[:] = np.clip(noise, -clip, clip)
         return self._noise[k]
 
-    def actions(self, obs: torch.Tensor) -> torch.Tensor:
+    def actions(self, obs: np.ndarray) -> np.ndarray:
         """Deterministic DRL actions for a batch of inputs ``(B, d) -> (B, m)``."""
-        with torch.no_grad():
-            return self.actor(obs)
+        return self._actor_numpy(np.asarray(obs, dtype=np.float32))
 
-    def update(self, rows: torch.Tensor | None = None) -> dict[str, float]:
+    def targets(
+        self, obs_next: torch.Tensor, reward: torch.Tensor, not_done: torch.Tensor
+    ) -> torch.Tensor:
+        """TD targets ``r + γ · not_done · min_i Q_target_i(s', a')``, ``(B, 1)``."""
+        with torch.no_grad():
+            noise = torch.from_numpy(self._smoothing_noise()[: len(reward)])
+            next_action = (self.actor_target(obs_next) + noise).clamp_(-1.0, 1.0)
+            next_q = self.critic_targets[0](obs_next, next_action)
+            for critic in self.critic_targets[1:]:
+                next_q = torch.minimum(next_q, critic(obs_next, next_action))
+            return torch.addcmul(reward, not_done, next_q, value=self.config.gamma)
+
+    def update(self, rows: np.ndarray | None = None) -> dict[str, float]:
         """One critic update (and an actor update every ``policy_delay``) on ``rows``
         (default: a batch from the buffer); no-op before ``prefill`` transitions."""
         config = self.config
@@ -273,15 +295,8 @@ class DDPG:
             return {}
         if rows is None:
             rows = self.buffer.sample(self.rng, config.batch_size)
-        obs, action, reward, next_obs, not_done = self.buffer.split(rows)
-
-        with torch.no_grad():
-            noise = self._smoothing_noise()[: len(rows)]
-            next_action = (self.actor_target(next_obs) + noise).clamp_(-1.0, 1.0)
-            next_q = self.critic_targets[0](next_obs, next_action)
-            for target in self.critic_targets[1:]:
-                next_q = torch.minimum(next_q, target(next_obs, next_action))
-            target_q = torch.addcmul(reward, not_done, next_q, value=config.gamma)
+        obs, action, reward, next_obs, not_done = self.buffer.split(torch.from_numpy(rows))
+        target_q = self.targets(next_obs, reward, not_done)
 
         critic_loss = F.mse_loss(self.critics[0](obs, action), target_q)
         for critic in self.critics[1:]:

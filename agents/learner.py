@@ -57,17 +57,6 @@ REWARD_SCALE = {"a1": 0.01}
 """Reward factor per plant (the authors' A1 reward is ``0.01 (…)``)."""
 
 
-class Critic(nn.Module):
-    """``Q(x, a) = net([x, a])``, ``(B, d), (B, m) -> (B, 1)``."""
-
-    def __init__(self, net: PhyNetwork) -> None:
-        super().__init__()
-        self.net = net
-
-    def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        return self.net(torch.cat([obs, action], dim=1))
-
-
 def ddpg_options(context: AgentContext) -> dict[str, Option]:
     """The DDPG hyperparameters and the reward factor, with per-plant defaults."""
     d = DDPGConfig()
@@ -157,9 +146,7 @@ class DDPGAgent(Agent):
         config = DDPGConfig(**{k: s[k] for k in DDPGConfig.__dataclass_fields__})
         generator = torch.Generator().manual_seed(int(context.rng.integers(2**62)))
         actor, make_critic = self._networks(generator)
-        self.ddpg = DDPG(
-            actor, make_critic, self.knowledge.n_features, m, config, context.rng, generator
-        )
+        self.ddpg = DDPG(actor, make_critic, self.knowledge.n_features, m, config, context.rng)
 
     def _check_settings(self) -> None:
         s, source = self.settings, self.source()
@@ -196,11 +183,10 @@ class DDPGAgent(Agent):
                 d, m, s["actor_hidden"], s["actor_activation"], "tanh", generator=generator
             )
 
-            def make_mlp_critic() -> Critic:
-                net = mlp_network(
+            def make_mlp_critic() -> PhyNetwork:
+                return mlp_network(
                     d + m, 1, s["critic_hidden"], s["critic_activation"], "identity", generator
                 )
-                return Critic(net)
 
             return actor, make_mlp_critic
         parity = self.knowledge.feature_parity() if s["symmetry"] else None
@@ -224,8 +210,8 @@ class DDPGAgent(Agent):
             generator=generator,
         )
 
-        def make_phyn_critic() -> Critic:
-            net = phyn_network(
+        def make_phyn_critic() -> PhyNetwork:
+            return phyn_network(
                 d + m,
                 1,
                 s["critic_hidden"],
@@ -237,7 +223,6 @@ class DDPGAgent(Agent):
                 known=known,
                 generator=generator,
             )
-            return Critic(net)
 
         return actor, make_phyn_critic
 

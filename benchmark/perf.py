@@ -141,6 +141,7 @@ def main() -> int:
     for name, module, function in (
         ("training", "benchmark.perf_training", "measure_training"),
         ("a1", "benchmark.perf_a1", "measure_a1"),
+        ("a1_qp", "benchmark.perf_a1", "measure_a1_qp"),
     ):
         print(f"== {name} ==", flush=True)
         report[name] = _optional(module, function)

@@ -9,21 +9,29 @@
 
 from __future__ import annotations
 
+import math
 import time
 
 import mujoco
 import numpy as np
 
 from benchmark.a1 import A1Plant, a1_plant_spec
-from benchmark.a1.stance_qp import GRAVITY, solve_active_set, solve_clarabel
+from benchmark.a1.controller import CONTROL_DT
+from benchmark.a1.stance_qp import solve_active_set, solve_clarabel
 
 
-def measure_a1(sim_seconds: float = 5.0, warmup_seconds: float = 1.0, seed: int = 0) -> dict:
+def measure_a1(
+    sim_seconds: float = 2.0, repeats: int = 5, warmup_seconds: float = 1.0, seed: int = 0
+) -> dict:
     """Real-time factors of the A1 with its controller and of bare ``mj_step``.
 
-    The plant walks ``warmup_seconds`` untimed, then ``sim_seconds`` timed. The bare rate
-    replays ``mj_step`` from a snapshot of the walking state with the last torques held,
-    in bursts of 100 steps (so the contacts stay those of walking).
+    The plant walks ``warmup_seconds`` untimed, then ``repeats`` timed segments of
+    ``sim_seconds``; the real-time factor (simulated over wall seconds) is given as the
+    median and the best segment (the machine is shared: the best is the least disturbed).
+    The bare rate replays ``mj_step`` from a snapshot of the walking state with the last
+    torques held, in bursts of 100 steps (so the contacts stay those of walking), with
+    the median and best burst. ``controller_tick_us`` is the median segment's time per
+    500 Hz tick less its 2 physics steps at the median rate.
     """
     plant = A1Plant(a1_plant_spec(), rng=np.random.default_rng(seed))
     plant.reset()
@@ -31,40 +39,42 @@ def measure_a1(sim_seconds: float = 5.0, warmup_seconds: float = 1.0, seed: int 
     for _ in range(round(warmup_seconds / plant.spec.control_period)):
         plant.step(action)
     n_steps = round(sim_seconds / plant.spec.control_period)
-    start_wall, start_cpu = time.perf_counter(), time.process_time()
-    for _ in range(n_steps):
-        plant.step(action)
-    wall = time.perf_counter() - start_wall
-    cpu = time.process_time() - start_cpu
     simulated = n_steps * plant.spec.control_period
+    walls, cpus = [], []
+    for _ in range(repeats):
+        start_wall, start_cpu = time.perf_counter(), time.process_time()
+        for _ in range(n_steps):
+            plant.step(action)
+        walls.append(time.perf_counter() - start_wall)
+        cpus.append(time.process_time() - start_cpu)
 
     model, data = plant.model, plant.data
     qpos, qvel, ctrl = data.qpos.copy(), data.qvel.copy(), data.ctrl.copy()
-    bursts, burst = 50, 100
-    physics_wall = 0.0
-    for _ in range(bursts):
+    burst = 100
+    step_times = []
+    for _ in range(50):
         mujoco.mj_resetData(model, data)
         data.qpos[:], data.qvel[:], data.ctrl[:] = qpos, qvel, ctrl
         mujoco.mj_forward(model, data)
         start = time.perf_counter()
         for _ in range(burst):
             mujoco.mj_step(model, data)
-        physics_wall += time.perf_counter() - start
-    physics_steps = bursts * burst
-    step_seconds = physics_wall / physics_steps
-    physics_steps_run = simulated / model.opt.timestep
-    ticks = simulated / 0.002
+        step_times.append((time.perf_counter() - start) / burst)
     plant.close()
+    step_seconds = float(np.median(step_times))
+    wall = float(np.median(walls))
+    ticks = simulated / CONTROL_DT
     return {
-        "simulated_s": simulated,
-        "wall_s": wall,
-        "cpu_s": cpu,
+        "simulated_s_per_segment": simulated,
+        "segments": repeats,
         "real_time_factor": simulated / wall,
-        "real_time_factor_cpu": simulated / cpu,
-        "controller_tick_us": 1e6 * (wall - physics_steps_run * step_seconds) / ticks,
+        "real_time_factor_best": simulated / min(walls),
+        "real_time_factor_cpu": simulated / float(np.median(cpus)),
+        "controller_tick_us": 1e6 * (wall - simulated / model.opt.timestep * step_seconds) / ticks,
         "mj_step_us": 1e6 * step_seconds,
         "mj_step_per_s": 1.0 / step_seconds,
         "mj_step_real_time_factor": model.opt.timestep / step_seconds,
+        "mj_step_real_time_factor_best": model.opt.timestep / min(step_times),
     }
 
 
@@ -73,47 +83,67 @@ def measure_a1_qp(sim_seconds: float = 2.0, seed: int = 0) -> dict:
 
     Returns the number of problems, how many had active constraints, the largest force
     difference (N) and the largest objective excess of the fast solver over Clarabel
-    (relative to |objective|), and the mean and worst time per solve of each (us).
+    (relative to |objective|), and the mean, median and worst time per solve (us, each
+    the shortest of 3 calls) of Clarabel and of the active-set solver, cold and
+    warm-started as in the controller (from the previous problem's active set for as
+    many feet).
     """
     plant = A1Plant(a1_plant_spec(), rng=np.random.default_rng(seed))
     qp = plant.controller.qp
+    build_problem = qp.problem
     problems = []
 
-    def recording_solver(H, c, G, h):
+    def recording_problem(*args):
+        H, c, G, h = build_problem(*args)
         problems.append((H.copy(), c.copy(), G, h))
-        return solve_active_set(H, c, G, h)
+        return H, c, G, h
 
-    qp.solve_qp = recording_solver
+    qp.problem = recording_problem
     plant.reset()
     action = np.zeros(plant.spec.n_action)
     for _ in range(round(sim_seconds / plant.spec.control_period)):
         plant.step(action)
     plant.close()
 
-    fast_times, reference_times = [], []
+    def best_time(solve, *args, repeats: int = 3) -> tuple[float, object]:
+        """Shortest of ``repeats`` timed calls ``solve(*args)`` (s), and the result."""
+        best = math.inf
+        for _ in range(repeats):
+            start = time.perf_counter()
+            result = solve(*args)
+            best = min(best, time.perf_counter() - start)
+        return best, result
+
+    times: dict[str, list[float]] = {"cold": [], "warm": [], "clarabel": []}
+    guesses: dict[int, list[int]] = {}
     force_error, objective_excess, n_active = 0.0, 0.0, 0
     for H, c, G, h in problems:
-        start = time.perf_counter()
-        fast = solve_active_set(H, c, G, h)
-        fast_times.append(time.perf_counter() - start)
-        start = time.perf_counter()
-        reference = solve_clarabel(H, c, G, h, force_scale=qp.mass * GRAVITY)
-        reference_times.append(time.perf_counter() - start)
-        force_error = max(force_error, float(np.abs(fast - reference).max()))
+        n = len(c)
+        elapsed, (fast, active) = best_time(solve_active_set, H, c, G, h)
+        times["cold"].append(elapsed)
+        guess = guesses.get(n, [])
+        elapsed, (warm, _) = best_time(solve_active_set, H, c, G, h, guess)
+        times["warm"].append(elapsed)
+        guesses[n] = active
+        elapsed, reference = best_time(solve_clarabel, H, c, G, h, qp.force_scale)
+        times["clarabel"].append(elapsed)
+        force_error = max(force_error, float(np.abs(np.stack([fast, warm]) - reference).max()))
         objective_fast = 0.5 * fast @ H @ fast + c @ fast
         objective_reference = 0.5 * reference @ H @ reference + c @ reference
         objective_excess = max(
             objective_excess,
             float((objective_fast - objective_reference) / max(abs(objective_reference), 1e-12)),
         )
-        n_active += bool(np.any(G @ fast - h > -1e-7))
-    return {
+        n_active += bool(active)
+    result = {
         "problems": len(problems),
         "problems_with_active_constraints": n_active,
         "max_force_difference_N": force_error,
         "max_relative_objective_excess": objective_excess,
-        "active_set_mean_us": 1e6 * float(np.mean(fast_times)),
-        "active_set_max_us": 1e6 * float(np.max(fast_times)),
-        "clarabel_mean_us": 1e6 * float(np.mean(reference_times)),
-        "clarabel_max_us": 1e6 * float(np.max(reference_times)),
     }
+    labels = {"cold": "active_set_cold", "warm": "active_set_warm", "clarabel": "clarabel"}
+    for name, values in times.items():
+        result[f"{labels[name]}_mean_us"] = 1e6 * float(np.mean(values))
+        result[f"{labels[name]}_median_us"] = 1e6 * float(np.median(values))
+        result[f"{labels[name]}_max_us"] = 1e6 * float(np.max(values))
+    return result

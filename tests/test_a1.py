@@ -152,14 +152,20 @@ def test_fast_qp_agrees_with_clarabel() -> None:
     with_active = 0
     for _ in range(150):
         H, c, G, h = random_qp(rng, qp)
-        fast = solve_active_set(H, c, G, h)
+        fast, active = solve_active_set(H, c, G, h)
         reference = solve_clarabel(H, c, G, h, force_scale=NOMINAL_MASS * 9.81)
         assert np.all(G @ fast - h <= 1e-7 * (1.0 + np.abs(h)))
         objective_fast = 0.5 * fast @ H @ fast + c @ fast
         objective_reference = 0.5 * reference @ H @ reference + c @ reference
         assert objective_fast <= objective_reference + 1e-7 * abs(objective_reference)
         assert np.allclose(fast, reference, atol=0.05), np.abs(fast - reference).max()
-        with_active += bool(np.any(G @ fast - h > -1e-6))
+        with_active += bool(active)
+        assert np.allclose(G[active] @ fast, h[active], atol=1e-9 * (1.0 + np.abs(h).max()))
+        wrong_guess = sorted(rng.choice(len(h), size=min(3, len(h) // 2), replace=False))
+        for guess in (active, wrong_guess):
+            warm, warm_active = solve_active_set(H, c, G, h, guess)
+            assert np.allclose(warm, fast, atol=1e-8 * (1.0 + np.abs(fast).max()))
+            assert sorted(warm_active) == sorted(active)
     assert with_active > 50
 
 

@@ -131,6 +131,10 @@ class LocomotionController:
         self._joint_low = geometry.joint_low.tolist()
         self._joint_high = geometry.joint_high.tolist()
         self._limit = ACCELERATION_LIMIT.tolist()
+        self._thigh, self._calf = geometry.thigh, geometry.calf
+        self._foot_radius = geometry.foot_radius
+        self._swing_duration = self.gait.swing_duration
+        self._stance_duration = self.gait.stance_duration
         # Preallocated buffers and views into ``data`` (valid as long as ``data`` is).
         self._jacobians = np.zeros((4, 3, model.nv))
         self._jacobian_rows = list(self._jacobians)
@@ -264,7 +268,7 @@ class LocomotionController:
         """Joint PD torques (before bias compensation) of swing ``leg``; ``r`` is the
         trunk rotation row by row, ``jacobian`` the leg's 3x3 foot Jacobian, all plain
         floats."""
-        gait, swing = self.gait, self.settings.swing
+        swing = self.settings.swing
         norm = math.hypot(r[0], r[3])
         cos_yaw, sin_yaw = r[0] / norm, r[3] / norm
         hip_x, hip_y = self._hip_under_thigh[leg]
@@ -276,15 +280,15 @@ class LocomotionController:
             ),
             (qvel[0], qvel[1]),
             (cos_yaw * command, sin_yaw * command),
-            (1.0 - progress) * gait.swing_duration,
-            gait.stance_duration,
+            (1.0 - progress) * self._swing_duration,
+            self._stance_duration,
             swing.raibert_gain,
         )
         target, target_velocity = swing_target(
             self.swing_start[leg],
-            (landing_x, landing_y, self.geometry.foot_radius),
+            (landing_x, landing_y, self._foot_radius),
             progress,
-            gait.swing_duration,
+            self._swing_duration,
             swing.height,
         )
         # Target relative to the abduction joint, in the trunk frame.
@@ -295,8 +299,8 @@ class LocomotionController:
             r[1] * dx + r[4] * dy + r[7] * dz - hip[1],
             r[2] * dx + r[5] * dy + r[8] * dz - hip[2],
             self._lateral[leg],
-            self.geometry.thigh,
-            self.geometry.calf,
+            self._thigh,
+            self._calf,
         )
         # Foot velocity the trunk's motion alone would give: v + w x (foot - trunk).
         wx = r[0] * qvel[3] + r[1] * qvel[4] + r[2] * qvel[5]

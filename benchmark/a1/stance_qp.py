@@ -24,7 +24,6 @@ interior-point reference.
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Sequence
 
@@ -62,17 +61,28 @@ def friction_constraints(
 
 
 def solve_active_set(
-    H: np.ndarray, c: np.ndarray, G: np.ndarray, h: np.ndarray, max_iter: int = 100
-) -> np.ndarray:
-    """Minimise ``1/2 x^T H x + c^T x`` s.t. ``G x <= h`` (``H`` positive definite).
+    H: np.ndarray,
+    c: np.ndarray,
+    G: np.ndarray,
+    h: np.ndarray,
+    guess: Sequence[int] = (),
+    max_iter: int = 100,
+) -> tuple[np.ndarray, list[int]]:
+    """Minimise ``1/2 x^T H x + c^T x`` s.t. ``G x <= h`` (``H`` positive definite);
+    returns the minimiser and the indices of its active constraints.
 
     Dual active-set method (Goldfarb and Idnani): start at the unconstrained minimum
     and add the most violated constraint, moving the primal point and the multipliers
     so that the active constraints stay satisfied and their multipliers non-negative;
     a constraint whose multiplier reaches zero first is dropped. The projections are
     recomputed from ``H^-1`` at every step, cheap for the ``n <= 12`` variables here,
-    and ``H^-1`` is formed only when the unconstrained minimum is infeasible. Raises
-    :class:`PlantFailure` if the problem is infeasible or the step limit is reached.
+    and ``H^-1`` is formed only when the unconstrained minimum is infeasible.
+
+    ``guess`` (e.g. the previous tick's active set) is a warm start: if the minimum
+    with those constraints held as equalities has non-negative multipliers, it is a
+    valid starting point of the method (often already optimal), else the start is cold.
+    Raises :class:`PlantFailure` if the problem is infeasible or the step limit is
+    reached.
     """
     factor, info = lapack.dpotrf(H, lower=1)
     if info != 0:
@@ -81,10 +91,22 @@ def solve_active_set(
     violation = G @ x - h
     p = int(np.argmax(violation))
     if violation[p] <= 1e-9 * (1.0 + abs(h[p])):
-        return x
+        return x, []
     H_inv = lapack.dpotrs(factor, np.eye(len(c)), lower=1)[0]
     active: list[int] = []
     multipliers: list[float] = []
+    if guess:
+        N = G[list(guess)]
+        H_inv_N = H_inv @ N.T
+        warm, info = lapack.dposv(N @ H_inv_N, N @ x - h[list(guess)])[1:]
+        if info == 0 and warm.min() >= 0.0:
+            x = x - H_inv_N @ warm
+            active, multipliers = list(guess), warm.tolist()
+            violation = G @ x - h
+            violation[active] = -np.inf
+            p = int(np.argmax(violation))
+            if violation[p] <= 1e-9 * (1.0 + abs(h[p])):
+                return x, active
     iterations = 0
     while True:
         g_p = G[p]
@@ -129,7 +151,7 @@ def solve_active_set(
         violation[active] = -np.inf
         p = int(np.argmax(violation))
         if violation[p] <= 1e-9 * (1.0 + abs(h[p])):
-            return x
+            return x, active
 
 
 def solve_clarabel(
@@ -157,7 +179,8 @@ def solve_clarabel(
 
 
 class StanceForceQP:
-    """Builds and solves the force QP for the current stance feet.
+    """Builds and solves the force QP for the current stance feet (the active-set
+    solver is warm-started from the last active set found for as many feet).
 
     Args:
         mass: robot mass the controller assumes, kg.
@@ -170,11 +193,9 @@ class StanceForceQP:
             raise ValueError(f"unknown QP solver {solver!r}; expected one of {QP_SOLVERS}")
         self.mass = mass
         weight = mass * GRAVITY
-        self.solve_qp = (
-            solve_active_set
-            if solver == "active_set"
-            else functools.partial(solve_clarabel, force_scale=weight)
-        )
+        self.solver = solver
+        self.force_scale = weight
+        self._active_guess: list[list[int]] = [[] for _ in range(5)]
         self._constraints = [
             friction_constraints(k, mu, 0.1 * weight, 10.0 * weight) for k in range(5)
         ]
@@ -225,6 +246,11 @@ class StanceForceQP:
         acceleration: Sequence[float],
     ) -> np.ndarray:
         """Ground-reaction forces on the stance feet, shape ``(k, 3)``, N (world frame)."""
-        if len(feet) == 0:
+        k = len(feet)
+        if k == 0:
             return np.zeros((0, 3))
-        return self.solve_qp(*self.problem(feet, inertia_inv, acceleration)).reshape(-1, 3)
+        H, c, G, h = self.problem(feet, inertia_inv, acceleration)
+        if self.solver == "clarabel":
+            return solve_clarabel(H, c, G, h, self.force_scale).reshape(k, 3)
+        forces, self._active_guess[k] = solve_active_set(H, c, G, h, self._active_guess[k])
+        return forces.reshape(k, 3)
