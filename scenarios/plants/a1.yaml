@@ -33,6 +33,13 @@ plant:
 task:
   set_point: {z: 0.24, vx: velocity_command}   # vx follows the velocity command
   safety_box: {z: 0.13, vx: 0.6, yaw: 0.17}     # METHOD §5
+  reset:                                         # start error: small pose and speed offsets
+    z: [-0.01, 0.01]
+    roll: [-0.03, 0.03]
+    pitch: [-0.03, 0.03]
+    yaw: [-0.05, 0.05]
+    vx: [-0.1, 0.1]
+    vy: [-0.05, 0.05]
   episode_steps: 500                             # 10 s
   tracked_state: vx
 design:
