@@ -127,11 +127,18 @@ class DDPGAgent(Agent):
     """Shared body of ``drl``, ``phydrl`` and ``mbdrl`` (see the module docstring)."""
 
     fixed_settings: ClassVar[dict[str, Any]] = {}
+    """Settings that are not options of this agent (e.g. ``drl``'s ``residual: false``)."""
+
+    @classmethod
+    def fixed_settings_for(cls, context: AgentContext) -> dict[str, Any]:
+        """:attr:`fixed_settings` (an agent whose fixed settings follow an option overrides
+        this)."""
+        return dict(cls.fixed_settings)
 
     def __init__(self, context: AgentContext) -> None:
         super().__init__(context)
         torch.set_num_threads(context.torch_threads)
-        self.settings = {**self.fixed_settings, **self.options}
+        self.settings = {**self.fixed_settings_for(context), **self.options}
         s = self.settings
         self.knowledge = knowledge_for(context.spec, context.observation_space)
         self._check_settings()

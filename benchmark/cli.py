@@ -4,7 +4,7 @@ Commands::
 
     run SCENARIO [--budget full|smoke] [--executor local|ray] [--workers N] [--run-dir DIR]
     list                       the scenarios, with their descriptions
-    validate FILE...           check scenario files without running them
+    validate FILE...           check scenario files (and their designs and agent options)
     design TARGET              the safety design (JSON) of a scenario or a plant
     tables RUN_DIR             rebuild tables and plots from a run's stored data
     video RUN_DIR              render an A1 episode of a run to a GIF (MUJOCO_GL=egl)
@@ -60,11 +60,13 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
+    from benchmark.runner import check_agent_options, scenario_design
     from benchmark.scenario import load_scenario
 
     for name in args.files:
         scenario = load_scenario(name)
         load_scenario(name, "smoke")
+        check_agent_options(scenario, scenario_design(scenario))
         agents = ", ".join(a.name for a in scenario.file.agents)
         conditions = ", ".join(t.name for t in scenario.file.test)
         print(f"{scenario.source}: ok ({scenario.plant.name}; agents {agents}; test {conditions})")

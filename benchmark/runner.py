@@ -31,12 +31,13 @@ from pathlib import Path
 from tqdm import tqdm
 
 from benchmark.catalog import REPO_ROOT, RESULTS_DIR
+from benchmark.env import PlantEnv
 from benchmark.errors import UserInputError
 from benchmark.plants import open_plant
 from benchmark.results import RunStore, write_json
 from benchmark.safety_design import SafetyDesign, design_for
 from benchmark.scenario import Scenario
-from benchmark.training import Cell, CellResult, cell_work, run_cell
+from benchmark.training import Cell, CellResult, agent_context, cell_work, run_cell
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,30 @@ def scenario_design(scenario: Scenario) -> SafetyDesign:
         return design_for(scenario.plant, plant)
     finally:
         plant.close()
+
+
+def check_agent_options(scenario: Scenario, design: SafetyDesign) -> None:
+    """Check every agent's options against its schema before any work starts."""
+    from agents.api import check_options
+    from agents.registry import resolve_agent_class
+
+    env = PlantEnv(scenario.plant, scenario.file.train.variations)
+    try:
+        env.reset(seed=0)
+        for i, entry in enumerate(scenario.file.agents):
+            cls = resolve_agent_class(entry.agent)
+            context = agent_context(env, design, entry, 0, 1)
+            try:
+                check_options(cls.source(), cls.option_schema(context), entry.options)
+            except UserInputError as exc:
+                raise UserInputError(
+                    scenario.source,
+                    field=f"agents.{i}.{exc.field}",
+                    found=exc.found,
+                    expected=exc.expected,
+                ) from None
+    finally:
+        env.close()
 
 
 def safety_box(scenario: Scenario) -> dict[str, float]:
@@ -151,6 +176,7 @@ def run_scenario(
     if workers < 1:
         raise UserInputError("--workers", found=workers, expected="a positive integer")
     design = scenario_design(scenario)
+    check_agent_options(scenario, design)
     store = RunStore(run_dir or default_run_dir(scenario))
     store.root.mkdir(parents=True, exist_ok=True)
     store.write_manifest(

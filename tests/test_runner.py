@@ -10,8 +10,10 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
+import yaml
 
 from benchmark.results import RunStore
 from benchmark.runner import run_scenario
@@ -21,8 +23,16 @@ from benchmark.tables import write_tables
 ROOT = Path(__file__).resolve().parent.parent
 TINY = Path(__file__).parent / "data" / "tiny_cartpole.yaml"
 REQUIRED = [
-    "scenario", "condition", "agent", "seeds", "violation_rate_mean", "violation_rate_std",
-    "envelope_invariance_mean", "failure_rate_mean", "steps_to_safe_mean", "return_mean",
+    "scenario",
+    "condition",
+    "agent",
+    "seeds",
+    "violation_rate_mean",
+    "violation_rate_std",
+    "envelope_invariance_mean",
+    "failure_rate_mean",
+    "steps_to_safe_mean",
+    "return_mean",
     "wall_s_mean",
 ]
 
@@ -59,12 +69,16 @@ def test_run_writes_tables_and_plots(first_run):
 
 
 def test_same_seeds_give_the_same_table(first_run, tmp_path):
-    again = run_scenario(load_scenario(TINY), workers=2, run_dir=tmp_path / "b", show_progress=False)
+    again = run_scenario(
+        load_scenario(TINY), workers=2, run_dir=tmp_path / "b", show_progress=False
+    )
     pd.testing.assert_frame_equal(_table(first_run.store.root), _table(again.store.root))
 
 
 def test_restart_skips_finished_cells(first_run):
-    again = run_scenario(load_scenario(TINY), workers=1, run_dir=first_run.store.root, show_progress=False)
+    again = run_scenario(
+        load_scenario(TINY), workers=1, run_dir=first_run.store.root, show_progress=False
+    )
     assert again.ran == [] and len(again.skipped) == 4
 
 
@@ -81,8 +95,18 @@ def test_tables_rebuild_from_stored_data(first_run, tmp_path):
 
 def test_kill_9_then_resume_completes_without_partial_files(tmp_path):
     run_dir = tmp_path / "killed"
-    cmd = [sys.executable, "-m", "benchmark", "run", str(TINY), "--run-dir", str(run_dir),
-           "--workers", "1", "--quiet"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "benchmark",
+        "run",
+        str(TINY),
+        "--run-dir",
+        str(run_dir),
+        "--workers",
+        "1",
+        "--quiet",
+    ]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
     while time.time() < deadline and not list((run_dir / "cells").glob("*.json")):
@@ -97,3 +121,47 @@ def test_kill_9_then_resume_completes_without_partial_files(tmp_path):
     assert not [p for p in run_dir.rglob("*") if p.name.endswith(".tmp")]
     assert len(list((run_dir / "cells").glob("*.json"))) == 4
     assert (run_dir / "table.csv").is_file()
+
+
+def test_plugin_agent_from_outside_agents_runs_through_a_scenario(tmp_path):
+    """The README's "Plug in your own agent" example, named by module:Class."""
+    data = yaml.safe_load(TINY.read_text())
+    data["agents"] = [
+        {
+            "agent": "tests.plugin_example.my_agent:ScaledGainAgent",
+            "label": "mine",
+            "options": {"gain": 0.8},
+        },
+        {"agent": "lmi"},
+    ]
+    scenario_file = tmp_path / "plugin.yaml"
+    scenario_file.write_text(yaml.safe_dump(data))
+    run_dir = tmp_path / "run"
+    cmd = [
+        sys.executable,
+        "-m",
+        "benchmark",
+        "run",
+        str(scenario_file),
+        "--run-dir",
+        str(run_dir),
+        "--workers",
+        "2",
+        "--quiet",
+    ]
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    table = pd.read_csv(run_dir / "table.csv")
+    assert set(table["agent"]) == {"mine", "lmi"}
+    mine = table[table["agent"] == "mine"].set_index("condition")["return_mean"]
+    lmi = table[table["agent"] == "lmi"].set_index("condition")["return_mean"]
+    assert not np.allclose(mine.to_numpy(), lmi.to_numpy())  # the gain option took effect
+    bad = dict(
+        data,
+        agents=[
+            {"agent": "tests.plugin_example.my_agent:ScaledGainAgent", "options": {"gain": -1.0}}
+        ],
+    )
+    scenario_file.write_text(yaml.safe_dump(bad))
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    assert out.returncode == 2 and "gain" in out.stderr
