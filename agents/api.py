@@ -16,7 +16,8 @@ is an evaluation figure only.
 
 Options come from the scenario file. An agent declares them in :meth:`Agent.option_schema`
 and reads the checked values from ``self.options``; an unknown option or a value of the
-wrong type or range is a :class:`~benchmark.errors.UserInputError` at construction.
+wrong type or range is a :class:`~benchmark.errors.UserInputError` at construction (or
+before, from :meth:`Agent.checked_options`).
 """
 
 from __future__ import annotations
@@ -184,7 +185,7 @@ class Agent(ABC):
 
     def __init__(self, context: AgentContext) -> None:
         self.context = context
-        self.options = check_options(self.source(), self.option_schema(context), context.options)
+        self.options = self.checked_options(context)
 
     @classmethod
     def source(cls) -> str:
@@ -195,6 +196,17 @@ class Agent(ABC):
     def option_schema(cls, context: AgentContext) -> dict[str, Option]:
         """The options this agent accepts on ``context``'s plant (name -> Option)."""
         return {}
+
+    @classmethod
+    def checked_options(cls, context: AgentContext) -> dict[str, Any]:
+        """``context.options`` over the schema's defaults, checked without building the
+        agent (a harness can call it before a run). An agent whose options constrain
+        each other extends it.
+
+        Raises:
+            UserInputError: an unknown option or a bad value.
+        """
+        return check_options(cls.source(), cls.option_schema(context), context.options)
 
     @abstractmethod
     def act(self, observation: np.ndarray, explore: bool) -> np.ndarray:

@@ -87,7 +87,8 @@ class ReplayBuffer:
 
     def __init__(self, capacity: int, obs_dim: int, act_dim: int) -> None:
         self.capacity, self.obs_dim, self.act_dim = capacity, obs_dim, act_dim
-        self.rows = np.zeros((capacity, 2 * obs_dim + act_dim + 2), dtype=np.float32)
+        # np.full writes every page: the memory is resident now, not when the buffer fills.
+        self.rows = np.full((capacity, 2 * obs_dim + act_dim + 2), 0.0, dtype=np.float32)
         self.size = 0
         self.cursor = 0
         d, m = obs_dim, act_dim
@@ -249,9 +250,11 @@ class DDPG:
         self.buffer = ReplayBuffer(config.buffer_capacity, obs_dim, act_dim)
         self.act_dim = act_dim
         self._actor_numpy = self.actor.numpy_forward()
+        self._actor_loss_grad = torch.full((config.batch_size, 1), -1.0 / config.batch_size)
         self._noise = np.zeros((NOISE_TABLE_UPDATES, config.batch_size, act_dim), np.float32)
         self.critic_updates = 0
         self.actor_updates = 0
+        self.nonfinite_losses = 0
 
     def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
         """DRL action ``(m,)`` in [-1, 1] for network input ``obs`` ``(d,)``."""
@@ -289,13 +292,16 @@ class DDPG:
 
     def update(self, rows: np.ndarray | None = None) -> dict[str, float]:
         """One critic update (and an actor update every ``policy_delay``) on ``rows``
-        (default: a batch from the buffer); no-op before ``prefill`` transitions."""
+        (default: a batch from the buffer); no-op before ``prefill`` transitions.
+
+        Returns the losses and ``nonfinite_losses``, the count so far of updates whose
+        critic loss was NaN or infinite."""
         config = self.config
         if self.buffer.size < config.prefill:
             return {}
         if rows is None:
             rows = self.buffer.sample(self.rng, config.batch_size)
-        obs, action, reward, next_obs, not_done = self.buffer.split(torch.from_numpy(rows))
+        obs, action, reward, next_obs, not_done = map(torch.from_numpy, self.buffer.split(rows))
         target_q = self.targets(next_obs, reward, not_done)
 
         critic_loss = F.mse_loss(self.critics[0](obs, action), target_q)
@@ -306,17 +312,23 @@ class DDPG:
         self.critic_optimizer.step()
         self.critic_updates += 1
         losses = {"critic_loss": critic_loss.item()}
+        self.nonfinite_losses += not np.isfinite(losses["critic_loss"])
+        losses["nonfinite_losses"] = float(self.nonfinite_losses)
 
         if self.critic_updates % config.policy_delay == 0:
-            actor_loss = -self.critics[0](obs, self.actor(obs)).mean()
+            # The loss −mean Q(s, μ(s)), back-propagated by its gradient −1/B per row.
+            q = self.critics[0](obs, self.actor(obs))
             self.actor_flat.grad.zero_()
-            actor_loss.backward(inputs=self.actor_params)
+            grad = self._actor_loss_grad
+            if len(q) != len(grad):
+                grad = torch.full((len(q), 1), -1.0 / len(q))
+            q.backward(grad, inputs=self.actor_params)
             self.actor_optimizer.step()
             self.actor_updates += 1
             with torch.no_grad():
                 self.actor_target_flat.lerp_(self.actor_flat, config.tau)
                 self.critic_target_flat.lerp_(self.critic_flat, config.tau)
-            losses["actor_loss"] = actor_loss.item()
+            losses["actor_loss"] = -q.detach().mean().item()
         return losses
 
     def state_dict(self) -> dict[str, Any]:

@@ -21,13 +21,12 @@ not expose as options are fixed in its ``fixed_settings``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
-import scipy.linalg
 import torch
-from torch import nn
 
 from agents.api import Agent, AgentContext, Option
 from agents.ddpg import DDPG, DDPGConfig
@@ -141,7 +140,6 @@ class DDPGAgent(Agent):
         self.settings = {**self.fixed_settings_for(context), **self.options}
         s = self.settings
         self.knowledge = knowledge_for(context.spec, context.observation_space)
-        self._check_settings()
         m = context.spec.n_action
         self.low = np.asarray(context.action_space.low, dtype=np.float64)
         self.high = np.asarray(context.action_space.high, dtype=np.float64)
@@ -155,34 +153,39 @@ class DDPGAgent(Agent):
         actor, make_critic = self._networks(generator)
         self.ddpg = DDPG(actor, make_critic, self.knowledge.n_features, m, config, context.rng)
 
-    def _check_settings(self) -> None:
-        s, source = self.settings, self.source()
-        if len(np.atleast_1d(s["scale"])) not in (1, self.context.spec.n_action):
+    @classmethod
+    def checked_options(cls, context: AgentContext) -> dict[str, Any]:
+        """The options, checked one by one and then against each other and the plant."""
+        options = super().checked_options(context)
+        settings, source = {**cls.fixed_settings_for(context), **options}, cls.source()
+        n_action = context.spec.n_action
+        if len(np.atleast_1d(settings["scale"])) not in (1, n_action):
             raise UserInputError(
                 source,
                 field="options.scale",
-                found=s["scale"],
-                expected=f"a number or {self.context.spec.n_action} numbers",
+                found=settings["scale"],
+                expected=f"a number or {n_action} numbers",
             )
-        if s["network"] != "phyn" or not s["symmetry"]:
-            return
-        if not self.knowledge.odd_symmetric:
+        if settings["network"] != "phyn" or not settings["symmetry"]:
+            return options
+        knowledge = knowledge_for(context.spec, context.observation_space)
+        if not knowledge.odd_symmetric:
             raise UserInputError(
                 source,
                 field="options.symmetry",
                 found=True,
-                expected=f"false: {self.knowledge.plant} has no sound symmetry "
-                f"({self.knowledge.rationale})",
+                expected=f"false: {knowledge.plant} has no sound symmetry ({knowledge.rationale})",
             )
-        if s["actor_activation"] not in ODD_ACTIVATIONS:
+        if settings["actor_activation"] not in ODD_ACTIVATIONS:
             raise UserInputError(
                 source,
                 field="options.actor_activation",
-                found=s["actor_activation"],
+                found=settings["actor_activation"],
                 expected=f"one of {ODD_ACTIVATIONS} (the odd actor of symmetry: true)",
             )
+        return options
 
-    def _networks(self, generator: torch.Generator) -> tuple[nn.Module, Any]:
+    def _networks(self, generator: torch.Generator) -> tuple[PhyNetwork, Callable[[], PhyNetwork]]:
         """The actor and a factory of critics, as the settings ask."""
         s, d, m = self.settings, self.knowledge.n_features, self.context.spec.n_action
         if s["network"] == "mlp":
@@ -203,7 +206,13 @@ class DDPGAgent(Agent):
             quadratic = self.reward_scale * reward_quadratic(
                 self.context.design, self.scale, self.residual, s["reward"]
             )
-            lift = scipy.linalg.block_diag(self.knowledge.state_from_features(), np.eye(m))
+            features_to_states = self.knowledge.state_from_features()
+            lift = np.block(
+                [
+                    [features_to_states, np.zeros((len(features_to_states), m))],
+                    [np.zeros((m, d)), np.eye(m)],
+                ]
+            )
             known = monomial_coefficients(quadratic, lift, monomials(d + m, s["order"]))[None]
         actor = phyn_network(
             d,

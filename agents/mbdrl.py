@@ -168,9 +168,10 @@ class MBDRLAgent(DDPGAgent):
         super().__init__(context)
         o, n, m = self.options, context.spec.n_state, context.spec.n_action
         capacity = o["buffer_capacity"]
-        self.real_states = np.zeros((capacity, n), dtype=np.float32)
-        self.real_actions = np.zeros((capacity, m), dtype=np.float32)
-        self.real_next = np.zeros((capacity, n), dtype=np.float32)
+        # Real transitions for the predictor, memory committed now (as the replay buffer).
+        self.real_states = np.full((capacity, n), 0.0, dtype=np.float32)
+        self.real_actions = np.full((capacity, m), 0.0, dtype=np.float32)
+        self.real_next = np.full((capacity, n), 0.0, dtype=np.float32)
         self.real_count = 0
         self.model_buffer = ReplayBuffer(o["model_buffer_capacity"], self.knowledge.n_features, m)
         if o["predictor"] == "linear":

@@ -71,9 +71,9 @@ def monomial_parity(terms: Sequence[tuple[int, ...]], parity: np.ndarray) -> np.
 
 def _apply(activation: str, z: torch.Tensor) -> torch.Tensor:
     if activation == "relu":
-        return torch.relu(z)
+        return torch.relu_(z)
     if activation == "tanh":
-        return torch.tanh(z)
+        return torch.tanh_(z)
     return z
 
 
@@ -228,12 +228,6 @@ class PhyNetwork(nn.Module):
 
     def trained_parameter_count(self) -> int:
         return sum(layer.trained_parameter_count() for layer in self.layers)
-
-    def known_part(self, x: torch.Tensor) -> torch.Tensor:
-        """``K m(x)``, shape ``(B, n_outputs)`` (zero without knowledge)."""
-        if self.known is None:
-            return torch.zeros((x.shape[0], self.layers[-1].weight.shape[0]))
-        return F.linear(self.augment(x), self.known)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         # Sub-modules are called through .forward: no hooks are used, and __call__

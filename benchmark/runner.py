@@ -61,7 +61,6 @@ def scenario_design(scenario: Scenario) -> SafetyDesign:
 
 def check_agent_options(scenario: Scenario, design: SafetyDesign) -> None:
     """Check every agent's options against its schema before any work starts."""
-    from agents.api import check_options
     from agents.registry import resolve_agent_class
 
     env = PlantEnv(scenario.plant, scenario.file.train.variations)
@@ -71,7 +70,7 @@ def check_agent_options(scenario: Scenario, design: SafetyDesign) -> None:
             cls = resolve_agent_class(entry.agent)
             context = agent_context(env, design, entry, 0, 1)
             try:
-                check_options(cls.source(), cls.option_schema(context), entry.options)
+                cls.checked_options(context)
             except UserInputError as exc:
                 raise UserInputError(
                     scenario.source,

@@ -49,6 +49,7 @@ SUMMARY_COLUMNS = [
     "time_to_violation_s",
     "wall_s",
     "parameters",
+    "numerical_failures",
 ]
 
 DISPLAY = [
@@ -99,6 +100,7 @@ def cell_table(checkpoints: pd.DataFrame, meta: list[dict]) -> pd.DataFrame:
             envelope_invariance=float(grids.iloc[-1]) if len(grids) else math.nan,
             wall_s=info.get("wall_s", math.nan),
             parameters=info.get("parameters", math.nan),
+            numerical_failures=info.get("numerical_failures", math.nan),
         )
         rows.append(final)
     return pd.DataFrame(rows)

@@ -60,16 +60,8 @@ def agent_context(
     """What an agent is given: the spaces and task of its training environment (after a
     reset, so that parameter-dependent set points are in place), the design, a seeded
     generator and its options from the scenario."""
-    return AgentContext(
-        spec=env.plant_spec,
-        task=env.task,
-        design=design,
-        observation_space=env.observation_space,
-        action_space=env.action_space,
-        rng=np.random.default_rng(np.random.SeedSequence([seed, 7])),
-        options=dict(entry.options),
-        torch_threads=torch_threads,
-    )
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 7]))
+    return AgentContext.for_env(env, design, rng, dict(entry.options), torch_threads)
 
 
 def _train_segment(
@@ -79,7 +71,7 @@ def _train_segment(
         action = agent.act(obs, explore=True)
         next_obs, _, terminated, truncated, info = env.step(action)
         agent.observe(obs, action, next_obs, terminated)
-        agent.update()
+        stats["update"] = agent.update()
         stats["violations"] += info["violation"]
         if terminated or truncated:
             stats["episodes"] += 1
@@ -115,7 +107,7 @@ def run_cell(
     test_envs = [PlantEnv(plant, c.variations, episode_steps=eval_steps) for c in spec.test]
     grid_cfg = spec.evaluation.envelope_grid
     checkpoints = scenario.checkpoints()
-    stats = {"violations": 0, "episodes": 0, "failures": 0, "falls": 0}
+    stats = {"violations": 0, "episodes": 0, "failures": 0, "falls": 0, "update": {}}
     rows: list[dict] = []
     trajectories: list[dict] = []
     train_wall = 0.0
@@ -179,6 +171,10 @@ def run_cell(
         "train_violation_steps": stats["violations"],
         "train_plant_failures": stats["failures"],
         "train_falls": stats["falls"],
+        # the agents' own counts of non-finite losses or model predictions (cumulative)
+        "numerical_failures": int(
+            sum(v for k, v in stats["update"].items() if k.startswith("nonfinite"))
+        ),
     }
     return CellResult(rows=rows, trajectories=trajectories, meta=meta, agent_state=agent_state)
 

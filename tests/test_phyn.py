@@ -1,4 +1,5 @@
-"""PhyN (agents/phyn.py): augmentation, link editing, the known part, symmetry edits."""
+"""PhyN (agents/phyn.py): augmentation, link editing, the known part, symmetry edits;
+and the critic's known part derived from the linear model (agents/knowledge)."""
 
 from __future__ import annotations
 
@@ -6,7 +7,9 @@ import numpy as np
 import pytest
 import torch
 
+from agents.api import AgentContext
 from agents.ddpg import FlatAdam, flatten_parameters
+from agents.knowledge.known_reward import reward_quadratic
 from agents.phyn import (
     Augmentation,
     augmentation_width,
@@ -15,6 +18,10 @@ from agents.phyn import (
     monomials,
     phyn_network,
 )
+from agents.registry import make_agent
+from benchmark.env import PlantEnv
+from benchmark.rewards import clf_reward, safety_embedded_reward
+from benchmark.safety_design import design_for
 
 
 def fit(net: torch.nn.Module, flat: torch.nn.Parameter, inputs: torch.Tensor, steps: int) -> None:
@@ -155,3 +162,46 @@ def test_mlp_is_dense_with_biases() -> None:
     expected = (5 * 128 + 128) + 2 * (128 * 128 + 128) + (128 + 1)
     assert net.trained_parameter_count() == expected
     assert sum(p.numel() for p in net.parameters()) == expected
+
+
+@pytest.mark.parametrize(("residual", "reward"), [(True, "safety"), (True, "clf"), (False, "clf")])
+def test_known_critic_part_is_the_reward_on_the_linear_model(residual: bool, reward: str) -> None:
+    env = PlantEnv("cartpole")
+    design = design_for(env.definition, env.plant)
+    env.close()
+    scale = np.array([5.0])
+    quadratic = reward_quadratic(design, scale, residual, reward)
+    rng = np.random.default_rng(0)
+    s, a = rng.normal(size=(20, 4)) * [0.5, 1, 0.3, 1], rng.uniform(-1, 1, (20, 1))
+    u = a * scale + (s @ design.F.T if residual else 0.0)
+    s_next = s @ design.model.A.T + u @ design.model.B.T
+    expected = (safety_embedded_reward if reward == "safety" else clf_reward)(design, s, s_next)
+    z = np.concatenate([s, a], axis=1)
+    np.testing.assert_allclose(np.einsum("bi,ij,bj->b", z, quadratic, z), expected, atol=1e-9)
+    if residual and reward == "safety":  # the model-based action alone earns exactly zero
+        np.testing.assert_allclose(quadratic[:4, :4], 0.0, atol=1e-9)
+
+
+def test_phydrl_critic_starts_from_the_known_reward() -> None:
+    env = PlantEnv("cartpole")
+    design = design_for(env.definition, env.plant)
+    context = AgentContext.for_env(env, design, np.random.default_rng(0), {"buffer_capacity": 10})
+    agent = make_agent("phydrl", context)
+    env.close()
+    critic = agent.ddpg.critics[0].net
+    rng = np.random.default_rng(1)
+    s, a = rng.normal(size=(20, 4)) * [0.5, 1, 0.3, 1], rng.uniform(-1, 1, (20, 1))
+    x = torch.from_numpy(
+        np.concatenate([agent.knowledge.features(s), a], axis=1).astype(np.float32)
+    )
+    with torch.no_grad():
+        for p in critic.parameters():
+            p.zero_()
+        known = critic(x).numpy()[:, 0]
+    s_sin = s.copy()
+    s_sin[:, 2] = np.sin(s[:, 2])  # the features carry sin θ for θ
+    quadratic = reward_quadratic(design, agent.scale, residual=True, reward="safety")
+    z = np.concatenate([s_sin, a], axis=1)
+    np.testing.assert_allclose(
+        known, np.einsum("bi,ij,bj->b", z, quadratic, z), rtol=1e-4, atol=1e-6
+    )

@@ -148,20 +148,30 @@ def test_bad_inputs_are_user_errors(cartpole_model):
 
 def test_a1_design_solves_and_stabilises():
     # scenarios/plants/a1.yaml: METHOD §5's box (|z - 0.24| <= 0.13, |vx - vref| <= 0.6,
-    # |yaw| <= 0.17) with loose bounds on the other states except x, y, which the
-    # bounded vx, vy already confine.
+    # |yaw| <= 0.17) with loose bounds on the other states; the design acts on
+    # (z, roll, pitch, yaw, v, w) and leaves the world x, y free (zero gain, no envelope).
     definition = load_plant_definition("a1")
     design = design_for(definition)
     assert design.model.dt == definition.spec.control_period
-    assert _spectral_radius(design.A_bar) < np.sqrt(design.alpha) + 1e-6
+    names = design.model.state_names
+    chosen = [names.index(s) for s in definition.design.states]
+    free = [i for i in range(len(names)) if i not in chosen]
+    assert [names[i] for i in free] == ["x", "y"]
+    assert np.all(design.F[:, free] == 0.0) and np.all(design.P[free] == 0.0)
+    sub = design.A_bar[np.ix_(chosen, chosen)]
+    assert _spectral_radius(sub) < np.sqrt(design.alpha) + 1e-6
     widths = design.half_widths()
+    assert widths["x"] == np.inf and widths["y"] == np.inf
     for name, width in definition.design.box.items():
         assert widths[name] <= width * (1 + 1e-6)
     # Each axis is its own double integrator: F only couples a position to its velocity.
-    positions, velocities = design.F[:, :6], design.F[:, 6:]
-    assert np.all(np.abs(positions - np.diag(np.diag(positions))) < 1e-6)
+    # Rows (ax, ay, az, droll, dpitch, dyaw); position columns (z, roll, pitch, yaw).
+    positions, velocities = design.F[:, 2:6], design.F[:, 6:]
+    pairs = np.zeros_like(positions, dtype=bool)
+    pairs[[2, 3, 4, 5], [0, 1, 2, 3]] = True
+    assert np.all(np.abs(positions[~pairs]) < 1e-6) and np.all(positions[pairs] < 0)
     assert np.all(np.abs(velocities - np.diag(np.diag(velocities))) < 1e-6)
-    assert np.all(np.diag(positions) < 0) and np.all(np.diag(velocities) < 0)
+    assert np.all(np.diag(velocities) < 0)
 
 
 def test_a1_design_with_free_states_is_refused():

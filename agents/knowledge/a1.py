@@ -1,10 +1,16 @@
 """Physics knowledge of the Unitree A1 (METHOD §5) for Phy-DRL's networks.
 
-Features. The 12 state errors (CoM position, roll/pitch/yaw, body-frame linear velocity,
+Features. The state errors (CoM position, roll/pitch/yaw, body-frame linear velocity,
 angular rates), each divided by its observation bound. The angle errors stay small in
 walking (a fall ends the episode), so they are fed as they are, not as sin/cos.
 
-No link cuts, and why:
+Cut: every link from the world position ``x, y``. The robot on a flat, uniform floor is
+invariant under horizontal translation, and neither the safety design (``P`` and ``F``
+have zero rows and columns for ``x, y``: they are not in the design's states) nor the
+rewards built from it depend on ``x, y``; so the optimal policy and action value do not
+depend on them, and the networks do not see them (they would only see a drifting input).
+
+No other cuts, and why:
 
 * the full sign flip ``(s, a) → (−s, −a)`` is not a symmetry: gravity acts on the
   height error one way only, and the set point carries a commanded forward velocity;
@@ -28,17 +34,20 @@ from agents.knowledge.spec import KnowledgeSpec, observation_scale
 from benchmark.plant import PlantSpec
 
 RATIONALE = (
-    "no sound symmetry: gravity and the velocity command break (s, a) -> (-s, -a), the "
-    "hidden gait phase breaks the left-right mirror; no link cuts"
+    "translation invariance: links from the world x, y are cut; no sound symmetry: gravity "
+    "and the velocity command break (s, a) -> (-s, -a), the hidden gait phase breaks the "
+    "left-right mirror"
 )
+TRANSLATION_INVARIANT = ("x", "y")
 
 
 def a1_knowledge(spec: PlantSpec, observation_space: gymnasium.spaces.Box) -> KnowledgeSpec:
-    """The A1's 12 scaled state errors as features, without symmetry edits."""
+    """The A1's scaled state errors but the world position, without symmetry edits."""
     return KnowledgeSpec(
         plant=spec.name,
         state_names=spec.state_names,
         scale=observation_scale(observation_space.low, observation_space.high),
+        dropped=tuple(spec.state_index(name) for name in TRANSLATION_INVARIANT),
         odd_symmetric=False,
         rationale=RATIONALE,
     )

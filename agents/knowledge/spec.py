@@ -2,7 +2,8 @@
 
 A :class:`KnowledgeSpec` turns an observation (the state error ``s``, shape ``(..., n)``)
 into the network features: each state divided by its scale, except angles, which become
-``sin`` and ``cos`` of the angle. It also records how the states are recovered from the
+``sin`` and ``cos`` of the angle, and states the physics says are irrelevant, which are
+dropped. It also records how the states are recovered from the
 features near the set point (``s ≈ L f``, used to write known quadratic forms of ``s``
 in the features) and whether the plant's closed loop is odd-symmetric (invariant under
 ``(s, a) → (−s, −a)``), which decides the parity edits of the networks
@@ -26,6 +27,7 @@ class KnowledgeSpec:
         state_names: the states, shape ``(n,)``.
         scale: divisor of each non-angle state, shape ``(n,)`` (angles: unused).
         angles: indices of states fed as ``(sin, cos)``.
+        dropped: indices of states the networks do not see (every link from them cut).
         odd_symmetric: True if dynamics, disturbance, task and rewards are invariant
             under ``(s, a) → (−s, −a)`` (then the optimal critic is even and an odd
             optimal residual policy exists).
@@ -36,18 +38,22 @@ class KnowledgeSpec:
     state_names: tuple[str, ...]
     scale: np.ndarray
     angles: tuple[int, ...] = ()
+    dropped: tuple[int, ...] = ()
     odd_symmetric: bool = False
     rationale: str = ""
 
     def feature_names(self) -> tuple[str, ...]:
         names: list[str] = []
         for i, name in enumerate(self.state_names):
-            names += [f"sin({name})", f"cos({name})"] if i in self.angles else [name]
+            if i in self.angles:
+                names += [f"sin({name})", f"cos({name})"]
+            elif i not in self.dropped:
+                names.append(name)
         return tuple(names)
 
     @property
     def n_features(self) -> int:
-        return len(self.state_names) + len(self.angles)
+        return len(self.state_names) + len(self.angles) - len(self.dropped)
 
     @cached_property
     def _layout(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -59,7 +65,7 @@ class KnowledgeSpec:
                 cosines.append(len(source) + 1)
                 source += [i, i]
                 divisor += [1.0, 1.0]
-            else:
+            elif i not in self.dropped:
                 source.append(i)
                 divisor.append(float(self.scale[i]))
         return np.array(source), np.array(divisor), np.array(sines, int), np.array(cosines, int)

@@ -1,0 +1,224 @@
+"""The agent plug-in API (agents/api.py, agents/registry.py) and the built-in agents'
+contract: names, options, actions inside the bounds, save/load, parameter counts."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from importlib.metadata import EntryPoint
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import agents.registry as registry
+from agents.api import Agent, AgentContext
+from agents.drl import DRLAgent
+from agents.lmi import LMIAgent
+from agents.mbdrl import MBDRLAgent
+from agents.phydrl import PhyDRLAgent
+from agents.registry import known_agents, make_agent, resolve_agent_class
+from benchmark.env import PlantEnv
+from benchmark.errors import UserInputError
+from benchmark.rewards import clf_reward, safety_embedded_reward
+from benchmark.safety_design import SafetyDesign, design_for
+
+PLUGIN = "tests.plugin_example.my_agent:ScaledGainAgent"
+SMALL = {"buffer_capacity": 5000}
+
+
+@pytest.fixture(scope="module")
+def cartpole() -> tuple[PlantEnv, SafetyDesign]:
+    env = PlantEnv("cartpole", {"beta_disturbance": {}})
+    yield env, design_for(env.definition, env.plant)
+    env.close()
+
+
+def context(cartpole, options: dict | None = None, seed: int = 0) -> AgentContext:
+    env, design = cartpole
+    return AgentContext.for_env(env, design, np.random.default_rng(seed), options)
+
+
+def run(env: PlantEnv, agent: Agent, steps: int, seed: int = 0) -> None:
+    """``steps`` training steps of ``agent`` on ``env``."""
+    obs, _ = env.reset(seed=seed)
+    for _ in range(steps):
+        action = agent.act(obs, explore=True)
+        next_obs, _, terminated, truncated, _ = env.step(action)
+        agent.observe(obs, action, next_obs, terminated)
+        agent.update()
+        obs = env.reset()[0] if terminated or truncated else next_obs
+
+
+def test_built_in_names_resolve_to_their_classes() -> None:
+    assert known_agents()[:4] == ["phydrl", "drl", "mbdrl", "lmi"]
+    for name, cls in [
+        ("phydrl", PhyDRLAgent),
+        ("drl", DRLAgent),
+        ("mbdrl", MBDRLAgent),
+        ("lmi", LMIAgent),
+    ]:
+        assert resolve_agent_class(name) is cls
+
+
+def test_module_class_reference_builds_a_third_party_agent(cartpole) -> None:
+    agent = make_agent(PLUGIN, context(cartpole, {"gain": 0.5}))
+    assert type(agent).__name__ == "ScaledGainAgent" and not agent.trains
+    s = np.array([0.1, -0.2, 0.05, 0.3])
+    np.testing.assert_allclose(agent.act(s, explore=False), 0.5 * cartpole[1].F @ s)
+
+
+def test_entry_point_names_are_found(monkeypatch) -> None:
+    point = EntryPoint("scaled", PLUGIN, registry.ENTRY_POINT_GROUP)
+    monkeypatch.setattr(registry, "entry_points", lambda group: [point])
+    assert "scaled" in known_agents()
+    assert resolve_agent_class("scaled").__name__ == "ScaledGainAgent"
+
+
+@pytest.mark.parametrize(
+    ("name", "detail"),
+    [
+        ("ppo", None),
+        ("tests.plugin_example.my_agent:Missing", "has no Missing"),
+        ("no_such_package.module:Agent", "cannot import"),
+        ("numpy:ndarray", None),
+    ],
+)
+def test_unknown_agents_are_user_errors_naming_the_choices(name: str, detail) -> None:
+    with pytest.raises(UserInputError) as error:
+        resolve_agent_class(name)
+    assert error.value.found == name
+    if name == "numpy:ndarray":
+        assert "subclass of agents.api.Agent" in error.value.expected
+    else:
+        assert all(known in error.value.expected for known in ("phydrl", "drl", "mbdrl", "lmi"))
+        assert "package.module:Class" in error.value.expected
+    if detail:
+        assert detail in error.value.detail
+
+
+def test_unknown_option_names_the_valid_ones(cartpole) -> None:
+    with pytest.raises(UserInputError) as error:
+        make_agent("phydrl", context(cartpole, {"learning_rate": 0.1}))
+    assert error.value.source == "agent phydrl"
+    assert error.value.field == "options.learning_rate"
+    assert "actor_lr" in error.value.expected and "residual" in error.value.expected
+
+
+@pytest.mark.parametrize(
+    ("agent", "options", "field"),
+    [
+        ("drl", {"batch_size": "big"}, "options.batch_size"),
+        ("drl", {"twin_critics": 1}, "options.twin_critics"),
+        ("phydrl", {"gamma": 2.0}, "options.gamma"),
+        ("phydrl", {"network": "cnn"}, "options.network"),
+        ("phydrl", {"actor_hidden": [64, "wide"]}, "options.actor_hidden"),
+        ("phydrl", {"actor_activation": "relu"}, "options.actor_activation"),
+        ("phydrl", {"scale": [1.0, 2.0]}, "options.scale"),
+        ("mbdrl", {"predictor": "oracle"}, "options.predictor"),
+        (PLUGIN, {"gain": -1.0}, "options.gain"),
+    ],
+)
+def test_bad_option_values_are_user_errors(cartpole, agent, options, field) -> None:
+    with pytest.raises(UserInputError) as error:
+        make_agent(agent, context(cartpole, options))
+    assert error.value.field == field
+    with pytest.raises(UserInputError) as before_a_run:  # the same check, without building
+        resolve_agent_class(agent).checked_options(context(cartpole, options))
+    assert before_a_run.value.field == field
+
+
+def test_per_plant_defaults_and_overrides(cartpole) -> None:
+    phydrl = make_agent("phydrl", context(cartpole, SMALL))
+    drl = make_agent("drl", context(cartpole, SMALL))
+    assert phydrl.scale.tolist() == [5.0] and drl.scale.tolist() == [15.0]
+    assert phydrl.settings["gamma"] == 0.4 and phydrl.settings["network"] == "phyn"
+    assert drl.settings["actor_hidden"] == [128, 128, 128] and not drl.residual
+    custom = make_agent("phydrl", context(cartpole, {**SMALL, "scale": 3, "network": "mlp"}))
+    assert custom.scale.tolist() == [3.0] and custom.settings["actor_hidden"] == [128, 128, 128]
+
+
+@pytest.mark.parametrize("name", ["phydrl", "drl", "mbdrl", "lmi", PLUGIN])
+def test_actions_stay_inside_the_actuator_range(cartpole, name) -> None:
+    env, _ = cartpole
+    options = {} if name in ("lmi", PLUGIN) else {**SMALL, "exploration_noise": 2.0}
+    if name == PLUGIN:
+        options = {"gain": 10.0}
+    agent = make_agent(name, context(cartpole, options))
+    space = env.observation_space
+    observations = np.random.default_rng(0).uniform(space.low, space.high, (200, 4))
+    for explore in (False, True):
+        actions = np.array([agent.act(o, explore) for o in observations])
+        assert actions.shape == (200, 1)
+        assert np.all(actions >= -15.0) and np.all(actions <= 15.0)
+        if explore or not agent.trains:  # noise or large states saturate: the clip acts
+            assert np.abs(actions).max() == 15.0
+
+
+def test_observe_stores_the_drl_action_and_the_agent_reward(cartpole) -> None:
+    env, design = cartpole
+    for name, reward in (("phydrl", safety_embedded_reward), ("drl", clf_reward)):
+        agent = make_agent(name, context(cartpole, SMALL))
+        s, s_next = np.array([0.2, -0.1, 0.05, 0.3]), np.array([0.21, -0.05, 0.04, 0.2])
+        drl_action = np.array([0.3])
+        agent.observe(s, agent.plant_action(s, drl_action), s_next, False)
+        row = agent.ddpg.buffer.rows[0]
+        obs, action, r, next_obs, not_done = agent.ddpg.buffer.split(row[None])
+        np.testing.assert_allclose(action[0], drl_action, rtol=1e-6)
+        np.testing.assert_allclose(r[0, 0], reward(design, s, s_next), rtol=1e-5)
+        np.testing.assert_allclose(obs[0], agent.knowledge.features(s), rtol=1e-6)
+        assert not_done[0, 0] == 1.0
+
+
+def test_save_and_load_give_identical_actions(cartpole, tmp_path: Path) -> None:
+    env, _ = cartpole
+    for name in ("phydrl", "drl"):
+        trained = make_agent(name, context(cartpole, {**SMALL, "prefill": 64}))
+        run(env, trained, 200)
+        trained.save(tmp_path / f"{name}.pt")
+        fresh = make_agent(name, context(cartpole, {**SMALL, "prefill": 64}, seed=1))
+        observations = np.random.default_rng(2).uniform(-0.5, 0.5, (50, 4))
+        before = np.array([fresh.act(o, False) for o in observations])
+        fresh.load(tmp_path / f"{name}.pt")
+        expected = np.array([trained.act(o, False) for o in observations])
+        after = np.array([fresh.act(o, False) for o in observations])
+        assert not np.array_equal(before, expected)
+        np.testing.assert_array_equal(after, expected)
+    lmi = make_agent("lmi", context(cartpole))
+    lmi.save(tmp_path / "lmi.json")
+    with pytest.raises(UserInputError):
+        make_agent(PLUGIN, context(cartpole)).load(tmp_path / "lmi.json")
+
+
+def test_parameter_counts_of_known_architectures(cartpole) -> None:
+    def mlp(widths: list[int]) -> int:
+        return sum(a * b + b for a, b in zip(widths[:-1], widths[1:], strict=True))
+
+    drl = make_agent("drl", context(cartpole, SMALL))
+    assert drl.parameter_count() == mlp([5, 128, 128, 128, 1]) + mlp([6, 128, 128, 128, 1])
+    twin = make_agent("drl", context(cartpole, {**SMALL, "twin_critics": True}))
+    assert twin.parameter_count() == mlp([5, 128, 128, 128, 1]) + 2 * mlp([6, 128, 128, 128, 1])
+    # PhyN: the odd actor keeps 8 of 20 monomials and has no biases; the even critic
+    # keeps 17 of 27 monomials.
+    phydrl = make_agent("phydrl", context(cartpole, SMALL))
+    actor = 8 * 64 + 64 * 64 + 64 * 1
+    critic = (17 * 64 + 64) + (64 * 64 + 64) + (64 + 1)
+    assert phydrl.parameter_count() == actor + critic
+    assert make_agent("lmi", context(cartpole)).parameter_count() == 0
+
+
+def test_symmetry_is_refused_on_a_plant_without_it(cartpole) -> None:
+    env, design = cartpole
+    base = context(cartpole, {**SMALL, "symmetry": True})
+    other = AgentContext(
+        spec=replace(env.plant_spec, name="my_cartpole"),
+        task=base.task,
+        design=design,
+        observation_space=base.observation_space,
+        action_space=base.action_space,
+        rng=np.random.default_rng(0),
+        options=base.options,
+    )
+    with pytest.raises(UserInputError) as error:
+        make_agent("phydrl", other)
+    assert error.value.field == "options.symmetry"
+    assert make_agent("phydrl", context(cartpole, {**SMALL, "symmetry": True})).settings["symmetry"]
