@@ -7,9 +7,11 @@ that names the file, the field, what was found and what was expected.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
+import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError
 
@@ -66,3 +68,24 @@ def validate(data: dict[str, Any], model: type[M], source: Path | str) -> M:
 def load_model(path: Path, model: type[M]) -> M:
     """Read and validate one YAML file."""
     return validate(read_yaml(path), model, path)
+
+
+def vector_by_name(
+    values: float | Mapping[str, float],
+    names: tuple[str, ...],
+    default: float,
+    source: Path | str,
+    field: str,
+) -> np.ndarray:
+    """A value per name, shape ``(len(names),)``: one number for all, or a mapping by
+    name (names it leaves out get ``default``); an unknown name is a UserInputError."""
+    if isinstance(values, float | int):
+        return np.full(len(names), float(values))
+    out = np.full(len(names), default, dtype=np.float64)
+    for key, value in values.items():
+        if key not in names:
+            raise UserInputError(
+                source, field=f"{field}.{key}", found=key, expected=f"one of {names}"
+            )
+        out[names.index(key)] = value
+    return out

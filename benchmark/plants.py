@@ -24,7 +24,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from benchmark.catalog import find_plant_file
-from benchmark.config_file import Strict, read_yaml, validate
+from benchmark.config_file import Strict, read_yaml, validate, vector_by_name
 from benchmark.errors import UserInputError
 from benchmark.plant import Plant, PlantSpec
 from benchmark.task import DesignSpec, TaskSpec
@@ -107,19 +107,6 @@ class PlantDefinition:
         return replace(self.task, set_point=set_point)
 
 
-def _by_state(
-    source: Path, field: str, values: dict, names: tuple[str, ...], default: float
-) -> np.ndarray:
-    out = np.full(len(names), default, dtype=np.float64)
-    for key, value in values.items():
-        if key not in names:
-            raise UserInputError(
-                source, field=f"{field}.{key}", found=key, expected=f"a state of {names}"
-            )
-        out[names.index(key)] = value
-    return out
-
-
 def _resolve(data: PlantFile, source: Path) -> PlantDefinition:
     p, t = data.plant, data.task
     names = tuple(p.state)
@@ -152,17 +139,21 @@ def _resolve(data: PlantFile, source: Path) -> PlantDefinition:
                 found=param,
                 expected=f"a number or a parameter of {spec.parameter_names}",
             )
-    half_safety = _by_state(source, "task.safety_box", t.safety_box, names, math.inf)
-    half_failure = _by_state(source, "task.failure_box", t.failure_box, names, math.inf)
-    reset_low = _by_state(source, "task.reset", {k: v[0] for k, v in t.reset.items()}, names, 0.0)
-    reset_high = _by_state(source, "task.reset", {k: v[1] for k, v in t.reset.items()}, names, 0.0)
+    half_safety = vector_by_name(t.safety_box, names, math.inf, source, "task.safety_box")
+    half_failure = vector_by_name(t.failure_box, names, math.inf, source, "task.failure_box")
+    reset_low = vector_by_name(
+        {k: v[0] for k, v in t.reset.items()}, names, 0.0, source, "task.reset"
+    )
+    reset_high = vector_by_name(
+        {k: v[1] for k, v in t.reset.items()}, names, 0.0, source, "task.reset"
+    )
     if t.tracked_state is not None and t.tracked_state not in names:
         raise UserInputError(
             source, field="task.tracked_state", found=t.tracked_state, expected=f"one of {names}"
         )
     task = TaskSpec(
-        set_point=_by_state(
-            source, "task.set_point", numeric | dict.fromkeys(linked, 0.0), names, 0.0
+        set_point=vector_by_name(
+            numeric | dict.fromkeys(linked, 0.0), names, 0.0, source, "task.set_point"
         ),
         safety_low=-half_safety,
         safety_high=half_safety,

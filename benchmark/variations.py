@@ -21,7 +21,7 @@ from collections.abc import Mapping
 import numpy as np
 from pydantic import Field
 
-from benchmark.config_file import Strict
+from benchmark.config_file import Strict, vector_by_name
 from benchmark.errors import UserInputError
 from benchmark.plant import PlantSpec
 
@@ -241,21 +241,6 @@ class VariationConfig(Strict):
     push: PushConfig | None = None
 
 
-def _vector(
-    value: float | dict[str, float], names: tuple[str, ...], field: str, source: str
-) -> np.ndarray:
-    if isinstance(value, float | int):
-        return np.full(len(names), float(value))
-    out = np.zeros(len(names))
-    for key, v in value.items():
-        if key not in names:
-            raise UserInputError(
-                source, field=f"{field}.{key}", found=key, expected=f"one of {names}"
-            )
-        out[names.index(key)] = v
-    return out
-
-
 def build_variations(
     config: VariationConfig, spec: PlantSpec, episode_steps: int, source: str = "scenario"
 ) -> list[Variation]:
@@ -282,24 +267,30 @@ def build_variations(
         lat = config.observation_latency
         out.append(ObservationLatency(lat.steps, lat.random))
     if config.actuator_saturation:
-        limit = _vector(
+        limit = vector_by_name(
             config.actuator_saturation.limit,
             spec.action_names,
-            "variations.actuator_saturation.limit",
+            0.0,
             source,
+            "variations.actuator_saturation.limit",
         )
         out.append(ActuatorSaturation(limit))
     if config.actuator_noise:
-        std = _vector(
-            config.actuator_noise.std, spec.action_names, "variations.actuator_noise.std", source
+        std = vector_by_name(
+            config.actuator_noise.std,
+            spec.action_names,
+            0.0,
+            source,
+            "variations.actuator_noise.std",
         )
         out.append(ActuatorNoise(std))
     if config.observation_noise:
-        std = _vector(
+        std = vector_by_name(
             config.observation_noise.std,
             spec.state_names,
-            "variations.observation_noise.std",
+            0.0,
             source,
+            "variations.observation_noise.std",
         )
         out.append(ObservationNoise(std))
     needs_inputs = config.beta_disturbance or config.push
@@ -318,8 +309,8 @@ def build_variations(
             )
         )
     if config.push:
-        mag = _vector(
-            config.push.magnitude, spec.disturbance_names, "variations.push.magnitude", source
+        mag = vector_by_name(
+            config.push.magnitude, spec.disturbance_names, 0.0, source, "variations.push.magnitude"
         )
         out.append(
             Push(
