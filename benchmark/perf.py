@@ -10,8 +10,8 @@ two measurements taken back to back in the same process.
 3. The A1's real-time factor with the full controller beside bare ``mj_step``
    (``benchmark.perf_a1``).
 4. Executor scaling: an 8-cell grid with 1 and 2 local workers and on Ray (2 CPUs).
-5. Harness overhead of a smoke run: the share of wall time outside environment steps,
-   agent calls and training updates; target < 10 %.
+5. Harness overhead of a mid-size run: the share of wall time outside environment
+   steps, agent calls and training updates; target < 10 %.
 """
 
 from __future__ import annotations
@@ -80,12 +80,14 @@ def env_step_costs(n: int = 30000, repeats: int = 3) -> dict[str, float]:
 
 
 def harness_overhead() -> dict[str, float]:
-    """Wall time of a one-worker smoke run of ``cartpole_nominal`` against the time spent
-    in training steps and evaluation rollouts (environment + agent)."""
+    """Wall time of the one-worker mid-size run ``scenarios/perf/overhead.yaml`` against
+    the time spent in training steps and evaluation rollouts (environment + agent): the
+    rest is the harness (design, checks, metrics, storage, tables, plots)."""
+    from benchmark.catalog import SCENARIO_DIR
     from benchmark.runner import run_scenario
     from benchmark.scenario import load_scenario
 
-    scenario = load_scenario("cartpole_nominal", "smoke")
+    scenario = load_scenario(SCENARIO_DIR / "perf" / "overhead.yaml")
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         summary = run_scenario(scenario, workers=1, run_dir=Path(tmp) / "run", show_progress=False)
@@ -122,7 +124,21 @@ def executor_scaling() -> dict[str, float]:
             walls[f"{label}_wall_s"] = time.perf_counter() - t0
     walls["speedup_local_2_over_1"] = walls["local_1_wall_s"] / walls["local_2_wall_s"]
     walls["speedup_ray_2_over_local_1"] = walls["local_1_wall_s"] / walls["ray_2_wall_s"]
+    walls["ray_start_and_stop_s"] = _ray_start_and_stop()
+    walls["speedup_ray_2_over_local_1_without_ray_start"] = walls["local_1_wall_s"] / (
+        walls["ray_2_wall_s"] - walls["ray_start_and_stop_s"]
+    )
     return walls
+
+
+def _ray_start_and_stop() -> float:
+    """Seconds to start and stop a local 2-CPU Ray instance, the Ray executor's fixed cost."""
+    import ray
+
+    t0 = time.perf_counter()
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    ray.shutdown()
+    return time.perf_counter() - t0
 
 
 def _optional(module: str, function: str) -> dict | str:
@@ -149,7 +165,7 @@ def main() -> int:
     print("== executor scaling (8-cell grid) ==", flush=True)
     report["executors"] = executor_scaling()
     print(json.dumps(report["executors"], indent=2), flush=True)
-    print("== harness overhead (smoke run, 1 worker) ==", flush=True)
+    print("== harness overhead (mid-size run, 1 worker) ==", flush=True)
     report["harness"] = harness_overhead()
     print(json.dumps(report["harness"], indent=2), flush=True)
     return 0
