@@ -160,45 +160,32 @@ class FMUPlant:
         self._failed = False
 
     def _load(self) -> None:
-        """Load the FMU's library and bind the three hot-path functions."""
+        """Load the FMU's library and bind the functions of the step and reset paths."""
         cls = FMU3Slave if self._fmi3 else FMU2Slave
         self._fmu = cls(**self._slave_kwargs)
         dll = self._fmu.dll
-        ptr, dblp = ctypes.c_void_p, ctypes.POINTER(ctypes.c_double)
         # dll[name] makes function objects of our own: FMPy keeps (and types) its own
-        names = ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep")
+        names = ("SetReal", "GetReal", "DoStep", "Reset", "EnterInitializationMode")
+        names += ("ExitInitializationMode", "SetupExperiment")
+        prefix = "fmi3" if self._fmi3 else "fmi2"
         if self._fmi3:
-            names = ("fmi3SetFloat64", "fmi3GetFloat64", "fmi3DoStep")
-        self._set, self._get, self._do = (dll[name] for name in names)
+            names = ("SetFloat64", "GetFloat64", *names[2:6])
+        calls = [dll[prefix + name] for name in names]
+        self._set, self._get, self._do, self._reset, self._enter_init, self._exit_init = calls[:6]
+        self._setup = calls[6] if len(calls) > 6 else None
         if self._fmi3:
-            boolp = ctypes.POINTER(ctypes.c_bool)
-            self._do.argtypes = (ptr, ctypes.c_double, ctypes.c_double, ctypes.c_bool) + (
-                boolp,
-                boolp,
-                boolp,
-                dblp,
-            )
             self._event, self._terminate = ctypes.c_bool(), ctypes.c_bool()
             self._early, self._last_t = ctypes.c_bool(), ctypes.c_double()
-            self._do_extra = (
-                ctypes.byref(self._event),
-                ctypes.byref(self._terminate),
-                ctypes.byref(self._early),
-                ctypes.byref(self._last_t),
-            )
-        else:
-            self._do.argtypes = [ptr, ctypes.c_double, ctypes.c_double, ctypes.c_int]
-            self._do_extra = ()
-        # set/get take only ctypes objects (bound once per instance in _bind_calls), so
-        # they need no per-call argument conversion
-        self._set.argtypes = self._get.argtypes = None
-        for f in (self._set, self._get, self._do):
+        # All three take only ctypes objects, bound once per instance in _bind_calls, so
+        # a call converts no arguments; the communication point is a c_double updated
+        # in place.
+        for f in calls:
+            f.argtypes = None
             f.restype = ctypes.c_int
 
     def _bind_calls(self) -> None:
         """Argument tuples of the hot-path calls for the current instance."""
         c = ctypes.c_void_p(self._fmu.component)
-        self._c = self._fmu.component
 
         def args(refs, buf) -> tuple:
             n = ctypes.c_size_t(len(buf))
@@ -207,6 +194,29 @@ class FMUPlant:
         self._set_inputs = args(self._in_vr, self._in_buf)
         self._get_state = args(self._out_vr, self._out_buf)
         self._set_initial = args(self._init_vr, self._init_buf)
+        self._t = ctypes.c_double(0.0)
+        h = ctypes.c_double(self._h)
+        zero, no = ctypes.c_double(0.0), (ctypes.c_bool if self._fmi3 else ctypes.c_int)(0)
+        self._instance = (c,)
+        if self._fmi3:
+            flags = (self._event, self._terminate, self._early, self._last_t)
+            self._do_step = (c, self._t, h, no, *map(ctypes.byref, flags))
+            self._enter_init_args = (c, no, zero, zero, no, zero)
+        else:
+            self._do_step = (c, self._t, h, no)
+            self._setup_args = (c, no, zero, zero, no, zero)
+        self._param_call = None
+
+    def _parameter_call(self) -> tuple:
+        """Arguments of the call that sets the overridden parameters (built on change)."""
+        if self._param_call is None:
+            refs = [self._param_ref[n] for n in self._overrides]
+            vr = (ctypes.c_uint32 * len(refs))(*refs)
+            values = (ctypes.c_double * len(refs))(*self._overrides.values())
+            n = ctypes.c_size_t(len(refs))
+            c = self._instance[0]
+            self._param_call = (c, vr, n, values, n) if self._fmi3 else (c, vr, n, values)
+        return self._param_call
 
     def parameters(self) -> dict[str, float]:
         return {
@@ -230,6 +240,7 @@ class FMUPlant:
                     expected="a finite number",
                 )
             self._overrides[name] = float(value)
+        self._param_call = None
         self._drop_snapshot()
 
     def _drop_snapshot(self) -> None:
@@ -246,25 +257,26 @@ class FMUPlant:
             self._instantiated = True
             self._bind_calls()
         else:
-            fmu.reset()
+            self._check(self._reset(*self._instance), "reset")
         if not self._fmi3:
-            fmu.setupExperiment(startTime=0.0)
+            self._check(self._setup(*self._setup_args), "setupExperiment")
         if self._overrides:
-            refs = [self._param_ref[n] for n in self._overrides]
-            values = list(self._overrides.values())
-            if self._fmi3:
-                fmu.setFloat64(refs, values)
-            else:
-                fmu.setReal(refs, values)
+            self._check(self._set(*self._parameter_call()), "setting the parameters")
         if state is not None:
             self._init[:] = state
             self._check(self._set(*self._set_initial), "setting the initial state")
-        fmu.enterInitializationMode()
-        fmu.exitInitializationMode()
+        enter = self._enter_init_args if self._fmi3 else self._instance
+        self._check(self._enter_init(*enter), "enterInitializationMode")
+        self._check(self._exit_init(*self._instance), "exitInitializationMode")
 
     def _check(self, status: int, what: str) -> None:
         if status >= _FAILED:
             raise PlantFailure(f"FMU {self.spec.name}: {what} returned FMI status {status}")
+
+    def _fail(self, what: str) -> None:
+        """A failed step: mark the instance for re-initialisation and raise."""
+        self._failed = True
+        raise PlantFailure(f"FMU {self.spec.name}: {what}")
 
     def reset(self, state: np.ndarray | None = None) -> np.ndarray:
         if state is not None and not self.spec.initial_state_names:
@@ -310,8 +322,7 @@ class FMUPlant:
     def _read_state(self) -> None:
         self._check(self._get(*self._get_state), "reading the state")
         if not math.isfinite(sum(self._out_buf)):
-            self._failed = True
-            raise PlantFailure(f"FMU {self.spec.name}: non-finite state {self._state.tolist()}")
+            self._fail(f"non-finite state {self._state.tolist()}")
 
     def step(self, action: np.ndarray, disturbance: np.ndarray | None = None) -> np.ndarray:
         """Advance one control period; the action is clipped to the actuator range."""
@@ -322,18 +333,18 @@ class FMUPlant:
             self._inputs[self._n_action :] = disturbance
         status = self._set(*self._set_inputs)
         if status >= _FAILED:
-            self._fail(status, "setting the inputs")
-        t = self._k * self._h
-        status = self._do(self._c, t, self._h, False, *self._do_extra)
+            self._fail(f"setting the inputs returned FMI status {status}")
+        self._t.value = self._k * self._h
+        status = self._do(*self._do_step)
         if status >= _FAILED:
-            self._fail(status, f"doStep at t={t:.6g} s")
+            self._fail(f"doStep at t={self._t.value:.6g} s returned FMI status {status}")
         self._k += 1
-        self._read_state()
+        status = self._get(*self._get_state)
+        if status >= _FAILED:
+            self._fail(f"reading the state returned FMI status {status}")
+        if not math.isfinite(sum(self._out_buf)):
+            self._fail(f"non-finite state {self._state.tolist()}")
         return self._state
-
-    def _fail(self, status: int, what: str) -> None:
-        self._failed = True
-        self._check(status, what)
 
     def close(self) -> None:
         if self._instantiated:
