@@ -1,0 +1,36 @@
+# Ablations of Phy-DRL's three invariant embeddings (METHOD §1) on the authors' setting:
+# without the residual action policy, without the safety-embedded reward (CLF reward
+# instead), and without PhyN (MLP actor and critic); the full agent and pure DRL beside.
+version: 1
+name: cartpole_ablation
+description: Cart-pole, Phy-DRL without each invariant embedding (Beta disturbance)
+plant: cartpole
+agents:
+  - agent: phydrl
+  - agent: phydrl
+    label: phydrl_no_residual
+    options: {residual: false}
+  - agent: phydrl
+    label: phydrl_clf_reward
+    options: {reward: clf}
+  - agent: phydrl
+    label: phydrl_mlp
+    options: {network: mlp}
+  - agent: drl
+  - agent: mbdrl
+    label: mbdrl_linear_model
+    options: {predictor: linear}
+  - agent: lmi
+seeds: [0, 1, 2]
+budget:
+  total_steps: 50000
+  eval_interval: 5000
+  smoke: {total_steps: 3000, eval_interval: 1500, seeds: [0], eval_episodes: 3, grid_size: 8}
+train:
+  variations: {beta_disturbance: {}}
+test:
+  - name: beta_disturbance
+    variations: {beta_disturbance: {}}
+evaluation:
+  episodes: 10
+  envelope_grid: {states: [x, theta], size: 40, steps: 150}
