@@ -298,6 +298,7 @@ class FMUPlant:
             try:
                 self._initialise(state)
             except Exception as exc:
+                self._failed = True
                 raise PlantFailure(f"FMU {self.spec.name}: cannot initialise: {exc}") from exc
         self._failed = False
         self._k = 0
@@ -347,12 +348,15 @@ class FMUPlant:
         return self._state
 
     def close(self) -> None:
-        if self._instantiated:
-            self._drop_snapshot()
-            self._instantiated = False
-            try:
-                if not self._failed:
-                    self._fmu.terminate()
-            finally:
-                self._fmu.freeInstance()
-        shutil.rmtree(self._unzip_dir, ignore_errors=True)
+        """Terminate (unless the instance failed), free it and remove the extracted FMU."""
+        try:
+            if self._instantiated:
+                self._drop_snapshot()
+                self._instantiated = False
+                try:
+                    if not self._failed:
+                        self._fmu.terminate()
+                finally:
+                    self._fmu.freeInstance()
+        finally:
+            shutil.rmtree(self._unzip_dir, ignore_errors=True)
