@@ -25,6 +25,7 @@ import threading
 import traceback
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -114,10 +115,18 @@ def _run_one(scenario: Scenario, design: SafetyDesign, cell: Cell, progress) -> 
         return cell.key, None, f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"
 
 
-def _cell_task(scenario: Scenario, design: SafetyDesign, cell: Cell, progress_queue) -> tuple:
-    """Worker-process entry point: progress goes back through a queue."""
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    return _run_one(scenario, design, cell, progress_queue.put)
+_worker_progress = None  # the progress queue of a local worker process
+
+
+def _init_worker(progress_queue) -> None:
+    """Local worker start-up: keep the queue that progress goes back through."""
+    global _worker_progress
+    _worker_progress = progress_queue
+
+
+def _cell_task(scenario: Scenario, design: SafetyDesign, cell: Cell) -> tuple:
+    """Local worker entry point."""
+    return _run_one(scenario, design, cell, _worker_progress.put)
 
 
 def run_local(
@@ -134,8 +143,7 @@ def run_local(
             on_result(*_run_one(scenario, design, cell, progress))
         return
     ctx = mp.get_context("spawn")
-    manager = ctx.Manager()
-    progress_queue = manager.Queue()
+    progress_queue = ctx.Queue()
     stop = threading.Event()
 
     def drain() -> None:
@@ -148,16 +156,26 @@ def run_local(
     drainer = threading.Thread(target=drain, daemon=True)
     drainer.start()
     try:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            pending = {pool.submit(_cell_task, scenario, design, c, progress_queue) for c in cells}
+        with ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=ctx,
+            initializer=_init_worker,
+            initargs=(progress_queue,),
+        ) as pool:
+            futures = {pool.submit(_cell_task, scenario, design, c): c for c in cells}
+            pending = set(futures)
             while pending:
                 done, pending = wait(pending, return_when=FIRST_COMPLETED)
                 for future in done:
-                    on_result(*future.result())
+                    try:
+                        on_result(*future.result())
+                    except BrokenProcessPool as exc:  # a worker died (killed, out of memory)
+                        error = f"worker process died: {exc}; run the command again to retry"
+                        on_result(futures[future].key, None, error)
     finally:
         stop.set()
         drainer.join()
-        manager.shutdown()
+        progress_queue.close()
 
 
 def run_scenario(

@@ -165,3 +165,43 @@ def test_plugin_agent_from_outside_agents_runs_through_a_scenario(tmp_path):
     scenario_file.write_text(yaml.safe_dump(bad))
     out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
     assert out.returncode == 2 and "gain" in out.stderr
+
+
+def test_a_dead_local_worker_fails_its_cells_and_a_rerun_completes(tmp_path):
+    import psutil
+
+    run_dir = tmp_path / "dead_worker"
+    cmd = [
+        sys.executable,
+        "-m",
+        "benchmark",
+        "run",
+        str(TINY),
+        "--run-dir",
+        str(run_dir),
+        "--workers",
+        "2",
+        "--quiet",
+    ]
+    proc = subprocess.Popen(
+        cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    killed = None
+    deadline = time.time() + 120
+    while killed is None and time.time() < deadline and proc.poll() is None:
+        for child in psutil.Process(proc.pid).children(recursive=True):
+            try:
+                if any("spawn_main" in part for part in child.cmdline()):
+                    child.kill()
+                    killed = child.pid
+                    break
+            except psutil.NoSuchProcess:
+                continue
+        time.sleep(0.2)
+    out, err = proc.communicate(timeout=300)
+    assert killed is not None
+    assert proc.returncode == 1 and "worker process died" in err
+    again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    assert again.returncode == 0, again.stderr
+    assert len(list((run_dir / "cells").glob("*.json"))) == 4
+    assert not list((run_dir / "failed").glob("*.json"))
