@@ -32,10 +32,11 @@ def _save(fig, store: RunStore, name: str) -> None:
     plt.close(fig)
 
 
-def _curves(store: RunStore, checkpoints: pd.DataFrame) -> None:
+def _curves(store: RunStore, checkpoints: pd.DataFrame, agent_order: list[str]) -> None:
     for condition, group in checkpoints.groupby("condition"):
         fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), constrained_layout=True)
-        for agent, data in group.groupby("agent", sort=False):
+        for agent in [a for a in agent_order if a in set(group["agent"])]:
+            data = group[group["agent"] == agent]
             stats = (
                 data.groupby("step")[["violation_rate", "return"]].agg(["mean", "std"]).fillna(0)
             )
@@ -120,6 +121,7 @@ def _trajectories(store: RunStore, design: dict, manifest: dict) -> None:
 def write_plots(store: RunStore, episodes: pd.DataFrame, checkpoints: pd.DataFrame) -> None:
     design = json.loads((store.root / "design.json").read_text())
     manifest = store.manifest()
-    _curves(store, checkpoints)
+    agents = [a.get("label") or a["agent"] for a in manifest["scenario"]["agents"]]
+    _curves(store, checkpoints, agents)
     _envelope(store, episodes, design, manifest)
     _trajectories(store, design, manifest)
