@@ -6,6 +6,10 @@ to the driver, which stores them in the same results folder, with the same manif
 tables, as the local executor; resume works the same way (finished cells are skipped
 before any task is submitted).
 
+Ray itself sets ``OMP_NUM_THREADS`` to a task's CPUs (1) and the agents set one torch
+thread. (A ``runtime_env`` for the same purpose made every cell run 1.7× slower on two
+cores, so there is none.)
+
 A task whose worker process dies (killed, out of memory, node lost) is retried by Ray up
 to ``max_retries`` times; after that the cell is counted as failed. An exception inside a
 cell is not a worker death: it comes back as data and is reported like any failed cell.
@@ -59,7 +63,6 @@ def run_ray(
             num_cpus=None if address else (num_cpus or os.cpu_count()),
             include_dashboard=False,
             log_to_driver=False,
-            runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}},
         )
         started_here = True
     try:
