@@ -99,7 +99,11 @@ def harness_overhead() -> dict[str, float]:
 
 def executor_scaling() -> dict[str, float]:
     """Wall time of the 8-cell grid ``scenarios/perf/grid8.yaml`` with 1 and 2 local
-    workers and on a local Ray instance with 2 CPUs (target: 2 workers ≥ 1.7× faster)."""
+    workers and on a local Ray instance with 2 CPUs (target: 2 workers ≥ 1.7× faster).
+
+    The machine's speed drifts between runs minutes apart, so each run also reports
+    ``cells_per_wall``, the summed wall time of its cells over its own wall time: the
+    speed-up over running the same cells one after the other, measured within the run."""
     from benchmark.catalog import SCENARIO_DIR
     from benchmark.runner import run_scenario
     from benchmark.scenario import load_scenario
@@ -113,7 +117,7 @@ def executor_scaling() -> dict[str, float]:
     ):
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
-            run_scenario(
+            summary = run_scenario(
                 scenario,
                 executor=executor,
                 workers=workers,
@@ -121,7 +125,9 @@ def executor_scaling() -> dict[str, float]:
                 show_progress=False,
                 build_tables=False,
             )
-            walls[f"{label}_wall_s"] = time.perf_counter() - t0
+            walls[f"{label}_wall_s"] = wall = time.perf_counter() - t0
+            cells = sum(m["wall_s"] for m in summary.store.cell_meta())
+            walls[f"{label}_cells_per_wall"] = cells / wall
     walls["speedup_local_2_over_1"] = walls["local_1_wall_s"] / walls["local_2_wall_s"]
     walls["speedup_ray_2_over_local_1"] = walls["local_1_wall_s"] / walls["ray_2_wall_s"]
     walls["ray_start_and_stop_s"] = _ray_start_and_stop()
