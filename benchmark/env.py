@@ -140,17 +140,19 @@ class PlantEnv(gym.Env):
             # low + width · U[0, 1): the same law as rng.uniform, at a tenth of its cost
             e0 = task.reset_low + self._reset_width * rng.random(len(task.reset_low))
         state = self.plant.reset(self.set_point + e0)
-        np.subtract(state, self.set_point, out=self.error)
+        self.error = state - self.set_point
         self.steps = 0
         return self._observe(), {"violation": self._classify(self.error)[0]}
 
     def _observe(self) -> np.ndarray:
+        """The observation: the true error itself when no variation changes it (a fresh
+        array every step, which the environment never writes to again)."""
+        if not self._obs_hooks:
+            return self.error
         obs = self.error.copy()
-        if self._obs_hooks:
-            for hook in self._obs_hooks:
-                obs = hook(obs)
-            np.clip(obs, self._obs_low, self._obs_high, out=obs)
-        return obs
+        for hook in self._obs_hooks:
+            obs = hook(obs)
+        return np.clip(obs, self._obs_low, self._obs_high)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         applied = action
@@ -169,7 +171,7 @@ class PlantEnv(gym.Env):
         except PlantFailure as failure:
             info = {"violation": True, "failure": failure.reason}
             return self.error.copy(), 0.0, True, truncated, info
-        np.subtract(state, self.set_point, out=self.error)
+        self.error = state - self.set_point
         violation, fall, unbounded = self._classify(self.error)
         failure = None
         if unbounded:

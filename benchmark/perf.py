@@ -97,13 +97,30 @@ def harness_overhead() -> dict[str, float]:
     return {"run_wall_s": total, "steps_and_rollouts_s": inner, "overhead_share": 1 - inner / total}
 
 
+def _cpu_times() -> list[int]:
+    """The machine's aggregate CPU times from ``/proc/stat`` (jiffies; empty if absent)."""
+    try:
+        return [int(v) for v in Path("/proc/stat").read_text().split("\n")[0].split()[1:]]
+    except OSError:
+        return []
+
+
+def _steal_share(before: list[int], after: list[int]) -> float:
+    """Share of CPU time the hypervisor took from this VM between two readings."""
+    if len(before) < 8 or len(after) < 8:
+        return float("nan")
+    delta = [b - a for a, b in zip(before, after, strict=True)]
+    return delta[7] / max(1, sum(delta[:8]))
+
+
 def executor_scaling() -> dict[str, float]:
     """Wall time of the 8-cell grid ``scenarios/perf/grid8.yaml`` with 1 and 2 local
     workers and on a local Ray instance with 2 CPUs (target: 2 workers ≥ 1.7× faster).
 
     The machine's speed drifts between runs minutes apart, so each run also reports
     ``cells_per_wall``, the summed wall time of its cells over its own wall time: the
-    speed-up over running the same cells one after the other, measured within the run."""
+    speed-up over running the same cells one after the other, measured within the run;
+    and ``cpu_steal_share``, the CPU time the hypervisor took meanwhile."""
     from benchmark.catalog import SCENARIO_DIR
     from benchmark.runner import run_scenario
     from benchmark.scenario import load_scenario
@@ -116,6 +133,7 @@ def executor_scaling() -> dict[str, float]:
         ("ray_2", "ray", 2),
     ):
         with tempfile.TemporaryDirectory() as tmp:
+            cpu0 = _cpu_times()
             t0 = time.perf_counter()
             summary = run_scenario(
                 scenario,
@@ -128,6 +146,7 @@ def executor_scaling() -> dict[str, float]:
             walls[f"{label}_wall_s"] = wall = time.perf_counter() - t0
             cells = sum(m["wall_s"] for m in summary.store.cell_meta())
             walls[f"{label}_cells_per_wall"] = cells / wall
+            walls[f"{label}_cpu_steal_share"] = _steal_share(cpu0, _cpu_times())
     walls["speedup_local_2_over_1"] = walls["local_1_wall_s"] / walls["local_2_wall_s"]
     walls["speedup_ray_2_over_local_1"] = walls["local_1_wall_s"] / walls["ray_2_wall_s"]
     walls["ray_start_and_stop_s"] = _ray_start_and_stop()
