@@ -30,6 +30,8 @@ from benchmark.plants import load_plant_definition
 from benchmark.safety_design import design_for
 
 SOURCE_DIR = Path(__file__).resolve().parent / "fmi2_oscillator"
+# the standard FMI 2.0 headers, as FMPy ships them (not copied into this repository)
+FMI2_HEADERS = Path(fmpy.__file__).parent / "c-code"
 MODEL_IDENTIFIER = "Oscillator"
 PERIOD = 0.05  # s
 NOMINAL = {"mass": 1.0, "stiffness": 4.0, "damping": 0.5}
@@ -42,7 +44,7 @@ def fmu_path(tmp_path_factory) -> Path:
     library = build / "binaries" / fmpy.platform / (MODEL_IDENTIFIER + fmpy.sharedLibraryExtension)
     library.parent.mkdir(parents=True)
     command = ["gcc", "-std=c99", "-O2", "-shared", "-fPIC", "-Wall", "-Wextra"]
-    command += ["-Wno-unused-parameter", f"-I{SOURCE_DIR / 'include'}"]
+    command += ["-Wno-unused-parameter", f"-I{FMI2_HEADERS}"]
     command += [str(SOURCE_DIR / "oscillator.c"), "-o", str(library), "-lm"]
     result = subprocess.run(command, capture_output=True, text=True)
     assert result.returncode == 0 and not result.stderr, result.stderr
