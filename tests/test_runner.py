@@ -44,6 +44,22 @@ def first_run(tmp_path_factory):
     return summary
 
 
+def _run_command(scenario: Path, run_dir: Path, workers: int) -> list[str]:
+    """``python -m benchmark run`` of ``scenario`` into ``run_dir``, without progress bar."""
+    return [
+        sys.executable,
+        "-m",
+        "benchmark",
+        "run",
+        str(scenario),
+        "--run-dir",
+        str(run_dir),
+        "--workers",
+        str(workers),
+        "--quiet",
+    ]
+
+
 def _table(root: Path) -> pd.DataFrame:
     return pd.read_csv(root / "table.csv").drop(columns=["wall_s_mean", "wall_s_std"])
 
@@ -95,18 +111,7 @@ def test_tables_rebuild_from_stored_data(first_run, tmp_path):
 
 def test_kill_9_then_resume_completes_without_partial_files(tmp_path):
     run_dir = tmp_path / "killed"
-    cmd = [
-        sys.executable,
-        "-m",
-        "benchmark",
-        "run",
-        str(TINY),
-        "--run-dir",
-        str(run_dir),
-        "--workers",
-        "1",
-        "--quiet",
-    ]
+    cmd = _run_command(TINY, run_dir, workers=1)
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
     while time.time() < deadline and not list((run_dir / "cells").glob("*.json")):
@@ -137,18 +142,7 @@ def test_plugin_agent_from_outside_agents_runs_through_a_scenario(tmp_path):
     scenario_file = tmp_path / "plugin.yaml"
     scenario_file.write_text(yaml.safe_dump(data))
     run_dir = tmp_path / "run"
-    cmd = [
-        sys.executable,
-        "-m",
-        "benchmark",
-        "run",
-        str(scenario_file),
-        "--run-dir",
-        str(run_dir),
-        "--workers",
-        "2",
-        "--quiet",
-    ]
+    cmd = _run_command(scenario_file, run_dir, workers=2)
     out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     table = pd.read_csv(run_dir / "table.csv")
@@ -171,18 +165,7 @@ def test_a_dead_local_worker_fails_its_cells_and_a_rerun_completes(tmp_path):
     import psutil
 
     run_dir = tmp_path / "dead_worker"
-    cmd = [
-        sys.executable,
-        "-m",
-        "benchmark",
-        "run",
-        str(TINY),
-        "--run-dir",
-        str(run_dir),
-        "--workers",
-        "2",
-        "--quiet",
-    ]
+    cmd = _run_command(TINY, run_dir, workers=2)
     proc = subprocess.Popen(
         cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
