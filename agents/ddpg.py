@@ -19,8 +19,10 @@ One update, top to bottom (:meth:`DDPG.update`)::
         actor step on −mean Q_1(s, μ(s))   (gradients reach the actor only)
         targets ← targets + τ (online − targets)
 
-Speed: each network's parameters are views into one flat tensor, so zeroing the
-gradients, the Adam step (:class:`FlatAdam`) and the soft target update are a few
+Speed: the gradients are back-propagated by hand through the networks
+(:meth:`agents.phyn.PhyNetwork.backward`), not by autograd, whose bookkeeping costs
+more than the arithmetic on networks this small; each network's parameters are views
+into one flat tensor, so the Adam step (:class:`FlatAdam`) and the soft target update are a few
 operations per network; batch indices come from the numpy generator and index one
 preallocated float32 array; ``act`` runs the actor's numpy forward on one observation,
 since a torch operation costs several microseconds of overhead (larger batches stay in
@@ -37,7 +39,6 @@ from typing import Any
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 from agents.phyn import PhyNetwork
@@ -125,6 +126,25 @@ class ReplayBuffer:
         rows[:, nd] = 1.0 - np.reshape(terminated, (k, 1))
         self.cursor = (self.cursor + k) % self.capacity
         self.size = min(self.size + k, self.capacity)
+
+    def add_one(
+        self,
+        obs: np.ndarray,
+        action: np.ndarray,
+        reward: float,
+        next_obs: np.ndarray,
+        terminated: bool,
+    ) -> None:
+        """Append one transition: obs, next_obs ``(d,)``, action ``(m,)``."""
+        row = self.rows[self.cursor]
+        o, a, r, o2, nd = self._slices
+        row[o] = obs
+        row[a] = action
+        row[r] = reward
+        row[o2] = next_obs
+        row[nd] = 0.0 if terminated else 1.0
+        self.cursor = (self.cursor + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
 
     def sample(self, rng: np.random.Generator, batch_size: int) -> np.ndarray:
         """``batch_size`` rows drawn uniformly with replacement, shape ``(B, width)``."""
@@ -244,7 +264,6 @@ class DDPG:
         self.critic_flat = flatten_parameters(self.critics, with_grad=True)
         self.actor_target_flat = flatten_parameters(self.actor_target, with_grad=False)
         self.critic_target_flat = flatten_parameters(self.critic_targets, with_grad=False)
-        self.actor_params = list(self.actor.parameters())
         self.actor_optimizer = FlatAdam(self.actor_flat, config.actor_lr)
         self.critic_optimizer = FlatAdam(self.critic_flat, config.critic_lr)
         self.buffer = ReplayBuffer(config.buffer_capacity, obs_dim, act_dim)
@@ -290,45 +309,57 @@ class DDPG:
                 next_q = torch.minimum(next_q, critic(obs_next, next_action))
             return torch.addcmul(reward, not_done, next_q, value=self.config.gamma)
 
+    @torch.inference_mode()
     def update(self, rows: np.ndarray | None = None) -> dict[str, float]:
         """One critic update (and an actor update every ``policy_delay``) on ``rows``
         (default: a batch from the buffer); no-op before ``prefill`` transitions.
 
-        Returns the losses and ``nonfinite_losses``, the count so far of updates whose
-        critic loss was NaN or infinite."""
+        Gradients are back-propagated by hand (:meth:`PhyNetwork.backward`), with the
+        losses' gradients written out below. Returns the losses and
+        ``nonfinite_losses``, the count so far of updates whose critic loss was NaN or
+        infinite."""
         config = self.config
         if self.buffer.size < config.prefill:
             return {}
         if rows is None:
             rows = self.buffer.sample(self.rng, config.batch_size)
-        obs, action, reward, next_obs, not_done = map(torch.from_numpy, self.buffer.split(rows))
+        # Contiguous copies: torch would copy strided views inside every indexing op.
+        obs, action, reward, next_obs, not_done = (
+            torch.from_numpy(np.ascontiguousarray(part)) for part in self.buffer.split(rows)
+        )
+        batch = len(rows)
         target_q = self.targets(next_obs, reward, not_done)
 
-        critic_loss = F.mse_loss(self.critics[0](obs, action), target_q)
-        for critic in self.critics[1:]:
-            critic_loss = critic_loss + F.mse_loss(critic(obs, action), target_q)
-        self.critic_flat.grad.zero_()
-        critic_loss.backward()
+        # Critic loss Σ_i mean (Q_i − y)²; its gradient in Q_i is 2 (Q_i − y) / B.
+        critic_input = torch.cat([obs, action], dim=1)
+        critic_loss = 0.0
+        for critic in self.critics:
+            q, cache = critic.net.forward_cached(critic_input)
+            error = q - target_q
+            critic.net.backward(cache, error * (2.0 / batch))
+            critic_loss += float(torch.dot(error[:, 0], error[:, 0])) / batch
         self.critic_optimizer.step()
         self.critic_updates += 1
-        losses = {"critic_loss": critic_loss.item()}
-        self.nonfinite_losses += not np.isfinite(losses["critic_loss"])
-        losses["nonfinite_losses"] = float(self.nonfinite_losses)
+        self.nonfinite_losses += not np.isfinite(critic_loss)
+        losses = {"critic_loss": critic_loss, "nonfinite_losses": float(self.nonfinite_losses)}
 
         if self.critic_updates % config.policy_delay == 0:
-            # The loss −mean Q(s, μ(s)), back-propagated by its gradient −1/B per row.
-            q = self.critics[0](obs, self.actor(obs))
-            self.actor_flat.grad.zero_()
+            # Actor loss −mean Q_1(s, μ(s)): its gradient −1/B per row goes back through
+            # the critic to its action input (the critic's parameters stay), then
+            # through the actor.
+            policy_action, actor_cache = self.actor.forward_cached(obs)
+            critic = self.critics[0].net
+            q, cache = critic.forward_cached(torch.cat([obs, policy_action], dim=1))
             grad = self._actor_loss_grad
-            if len(q) != len(grad):
-                grad = torch.full((len(q), 1), -1.0 / len(q))
-            q.backward(grad, inputs=self.actor_params)
+            if batch != len(grad):
+                grad = torch.full((batch, 1), -1.0 / batch)
+            grad_input = critic.backward(cache, grad, parameter_grads=False, input_grad=True)
+            self.actor.backward(actor_cache, grad_input[:, obs.shape[1] :])
             self.actor_optimizer.step()
             self.actor_updates += 1
-            with torch.no_grad():
-                self.actor_target_flat.lerp_(self.actor_flat, config.tau)
-                self.critic_target_flat.lerp_(self.critic_flat, config.tau)
-            losses["actor_loss"] = -q.detach().mean().item()
+            self.actor_target_flat.lerp_(self.actor_flat, config.tau)
+            self.critic_target_flat.lerp_(self.critic_flat, config.tau)
+            losses["actor_loss"] = -float(q.mean())
         return losses
 
     def state_dict(self) -> dict[str, Any]:

@@ -41,7 +41,7 @@ from agents.phyn import (
     phyn_network,
 )
 from benchmark.errors import UserInputError
-from benchmark.rewards import clf_reward, safety_embedded_reward
+from benchmark.rewards import reward_forms
 
 MLP_HIDDEN = [128, 128, 128]
 """The authors' MLP: 128-128-128 ReLU (METHOD §4)."""
@@ -146,8 +146,10 @@ class DDPGAgent(Agent):
         self.scale = np.broadcast_to(np.asarray(s["scale"], dtype=np.float64), (m,)).copy()
         self.gain = np.asarray(context.design.F, dtype=np.float64)
         self.residual = bool(s["residual"])
-        self.reward_function = safety_embedded_reward if s["reward"] == "safety" else clf_reward
         self.reward_scale = float(s["reward_scale"])
+        self.reward_forms = [
+            self.reward_scale * form for form in reward_forms(context.design, s["reward"])
+        ]
         config = DDPGConfig(**{k: s[k] for k in DDPGConfig.__dataclass_fields__})
         generator = torch.Generator().manual_seed(int(context.rng.integers(2**62)))
         actor, make_critic = self._networks(generator)
@@ -246,19 +248,21 @@ class DDPGAgent(Agent):
         """``clip(scale · a (+ F s), bounds)``; obs ``(..., n)``, actions ``(..., m)``."""
         u = drl_action * self.scale
         if self.residual:
-            u = u + obs @ self.gain.T
-        return np.clip(u, self.low, self.high)
+            u += obs @ self.gain.T
+        return np.minimum(np.maximum(u, self.low), self.high)
 
     def drl_action(self, obs: np.ndarray, plant_action: np.ndarray) -> np.ndarray:
         """The DRL action in [-1, 1] that yields ``plant_action`` (see module docstring)."""
         u = np.asarray(plant_action, dtype=np.float64)
         if self.residual:
             u = u - obs @ self.gain.T
-        return np.clip(u / self.scale, -1.0, 1.0)
+        return np.minimum(np.maximum(u / self.scale, -1.0), 1.0)
 
     def training_reward(self, obs: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
-        """The agent's reward of transitions ``(..., n) -> (...)``."""
-        return self.reward_scale * self.reward_function(self.context.design, obs, next_obs)
+        """The agent's reward ``reward_scale · (sᵀ Z s − s'ᵀ P s')`` of transitions
+        ``(..., n) -> (...)`` (:func:`benchmark.rewards.reward_forms`)."""
+        z, p = self.reward_forms
+        return np.sum((obs @ z) * obs, axis=-1) - np.sum((next_obs @ p) * next_obs, axis=-1)
 
     def act(self, observation: np.ndarray, explore: bool) -> np.ndarray:
         features = self.knowledge.features(observation)
@@ -271,15 +275,14 @@ class DDPGAgent(Agent):
         next_observation: np.ndarray,
         terminated: bool,
     ) -> None:
-        pair = np.stack([observation, next_observation]).astype(np.float64)
-        features = self.knowledge.features(pair)
-        obs, next_obs = pair[:1], pair[1:]
-        self.ddpg.buffer.add(
-            features[:1],
-            self.drl_action(obs, np.asarray(action)[None]),
+        obs = np.asarray(observation, dtype=np.float64)
+        next_obs = np.asarray(next_observation, dtype=np.float64)
+        self.ddpg.buffer.add_one(
+            self.knowledge.features(obs),
+            self.drl_action(obs, action),
             self.training_reward(obs, next_obs),
-            features[1:],
-            np.array([terminated]),
+            self.knowledge.features(next_obs),
+            terminated,
         )
 
     def update(self) -> dict[str, float]:

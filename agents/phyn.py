@@ -31,6 +31,14 @@ Later layers use order 1 (a linear map of the previous layer).
 Symmetry edits (``input_parity``, ``output_parity``) cut links by parity under a sign
 flip of the inputs; what they keep exact is stated in :func:`phyn_network`. An MLP
 (:func:`mlp_network`) is the special case with order 1 and no edits.
+
+Gradients. Training does not use autograd: :meth:`PhyNetwork.forward_cached` keeps
+each layer's input and output, and :meth:`PhyNetwork.backward` applies the chain rule
+layer by layer (for ``y = act(W z + b)`` with ``g = act'(·) ⊙ ∂L/∂y``:
+``∂L/∂W = M ⊙ gᵀz``, ``∂L/∂b = M_b ⊙ Σ_rows g``, ``∂L/∂z = g (M ⊙ W)``), writing the
+parameter gradients into each parameter's ``.grad``. On these small networks
+autograd's bookkeeping costs several times the arithmetic. ``forward`` stays an
+ordinary autograd function, and the tests check the two gradients agree.
 """
 
 from __future__ import annotations
@@ -40,7 +48,6 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 ACTIVATIONS = ("relu", "tanh", "identity")
@@ -77,6 +84,17 @@ def _apply(activation: str, z: torch.Tensor) -> torch.Tensor:
     return z
 
 
+def _apply_backward(activation: str, y: torch.Tensor, grad_y: torch.Tensor) -> torch.Tensor:
+    """``∂L/∂z`` for ``y = act(z)`` from ``y`` and ``∂L/∂y``: ``∂L/∂y ⊙ [y > 0]`` (ReLU),
+    ``∂L/∂y ⊙ (1 − y²)`` (tanh). The ATen kernels autograd uses for these are several
+    times faster than the same formulas written with comparisons and products."""
+    if activation == "relu":
+        return torch.ops.aten.threshold_backward(grad_y, y, 0.0)
+    if activation == "tanh":
+        return torch.ops.aten.tanh_backward(grad_y, y)
+    return grad_y
+
+
 def _apply_numpy(activation: str, z: np.ndarray) -> np.ndarray:
     if activation == "relu":
         return np.maximum(z, 0.0)
@@ -105,7 +123,11 @@ class Augmentation(nn.Module):
                 self.factors.append(None)
                 continue
             rows = np.array(block).T
-            self.factors.append([torch.as_tensor(row, dtype=torch.long) for row in rows])
+            self.factors.append([torch.tensor(row.tolist(), dtype=torch.long) for row in rows])
+        self.numpy_factors = [
+            None if factors is None else [index.numpy() for index in factors]
+            for factors in self.factors
+        ]
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         parts = []
@@ -119,16 +141,42 @@ class Augmentation(nn.Module):
             parts.append(product)
         return parts[0] if len(parts) == 1 else torch.cat(parts, dim=1)
 
+    def backward(self, x: torch.Tensor, grad_m: torch.Tensor) -> torch.Tensor:
+        """``∂L/∂x`` ``(B, n)`` from the input ``x`` and ``∂L/∂m(x)`` ``(B, len(terms))``.
+
+        A monomial ``x_{f_1} ⋯ x_{f_k}`` sends its gradient times the product of the
+        other factors to each factor ``f_r`` (repeated factors are counted once each).
+        """
+        grad_x = torch.zeros_like(x)
+        start = 0
+        for factors in self.factors:
+            if factors is None:
+                width = x.shape[1]
+                grad_x += grad_m[:, start : start + width]
+                start += width
+                continue
+            width = len(factors[0])
+            block = grad_m[:, start : start + width]
+            columns = [x.index_select(1, index) for index in factors]
+            for r, index in enumerate(factors):
+                partial = block
+                for other, column in enumerate(columns):
+                    if other != r:
+                        partial = partial * column
+                grad_x.index_add_(1, index, partial)
+            start += width
+        return grad_x
+
     def forward_numpy(self, x: np.ndarray) -> np.ndarray:
         """:meth:`forward` on a numpy array ``(..., n)``."""
         parts = []
-        for factors in self.factors:
+        for factors in self.numpy_factors:
             if factors is None:
                 parts.append(x)
                 continue
-            product = x[..., factors[0].numpy()]
+            product = x[..., factors[0]]
             for index in factors[1:]:
-                product = product * x[..., index.numpy()]
+                product = product * x[..., index]
             parts.append(product)
         return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=-1)
 
@@ -194,7 +242,33 @@ class PhyNLayer(nn.Module):
         return links + (self.bias.numel() if self.bias_mask is None else int(self.bias_mask.sum()))
 
     def forward(self, z: torch.Tensor) -> torch.Tensor:
-        return _apply(self.activation, F.linear(z, self.effective_weight(), self.effective_bias()))
+        weight, bias = self.effective_weight().t(), self.effective_bias()
+        return _apply(self.activation, z @ weight if bias is None else torch.addmm(bias, z, weight))
+
+    def backward(
+        self,
+        z: torch.Tensor,
+        y: torch.Tensor,
+        grad_y: torch.Tensor,
+        parameter_grads: bool,
+        input_grad: bool,
+    ) -> torch.Tensor | None:
+        """Back-propagate ``∂L/∂y`` ``(B, k)`` through ``y = forward(z)``.
+
+        With ``parameter_grads``, ``∂L/∂W`` and ``∂L/∂b`` (zero on cut links) are
+        written into ``weight.grad`` and ``bias.grad``, which must exist. Returns
+        ``∂L/∂z`` ``(B, n)`` if ``input_grad``, else None.
+        """
+        g = _apply_backward(self.activation, y, grad_y)
+        if parameter_grads:
+            weight_grad = torch.mm(g.t(), z, out=self.weight.grad)
+            if self.link_mask is not None:
+                weight_grad.mul_(self.link_mask)
+            if self.bias is not None:
+                bias_grad = torch.sum(g, 0, out=self.bias.grad)
+                if self.bias_mask is not None:
+                    bias_grad.mul_(self.bias_mask)
+        return torch.mm(g, self.effective_weight()) if input_grad else None
 
 
 class PhyNetwork(nn.Module):
@@ -237,8 +311,43 @@ class PhyNetwork(nn.Module):
         for layer in self.layers:
             y = layer.forward(y)
         if self.known is not None:
-            y = y + F.linear(m, self.known)
+            y = torch.addmm(y, m, self.known.t())
         return y
+
+    def forward_cached(self, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        """:meth:`forward` ``(B, n_inputs) -> (B, n_outputs)``, and what
+        :meth:`backward` needs: ``[x, m(x), layer 1 output, …, trained output]``."""
+        m = self.augment.forward(x)
+        cache = [x, m]
+        for layer in self.layers:
+            cache.append(layer.forward(cache[-1]))
+        y = cache[-1]
+        return (y if self.known is None else torch.addmm(y, m, self.known.t())), cache
+
+    def backward(
+        self,
+        cache: list[torch.Tensor],
+        grad_y: torch.Tensor,
+        parameter_grads: bool = True,
+        input_grad: bool = False,
+    ) -> torch.Tensor | None:
+        """Back-propagate ``∂L/∂y`` ``(B, n_outputs)`` through the forward that made
+        ``cache`` (:meth:`forward_cached`).
+
+        With ``parameter_grads``, every parameter's gradient is written (not added)
+        into its ``.grad``. Returns ``∂L/∂x`` ``(B, n_inputs)`` if ``input_grad``.
+        """
+        x, inputs, outputs = cache[0], cache[1:-1], cache[2:]
+        g = grad_y
+        for t in range(len(self.layers) - 1, -1, -1):
+            g = self.layers[t].backward(
+                inputs[t], outputs[t], g, parameter_grads, input_grad or t > 0
+            )
+        if not input_grad:
+            return None
+        if self.known is not None:
+            g = torch.addmm(g, grad_y, self.known)
+        return self.augment.backward(x, g)
 
     def numpy_forward(self) -> Callable[[np.ndarray], np.ndarray]:
         """:meth:`forward` as a numpy function of ``(..., n_inputs)`` float32 arrays.

@@ -17,16 +17,28 @@ def _quadratic(s: np.ndarray, matrix: np.ndarray) -> np.ndarray:
     return np.einsum("...i,ij,...j->...", s, matrix, s)
 
 
+REWARDS = ("safety", "clf")
+"""The training rewards by name: safety-embedded and control-Lyapunov."""
+
+
+def reward_forms(design: SafetyDesign, reward: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(Z, P)`` with ``reward(s, s') = sᵀ Z s − s'ᵀ P s'``, each ``(n, n)``:
+    ``Z = ĀᵀPĀ`` for ``"safety"``, ``Z = P`` for ``"clf"``."""
+    if reward not in REWARDS:
+        raise ValueError(f"reward {reward!r} is not one of {REWARDS}")
+    a_bar = design.A_bar
+    z = a_bar.T @ design.P @ a_bar if reward == "safety" else design.P
+    return z, design.P
+
+
 def safety_embedded_reward(design: SafetyDesign, s: np.ndarray, s_next: np.ndarray) -> np.ndarray:
     """Phy-DRL's reward ``sᵀ ĀᵀPĀ s − s'ᵀ P s'`` (METHOD §1.2).
 
     Zero when the plant moves exactly as the closed-loop model ``s' = Ā s`` predicts;
     positive when the next state is lower in the envelope's energy than predicted.
     """
-    s = np.asarray(s, dtype=np.float64)
-    s_next = np.asarray(s_next, dtype=np.float64)
-    a_bar = design.A_bar
-    return _quadratic(s, a_bar.T @ design.P @ a_bar) - _quadratic(s_next, design.P)
+    z, p = reward_forms(design, "safety")
+    return _quadratic(np.asarray(s, np.float64), z) - _quadratic(np.asarray(s_next, np.float64), p)
 
 
 def clf_reward(design: SafetyDesign, s: np.ndarray, s_next: np.ndarray) -> np.ndarray:
@@ -34,9 +46,8 @@ def clf_reward(design: SafetyDesign, s: np.ndarray, s_next: np.ndarray) -> np.nd
 
     Positive when the envelope's energy ``sᵀ P s`` decreases.
     """
-    s = np.asarray(s, dtype=np.float64)
-    s_next = np.asarray(s_next, dtype=np.float64)
-    return _quadratic(s, design.P) - _quadratic(s_next, design.P)
+    z, p = reward_forms(design, "clf")
+    return _quadratic(np.asarray(s, np.float64), z) - _quadratic(np.asarray(s_next, np.float64), p)
 
 
 def theorem53_holds(design: SafetyDesign, s: np.ndarray, s_next: np.ndarray) -> np.ndarray:

@@ -157,6 +157,18 @@ def test_replay_buffer_is_a_ring() -> None:
     assert set(buffer.split(rows)[2][:, 0].tolist()) == {2, 3, 4, 5, 6}
 
 
+def test_adding_one_transition_at_a_time_fills_the_same_ring() -> None:
+    rng = np.random.default_rng(3)
+    obs, action = rng.normal(size=(7, 2)), rng.normal(size=(7, 1))
+    reward, next_obs, done = rng.normal(size=7), rng.normal(size=(7, 2)), rng.random(7) > 0.5
+    batch, single = ReplayBuffer(5, obs_dim=2, act_dim=1), ReplayBuffer(5, obs_dim=2, act_dim=1)
+    batch.add(obs, action, reward, next_obs, done)
+    for k in range(7):
+        single.add_one(obs[k], action[k], float(reward[k]), next_obs[k], bool(done[k]))
+    assert (single.size, single.cursor) == (batch.size, batch.cursor) == (5, 2)
+    np.testing.assert_array_equal(single.rows, batch.rows)
+
+
 def test_buffer_memory_is_float32() -> None:
     buffer = ReplayBuffer(1_000_000, obs_dim=5, act_dim=1)
     assert buffer.rows.nbytes == 1_000_000 * (2 * 5 + 1 + 2) * 4

@@ -12,6 +12,7 @@ from agents.ddpg import FlatAdam, flatten_parameters
 from agents.knowledge.known_reward import reward_quadratic
 from agents.phyn import (
     Augmentation,
+    PhyNetwork,
     augmentation_width,
     mlp_network,
     monomial_parity,
@@ -24,14 +25,16 @@ from benchmark.rewards import clf_reward, safety_embedded_reward
 from benchmark.safety_design import design_for
 
 
-def fit(net: torch.nn.Module, flat: torch.nn.Parameter, inputs: torch.Tensor, steps: int) -> None:
-    """Adam steps on ``net``'s flat parameters towards a nonlinear target of ``inputs``."""
+def fit(net: PhyNetwork, flat: torch.nn.Parameter, inputs: torch.Tensor, steps: int) -> None:
+    """Adam steps on ``net``'s flat parameters towards a nonlinear target of ``inputs``,
+    with the hand-written gradients the agents train with."""
     optimizer = FlatAdam(flat, lr=1e-2)
     target = torch.sin(3 * inputs.sum(dim=1, keepdim=True)) + inputs[:, :1] ** 2
-    for _ in range(steps):
-        flat.grad.zero_()
-        (net(inputs) - target).square().mean().backward()
-        optimizer.step()
+    with torch.no_grad():
+        for _ in range(steps):
+            y, cache = net.forward_cached(inputs)
+            net.backward(cache, (y - target) * (2 / y.numel()))
+            optimizer.step()
 
 
 def train(net: torch.nn.Module, inputs: torch.Tensor, steps: int = 200) -> None:
@@ -51,6 +54,61 @@ def test_augmentation_computes_the_monomials() -> None:
     expected = [2, 3, 5, 4, 6, 10, 9, 15, 25]
     assert m.tolist() == [expected]
     assert augmentation_width(3, 3) == 3 + 6 + 10
+
+
+GRADIENT_CASES = [
+    # (n_inputs, n_outputs, hidden, order, activation, output activation, parity, known)
+    (4, 1, [8, 6], 1, "relu", "identity", None, False),
+    (4, 2, [8, 6], 2, "relu", "tanh", None, True),
+    (3, 1, [5], 3, "tanh", "identity", None, True),
+    (5, 1, [7, 7], 2, "tanh", "tanh", (-1, -1, -1, 1, -1), False),
+    (6, 1, [7, 7], 2, "relu", "identity", (-1, -1, -1, 1, -1, -1), True),
+]
+
+
+@pytest.mark.parametrize("case", GRADIENT_CASES)
+def test_hand_written_gradients_equal_autograd(case: tuple) -> None:
+    n, k, hidden, order, activation, output_activation, parity, with_known = case
+    rng = np.random.default_rng(7)
+    output_parity = None if parity is None else (-1 if output_activation == "tanh" else 1)
+    parity = None if parity is None else np.array(parity)
+    known = None
+    if with_known:
+        terms = monomials(n, order)
+        known = rng.normal(size=(k, len(terms)))
+        if parity is not None:
+            known[:, monomial_parity(terms, parity) != output_parity] = 0.0
+    mask = rng.random((hidden[0], augmentation_width(n, order))) > 0.3
+    torch.manual_seed(8)
+    net = phyn_network(
+        n, k, hidden, order, activation, output_activation, parity, output_parity, known, mask
+    ).double()
+    x = torch.from_numpy(rng.normal(size=(32, n)))
+    grad_y = torch.from_numpy(rng.normal(size=(32, k)))
+
+    x_auto = x.clone().requires_grad_(True)
+    (net(x_auto) * grad_y).sum().backward()
+    expected = [p.grad.clone() for p in net.parameters()]
+    for p in net.parameters():
+        p.grad.fill_(7.0)  # backward must overwrite, not accumulate
+    with torch.no_grad():
+        y, cache = net.forward_cached(x)
+        grad_x = net.backward(cache, grad_y, parameter_grads=True, input_grad=True)
+        torch.testing.assert_close(y, net(x), rtol=1e-12, atol=1e-12)
+    for p, e in zip(net.parameters(), expected, strict=True):
+        torch.testing.assert_close(p.grad, e, rtol=1e-10, atol=1e-12)
+    torch.testing.assert_close(grad_x, x_auto.grad, rtol=1e-10, atol=1e-12)
+
+
+def test_backward_without_parameter_grads_leaves_them_alone() -> None:
+    torch.manual_seed(9)
+    net = phyn_network(3, 1, [6], 2, "relu", "identity").double()
+    for p in net.parameters():
+        p.grad = torch.full_like(p, 7.0)
+    with torch.no_grad():
+        y, cache = net.forward_cached(torch.randn(8, 3, dtype=torch.float64))
+        assert net.backward(cache, torch.ones_like(y), parameter_grads=False) is None
+    assert all(torch.all(p.grad == 7.0) for p in net.parameters())
 
 
 def test_cut_links_stay_exactly_zero_under_training() -> None:
