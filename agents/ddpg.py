@@ -303,10 +303,13 @@ class DDPG:
         """TD targets ``r + γ · not_done · min_i Q_target_i(s', a')``, ``(B, 1)``."""
         with torch.no_grad():
             noise = torch.from_numpy(self._smoothing_noise()[: len(reward)])
-            next_action = (self.actor_target(obs_next) + noise).clamp_(-1.0, 1.0)
-            next_q = self.critic_targets[0](obs_next, next_action)
+            next_action = (self.actor_target.forward(obs_next) + noise).clamp_(-1.0, 1.0)
+            # Sub-modules are called through .forward: no hooks are used, and __call__
+            # costs microseconds per call.
+            critic_input = torch.cat([obs_next, next_action], dim=1)
+            next_q = self.critic_targets[0].net.forward(critic_input)
             for critic in self.critic_targets[1:]:
-                next_q = torch.minimum(next_q, critic(obs_next, next_action))
+                next_q = torch.minimum(next_q, critic.net.forward(critic_input))
             return torch.addcmul(reward, not_done, next_q, value=self.config.gamma)
 
     @torch.inference_mode()

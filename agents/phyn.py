@@ -181,6 +181,68 @@ class Augmentation(nn.Module):
         return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=-1)
 
 
+class LayerKernel:
+    """The arithmetic of one :class:`PhyNLayer`, over its tensors read once.
+
+    ``nn.Module`` attribute lookups cost about a microsecond each, several per layer
+    call, as much as a small layer's arithmetic; a kernel holds plain references to the
+    layer's parameters (whose objects stay the same through optimiser steps,
+    ``load_state_dict`` and :func:`agents.ddpg.flatten_parameters`) and masks.
+    """
+
+    def __init__(
+        self,
+        weight: nn.Parameter,
+        link_mask: torch.Tensor | None,
+        bias: nn.Parameter | None,
+        bias_mask: torch.Tensor | None,
+        activation: str,
+    ) -> None:
+        self.weight, self.link_mask = weight, link_mask
+        self.bias, self.bias_mask = bias, bias_mask
+        self.activation = activation
+
+    def effective_weight(self) -> torch.Tensor:
+        """``M ⊙ W``, shape ``(n_outputs, n_inputs)``."""
+        return self.weight if self.link_mask is None else self.weight * self.link_mask
+
+    def effective_bias(self) -> torch.Tensor | None:
+        """``M_b ⊙ b``, shape ``(n_outputs,)``, or None."""
+        if self.bias is None or self.bias_mask is None:
+            return self.bias
+        return self.bias * self.bias_mask
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        """``act((M ⊙ W) z + M_b ⊙ b)``, ``(B, n) -> (B, k)``."""
+        weight, bias = self.effective_weight().t(), self.effective_bias()
+        return _apply(self.activation, z @ weight if bias is None else torch.addmm(bias, z, weight))
+
+    def backward(
+        self,
+        z: torch.Tensor,
+        y: torch.Tensor,
+        grad_y: torch.Tensor,
+        parameter_grads: bool,
+        input_grad: bool,
+    ) -> torch.Tensor | None:
+        """Back-propagate ``∂L/∂y`` ``(B, k)`` through ``y = forward(z)``.
+
+        With ``parameter_grads``, ``∂L/∂W`` and ``∂L/∂b`` (zero on cut links) are
+        written into ``weight.grad`` and ``bias.grad``, which must exist. Returns
+        ``∂L/∂z`` ``(B, n)`` if ``input_grad``, else None.
+        """
+        g = _apply_backward(self.activation, y, grad_y)
+        if parameter_grads:
+            weight_grad = torch.mm(g.t(), z, out=self.weight.grad)
+            if self.link_mask is not None:
+                weight_grad.mul_(self.link_mask)
+            if self.bias is not None:
+                bias_grad = torch.sum(g, 0, out=self.bias.grad)
+                if self.bias_mask is not None:
+                    bias_grad.mul_(self.bias_mask)
+        return torch.mm(g, self.effective_weight()) if input_grad else None
+
+
 class PhyNLayer(nn.Module):
     """The trained branch of one layer: ``act((M ⊙ W) z + M_b ⊙ b)``, ``(B, n) -> (B, k)``.
 
@@ -224,15 +286,13 @@ class PhyNLayer(nn.Module):
         self.bias = nn.Parameter(uniform * bound[:, 0] * b_mask) if has_bias else None
         self.register_buffer("bias_mask", None if bias_mask.all() or not has_bias else b_mask)
 
+    def kernel(self) -> LayerKernel:
+        """The layer's arithmetic over its current tensors (see :class:`LayerKernel`)."""
+        return LayerKernel(self.weight, self.link_mask, self.bias, self.bias_mask, self.activation)
+
     def effective_weight(self) -> torch.Tensor:
         """``M ⊙ W``, shape ``(n_outputs, n_inputs)``."""
-        return self.weight if self.link_mask is None else self.weight * self.link_mask
-
-    def effective_bias(self) -> torch.Tensor | None:
-        """``M_b ⊙ b``, shape ``(n_outputs,)``, or None."""
-        if self.bias is None or self.bias_mask is None:
-            return self.bias
-        return self.bias * self.bias_mask
+        return self.kernel().effective_weight()
 
     def trained_parameter_count(self) -> int:
         """Weights and biases on links that are not cut."""
@@ -242,33 +302,7 @@ class PhyNLayer(nn.Module):
         return links + (self.bias.numel() if self.bias_mask is None else int(self.bias_mask.sum()))
 
     def forward(self, z: torch.Tensor) -> torch.Tensor:
-        weight, bias = self.effective_weight().t(), self.effective_bias()
-        return _apply(self.activation, z @ weight if bias is None else torch.addmm(bias, z, weight))
-
-    def backward(
-        self,
-        z: torch.Tensor,
-        y: torch.Tensor,
-        grad_y: torch.Tensor,
-        parameter_grads: bool,
-        input_grad: bool,
-    ) -> torch.Tensor | None:
-        """Back-propagate ``∂L/∂y`` ``(B, k)`` through ``y = forward(z)``.
-
-        With ``parameter_grads``, ``∂L/∂W`` and ``∂L/∂b`` (zero on cut links) are
-        written into ``weight.grad`` and ``bias.grad``, which must exist. Returns
-        ``∂L/∂z`` ``(B, n)`` if ``input_grad``, else None.
-        """
-        g = _apply_backward(self.activation, y, grad_y)
-        if parameter_grads:
-            weight_grad = torch.mm(g.t(), z, out=self.weight.grad)
-            if self.link_mask is not None:
-                weight_grad.mul_(self.link_mask)
-            if self.bias is not None:
-                bias_grad = torch.sum(g, 0, out=self.bias.grad)
-                if self.bias_mask is not None:
-                    bias_grad.mul_(self.bias_mask)
-        return torch.mm(g, self.effective_weight()) if input_grad else None
+        return self.kernel().forward(z)
 
 
 class PhyNetwork(nn.Module):
@@ -289,6 +323,19 @@ class PhyNetwork(nn.Module):
         self.register_buffer(
             "known", torch.as_tensor(known, dtype=torch.float32) if has_known else None
         )
+        self._plan: tuple[list[LayerKernel], torch.Tensor | None] | None = None
+
+    def _apply(self, fn, recurse=True):  # noqa: ANN001, ANN202 (nn.Module's signature)
+        # Conversions (.double(), .to()) may replace the buffers the plan holds.
+        self._plan = None
+        return super()._apply(fn, recurse)
+
+    def plan(self) -> tuple[list[LayerKernel], torch.Tensor | None]:
+        """The layers' kernels and the known part ``K`` (or None), read once and kept
+        until a dtype or device conversion (see :class:`LayerKernel`)."""
+        if self._plan is None:
+            self._plan = ([layer.kernel() for layer in self.layers], self.known)
+        return self._plan
 
     @property
     def terms(self) -> list[tuple[int, ...]]:
@@ -304,25 +351,18 @@ class PhyNetwork(nn.Module):
         return sum(layer.trained_parameter_count() for layer in self.layers)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        # Sub-modules are called through .forward: no hooks are used, and __call__
-        # costs microseconds per module on every update.
-        m = self.augment.forward(x)
-        y = m
-        for layer in self.layers:
-            y = layer.forward(y)
-        if self.known is not None:
-            y = torch.addmm(y, m, self.known.t())
-        return y
+        return self.forward_cached(x)[0]
 
     def forward_cached(self, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
         """:meth:`forward` ``(B, n_inputs) -> (B, n_outputs)``, and what
         :meth:`backward` needs: ``[x, m(x), layer 1 output, …, trained output]``."""
+        kernels, known = self.plan()
         m = self.augment.forward(x)
         cache = [x, m]
-        for layer in self.layers:
-            cache.append(layer.forward(cache[-1]))
+        for kernel in kernels:
+            cache.append(kernel.forward(cache[-1]))
         y = cache[-1]
-        return (y if self.known is None else torch.addmm(y, m, self.known.t())), cache
+        return (y if known is None else torch.addmm(y, m, known.t())), cache
 
     def backward(
         self,
@@ -337,16 +377,15 @@ class PhyNetwork(nn.Module):
         With ``parameter_grads``, every parameter's gradient is written (not added)
         into its ``.grad``. Returns ``∂L/∂x`` ``(B, n_inputs)`` if ``input_grad``.
         """
+        kernels, known = self.plan()
         x, inputs, outputs = cache[0], cache[1:-1], cache[2:]
         g = grad_y
-        for t in range(len(self.layers) - 1, -1, -1):
-            g = self.layers[t].backward(
-                inputs[t], outputs[t], g, parameter_grads, input_grad or t > 0
-            )
+        for t in range(len(kernels) - 1, -1, -1):
+            g = kernels[t].backward(inputs[t], outputs[t], g, parameter_grads, input_grad or t > 0)
         if not input_grad:
             return None
-        if self.known is not None:
-            g = torch.addmm(g, grad_y, self.known)
+        if known is not None:
+            g = torch.addmm(g, grad_y, known)
         return self.augment.backward(x, g)
 
     def numpy_forward(self) -> Callable[[np.ndarray], np.ndarray]:
