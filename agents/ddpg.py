@@ -21,8 +21,9 @@ One update, top to bottom (:meth:`DDPG.update`)::
 
 Speed: the gradients are back-propagated by hand through the networks
 (:meth:`agents.phyn.PhyNetwork.backward`), not by autograd, whose bookkeeping costs
-more than the arithmetic on networks this small; each network's parameters are views
-into one flat tensor, so the Adam step (:class:`FlatAdam`) and the soft target update are a few
+more than the arithmetic on networks this small, and the layers run over tensors read
+once (:class:`agents.phyn.LayerKernel`); each network's parameters are views into one
+flat tensor, so the Adam step (:class:`FlatAdam`) and the soft target update are a few
 operations per network; batch indices come from the numpy generator and index one
 preallocated float32 array; ``act`` runs the actor's numpy forward on one observation,
 since a torch operation costs several microseconds of overhead (larger batches stay in

@@ -325,8 +325,10 @@ class PhyNetwork(nn.Module):
         )
         self._plan: tuple[list[LayerKernel], torch.Tensor | None] | None = None
 
-    def _apply(self, fn, recurse=True):  # noqa: ANN001, ANN202 (nn.Module's signature)
-        # Conversions (.double(), .to()) may replace the buffers the plan holds.
+    def _apply(
+        self, fn: Callable[[torch.Tensor], torch.Tensor], recurse: bool = True
+    ) -> PhyNetwork:
+        # Conversions (.double(), .to()) replace the buffers the plan holds.
         self._plan = None
         return super()._apply(fn, recurse)
 

@@ -111,6 +111,20 @@ def test_backward_without_parameter_grads_leaves_them_alone() -> None:
     assert all(torch.all(p.grad == 7.0) for p in net.parameters())
 
 
+def test_a_conversion_after_use_rebuilds_the_layer_plan() -> None:
+    torch.manual_seed(10)
+    known = np.random.default_rng(10).normal(size=(1, augmentation_width(3, 2)))
+    mask = np.random.default_rng(11).random((6, augmentation_width(3, 2))) > 0.3
+    net = phyn_network(3, 1, [6], 2, "relu", "identity", known=known, link_mask=mask)
+    x = torch.randn(8, 3)
+    with torch.no_grad():
+        y32 = net(x)  # builds the plan over the float32 tensors
+        y64 = net.double()(x.double())
+    assert y64.dtype == torch.float64
+    torch.testing.assert_close(y64.float(), y32)
+    assert all(k.weight.dtype == torch.float64 for k in net.plan()[0])
+
+
 def test_cut_links_stay_exactly_zero_under_training() -> None:
     torch.manual_seed(0)
     terms = monomials(4, 2)
