@@ -41,7 +41,7 @@ from agents.phyn import (
     phyn_network,
 )
 from benchmark.errors import UserInputError
-from benchmark.rewards import reward_forms
+from benchmark.rewards import quadratic_reward, reward_forms
 
 MLP_HIDDEN = [128, 128, 128]
 """The authors' MLP: 128-128-128 ReLU (METHOD §4)."""
@@ -147,9 +147,8 @@ class DDPGAgent(Agent):
         self.gain = np.asarray(context.design.F, dtype=np.float64)
         self.residual = bool(s["residual"])
         self.reward_scale = float(s["reward_scale"])
-        self.reward_forms = [
-            self.reward_scale * form for form in reward_forms(context.design, s["reward"])
-        ]
+        z, p = reward_forms(context.design, s["reward"])
+        self.reward_forms = (self.reward_scale * z, self.reward_scale * p)
         config = DDPGConfig(**{k: s[k] for k in DDPGConfig.__dataclass_fields__})
         generator = torch.Generator().manual_seed(int(context.rng.integers(2**62)))
         actor, make_critic = self._networks(generator)
@@ -261,8 +260,7 @@ class DDPGAgent(Agent):
     def training_reward(self, obs: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
         """The agent's reward ``reward_scale · (sᵀ Z s − s'ᵀ P s')`` of transitions
         ``(..., n) -> (...)`` (:func:`benchmark.rewards.reward_forms`)."""
-        z, p = self.reward_forms
-        return np.sum((obs @ z) * obs, axis=-1) - np.sum((next_obs @ p) * next_obs, axis=-1)
+        return quadratic_reward(self.reward_forms, obs, next_obs)
 
     def act(self, observation: np.ndarray, explore: bool) -> np.ndarray:
         features = self.knowledge.features(observation)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from agents.api import AgentContext, Option
 from agents.learner import DDPGAgent, ddpg_options, network_options, phyn_options, scale_option
+from benchmark.rewards import REWARDS
 
 NETWORKS = ("phyn", "mlp")
 
@@ -31,7 +32,7 @@ class PhyDRLAgent(DDPGAgent):
         return {
             **scale_option(context, 1.0 / 3.0),
             "residual": Option(True, (bool,), "add the model-based action F s"),
-            "reward": Option("safety", (str,), "training reward", ("safety", "clf")),
+            "reward": Option("safety", (str,), "training reward", REWARDS),
             "network": Option("phyn", (str,), "actor and critic networks", NETWORKS),
             **network_options(context, "mlp" if network == "mlp" else "phyn"),
             **phyn_options(context),

@@ -11,12 +11,6 @@ import numpy as np
 
 from benchmark.safety_design import SafetyDesign
 
-
-def _quadratic(s: np.ndarray, matrix: np.ndarray) -> np.ndarray:
-    """``sᵀ M s`` over the last axis of ``s`` (shape ``(..., n)`` -> ``(...)``)."""
-    return np.einsum("...i,ij,...j->...", s, matrix, s)
-
-
 REWARDS = ("safety", "clf")
 """The training rewards by name: safety-embedded and control-Lyapunov."""
 
@@ -31,14 +25,22 @@ def reward_forms(design: SafetyDesign, reward: str) -> tuple[np.ndarray, np.ndar
     return z, design.P
 
 
+def quadratic_reward(
+    forms: tuple[np.ndarray, np.ndarray], s: np.ndarray, s_next: np.ndarray
+) -> np.ndarray:
+    """``sᵀ Z s − s'ᵀ P s'`` for ``forms = (Z, P)`` (:func:`reward_forms`)."""
+    z, p = forms
+    return np.sum((s @ z) * s, axis=-1) - np.sum((s_next @ p) * s_next, axis=-1)
+
+
 def safety_embedded_reward(design: SafetyDesign, s: np.ndarray, s_next: np.ndarray) -> np.ndarray:
     """Phy-DRL's reward ``sᵀ ĀᵀPĀ s − s'ᵀ P s'`` (METHOD §1.2).
 
     Zero when the plant moves exactly as the closed-loop model ``s' = Ā s`` predicts;
     positive when the next state is lower in the envelope's energy than predicted.
     """
-    z, p = reward_forms(design, "safety")
-    return _quadratic(np.asarray(s, np.float64), z) - _quadratic(np.asarray(s_next, np.float64), p)
+    forms = reward_forms(design, "safety")
+    return quadratic_reward(forms, np.asarray(s, np.float64), np.asarray(s_next, np.float64))
 
 
 def clf_reward(design: SafetyDesign, s: np.ndarray, s_next: np.ndarray) -> np.ndarray:
@@ -46,8 +48,8 @@ def clf_reward(design: SafetyDesign, s: np.ndarray, s_next: np.ndarray) -> np.nd
 
     Positive when the envelope's energy ``sᵀ P s`` decreases.
     """
-    z, p = reward_forms(design, "clf")
-    return _quadratic(np.asarray(s, np.float64), z) - _quadratic(np.asarray(s_next, np.float64), p)
+    forms = reward_forms(design, "clf")
+    return quadratic_reward(forms, np.asarray(s, np.float64), np.asarray(s_next, np.float64))
 
 
 def theorem53_holds(design: SafetyDesign, s: np.ndarray, s_next: np.ndarray) -> np.ndarray:

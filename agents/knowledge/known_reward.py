@@ -32,6 +32,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from benchmark.rewards import reward_forms
 from benchmark.safety_design import SafetyDesign
 
 
@@ -46,9 +47,9 @@ def reward_quadratic(
         residual: whether the plant action adds ``F s``.
         reward: ``"safety"`` (``sᵀĀᵀPĀs − s'ᵀPs'``) or ``"clf"`` (``sᵀPs − s'ᵀPs'``).
     """
-    a, b, p = design.model.A, design.model.B, design.P
+    a, b = design.model.A, design.model.B
+    z, p = reward_forms(design, reward)
     g = design.A_bar if residual else a
-    z = design.A_bar.T @ p @ design.A_bar if reward == "safety" else p
     bc = b @ np.diag(np.asarray(action_scale, dtype=float))
     return np.block([[z - g.T @ p @ g, -g.T @ p @ bc], [-bc.T @ p @ g, -bc.T @ p @ bc]])
 
