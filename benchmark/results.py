@@ -126,6 +126,14 @@ class RunStore:
     def manifest(self) -> dict:
         return json.loads((self.root / "manifest.json").read_text())
 
+    def remove_interrupted_writes(self) -> list[Path]:
+        """Delete the temporary files (:func:`atomic_write`) a killed run left behind;
+        returns them. Only one run may use a run folder at a time."""
+        stale = [p for p in self.root.rglob(".*.tmp") if p.is_file()] if self.root.is_dir() else []
+        for path in stale:
+            path.unlink(missing_ok=True)
+        return stale
+
     def finished(self) -> set[str]:
         """Keys of the cells whose summary exists (their data files came first)."""
         return {p.stem for p in self.cells.glob("*.json")} if self.cells.is_dir() else set()

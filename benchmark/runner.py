@@ -196,6 +196,7 @@ def run_scenario(
     check_agent_options(scenario, design)
     store = RunStore(run_dir or default_run_dir(scenario))
     store.root.mkdir(parents=True, exist_ok=True)
+    store.remove_interrupted_writes()
     store.write_manifest(
         scenario.resolved(),
         list(scenario.seeds),

@@ -98,6 +98,17 @@ def test_restart_skips_finished_cells(first_run):
     assert again.ran == [] and len(again.skipped) == 4
 
 
+def test_a_resumed_run_removes_the_temporary_files_a_killed_run_left(first_run):
+    root = first_run.store.root
+    stale = root / "cells" / ".drl__seed0.parquet.abc123.tmp"  # as atomic_write names them
+    stale.write_bytes(b"half a parquet file")
+    kept = root / "cells" / "notes.tmp"  # not one of ours: left alone
+    kept.write_text("mine")
+    run_scenario(load_scenario(TINY), workers=1, run_dir=root, show_progress=False)
+    assert not stale.exists() and kept.read_text() == "mine"
+    kept.unlink()
+
+
 def test_tables_rebuild_from_stored_data(first_run, tmp_path):
     root = first_run.store.root
     before = (root / "table.csv").read_text()
