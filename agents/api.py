@@ -33,12 +33,12 @@ import gymnasium
 import numpy as np
 
 from benchmark.errors import UserInputError
-from benchmark.plant import PlantSpec
-from benchmark.safety_design import SafetyDesign
-from benchmark.task import TaskSpec
+from benchmark.plants.interface import PlantSpec
+from benchmark.plants.task import TaskSpec
+from benchmark.safety.design import SafetyDesign
 
 if TYPE_CHECKING:
-    from benchmark.env import PlantEnv
+    from benchmark.env.plant_env import PlantEnv
 
 
 @dataclass
@@ -74,7 +74,7 @@ class AgentContext:
         options: dict[str, Any] | None = None,
         torch_threads: int = 1,
     ) -> AgentContext:
-        """The context of an agent on a :class:`benchmark.env.PlantEnv`: its plant spec,
+        """The context of an agent on a :class:`benchmark.env.plant_env.PlantEnv`: its plant spec,
         task and spaces (as they are now: reset it first if its set point follows a
         parameter)."""
         return cls(

@@ -1,12 +1,12 @@
 """The learning agents' common body: the Agent API over the DDPG core.
 
 A :class:`DDPGAgent` turns observations into network features (the plant's
-:mod:`knowledge <agents.knowledge>`), DRL actions ``a ∈ [-1, 1]`` into plant actions::
+:func:`knowledge <benchmark.plants.bundle.plant_knowledge>`), DRL actions ``a ∈ [-1, 1]`` into plant actions::
 
     u = clip(scale · a + F s, action bounds)     residual (Phy-DRL)
     u = clip(scale · a, action bounds)           pure DRL
 
-and computes its own training reward from ``(s, s')`` (:mod:`benchmark.rewards`):
+and computes its own training reward from ``(s, s')`` (:mod:`benchmark.safety.rewards`):
 the safety-embedded reward ``sᵀĀᵀPĀs − s'ᵀPs'`` or the CLF reward ``sᵀPs − s'ᵀPs'``,
 times ``reward_scale``. Its networks are PhyN or MLP (:mod:`agents.phyn`).
 
@@ -15,7 +15,7 @@ times ``reward_scale``. Its networks are PhyN or MLP (:mod:`agents.phyn`).
 action for any ``u`` inside the bounds.
 
 The options are declared by each agent (``drl``, ``phydrl``, ``mbdrl``) from the
-builders below; per-plant defaults follow ``context.spec.name``. Settings an agent does
+builders below; per-plant defaults come from the plant's bundle (:class:`benchmark.plants.bundle.AgentDefaults`). Settings an agent does
 not expose as options are fixed in its ``fixed_settings``.
 """
 
@@ -30,8 +30,7 @@ import torch
 
 from agents.api import Agent, AgentContext, Option
 from agents.ddpg import DDPG, DDPGConfig
-from agents.knowledge import knowledge_for
-from agents.knowledge.known_reward import monomial_coefficients, reward_quadratic
+from agents.known_critic import monomial_coefficients, reward_quadratic
 from agents.phyn import (
     ACTIVATIONS,
     ODD_ACTIVATIONS,
@@ -41,27 +40,19 @@ from agents.phyn import (
     phyn_network,
 )
 from benchmark.errors import UserInputError
-from benchmark.rewards import quadratic_reward, reward_forms
+from benchmark.plants.bundle import agent_defaults, plant_knowledge
+from benchmark.safety.rewards import quadratic_reward, reward_forms
 
 MLP_HIDDEN = [128, 128, 128]
 """The authors' MLP: 128-128-128 ReLU (METHOD §4)."""
 
-PHYN_HIDDEN = {"cartpole": ([64, 64], [64, 64])}
-"""PhyN hidden widths (actor, critic) per plant; others get :data:`PHYN_HIDDEN_DEFAULT`."""
-PHYN_HIDDEN_DEFAULT = ([128, 128], [128, 128])
-
-GAMMA = {"a1": 0.2}
-"""Discount per plant (METHOD §4: 0.4, A1 0.2)."""
-REWARD_SCALE = {"a1": 0.01}
-"""Reward factor per plant (the authors' A1 reward is ``0.01 (…)``)."""
-
 
 def ddpg_options(context: AgentContext) -> dict[str, Option]:
     """The DDPG hyperparameters and the reward factor, with per-plant defaults."""
-    d = DDPGConfig()
-    plant = context.spec.name
+    d, plant = DDPGConfig(), agent_defaults(context.spec)
+    gamma = d.gamma if plant.gamma is None else plant.gamma
     return {
-        "gamma": Option(GAMMA.get(plant, d.gamma), (float,), "discount factor", low=0, high=1),
+        "gamma": Option(gamma, (float,), "discount factor", low=0, high=1),
         "tau": Option(d.tau, (float,), "soft target update rate", low=0, high=1),
         "actor_lr": Option(d.actor_lr, (float,), "actor Adam learning rate", low=0),
         "critic_lr": Option(d.critic_lr, (float,), "critic Adam learning rate", low=0),
@@ -80,7 +71,7 @@ def ddpg_options(context: AgentContext) -> dict[str, Option]:
         "twin_critics": Option(d.twin_critics, (bool,), "TD3 twin critics"),
         "policy_delay": Option(d.policy_delay, (int,), "critic updates per actor update", low=1),
         "reward_scale": Option(
-            REWARD_SCALE.get(plant, 1.0), (float,), "factor on the training reward", low=0
+            plant.reward_scale, (float,), "factor on the training reward", low=0
         ),
     }
 
@@ -102,7 +93,9 @@ def network_options(context: AgentContext, network: str) -> dict[str, Option]:
     if network == "mlp":
         actor_hidden, critic_hidden, actor_act = MLP_HIDDEN, MLP_HIDDEN, "relu"
     else:
-        actor_hidden, critic_hidden = PHYN_HIDDEN.get(context.spec.name, PHYN_HIDDEN_DEFAULT)
+        defaults = agent_defaults(context.spec)
+        actor_hidden = list(defaults.phyn_actor_hidden)
+        critic_hidden = list(defaults.phyn_critic_hidden)
         actor_act = "tanh"
     return {
         "actor_hidden": Option(actor_hidden, (list,), "actor hidden widths", low=1, item=int),
@@ -114,7 +107,7 @@ def network_options(context: AgentContext, network: str) -> dict[str, Option]:
 
 def phyn_options(context: AgentContext) -> dict[str, Option]:
     """PhyN editing: augmentation order, symmetry cuts, known critic part."""
-    symmetric = knowledge_for(context.spec, context.observation_space).odd_symmetric
+    symmetric = plant_knowledge(context.spec, context.observation_space).odd_symmetric
     return {
         "order": Option(2, (int,), "augmentation order of the first layer", low=1, high=3),
         "symmetry": Option(symmetric, (bool,), "cut links by the plant's odd symmetry"),
@@ -139,7 +132,7 @@ class DDPGAgent(Agent):
         torch.set_num_threads(context.torch_threads)
         self.settings = {**self.fixed_settings_for(context), **self.options}
         s = self.settings
-        self.knowledge = knowledge_for(context.spec, context.observation_space)
+        self.knowledge = plant_knowledge(context.spec, context.observation_space)
         m = context.spec.n_action
         self.low = np.asarray(context.action_space.low, dtype=np.float64)
         self.high = np.asarray(context.action_space.high, dtype=np.float64)
@@ -169,7 +162,7 @@ class DDPGAgent(Agent):
             )
         if settings["network"] != "phyn" or not settings["symmetry"]:
             return options
-        knowledge = knowledge_for(context.spec, context.observation_space)
+        knowledge = plant_knowledge(context.spec, context.observation_space)
         if not knowledge.odd_symmetric:
             raise UserInputError(
                 source,
@@ -259,7 +252,7 @@ class DDPGAgent(Agent):
 
     def training_reward(self, obs: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
         """The agent's reward ``reward_scale · (sᵀ Z s − s'ᵀ P s')`` of transitions
-        ``(..., n) -> (...)`` (:func:`benchmark.rewards.reward_forms`)."""
+        ``(..., n) -> (...)`` (:func:`benchmark.safety.rewards.reward_forms`)."""
         return quadratic_reward(self.reward_forms, obs, next_obs)
 
     def act(self, observation: np.ndarray, explore: bool) -> np.ndarray:

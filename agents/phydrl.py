@@ -3,7 +3,7 @@
 * residual action ``u = clip(scale · a + F s, bounds)`` (scale: a third of the actuator
   half-range by default, 5 N on the cart-pole);
 * safety-embedded reward ``sᵀĀᵀPĀs − s'ᵀPs'``;
-* PhyN actor and critic with the plant's knowledge (:mod:`agents.knowledge`): first
+* PhyN actor and critic with the plant's knowledge (``benchmark/plants/<plant>/knowledge.py``): first
   layer augmented to order 2, symmetry link cuts where the plant has a symmetry, and
   the linear model's known reward as the critic's fixed part.
 
@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from agents.api import AgentContext, Option
 from agents.learner import DDPGAgent, ddpg_options, network_options, phyn_options, scale_option
-from benchmark.rewards import REWARDS
+from benchmark.safety.rewards import REWARDS
 
 NETWORKS = ("phyn", "mlp")
 

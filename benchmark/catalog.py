@@ -1,9 +1,10 @@
 """Where scenario and plant files live, and how a name finds its file.
 
-Scenarios are ``scenarios/<name>.yaml`` and plant files ``scenarios/plants/<name>.yaml``
-in the repository. ``PHYDRL_BENCH_SCENARIOS`` (a ``:``-separated list of folders) adds
-folders of a user's own scenarios, searched first. A path to an existing file is used
-as it is.
+Scenarios are ``scenarios/<name>.yaml`` in the repository; a bundled plant's file is
+``benchmark/plants/<name>/plant.yaml``. ``PHYDRL_BENCH_SCENARIOS`` (a ``:``-separated
+list of folders) adds folders of a user's own scenarios, searched first, with their
+plant files as ``<folder>/plants/<name>.yaml``. A path to an existing file is used as
+it is.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from benchmark.errors import UserInputError
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 SCENARIO_DIR = REPO_ROOT / "scenarios"
-PLANT_DIR = SCENARIO_DIR / "plants"
+PLANTS_PACKAGE_DIR = REPO_ROOT / "benchmark" / "plants"
 RESULTS_DIR = REPO_ROOT / "results"
 
 
@@ -25,7 +26,11 @@ def scenario_dirs() -> list[Path]:
     return [*extra, SCENARIO_DIR]
 
 
-def _find(name_or_path: str | Path, folders: list[Path], what: str) -> Path:
+def _find(
+    name_or_path: str | Path, folders: list[Path], what: str, file_name: str | None = None
+) -> Path:
+    """``<folder>/<name>.yaml`` in the first folder that has it, or with ``file_name``,
+    ``<folder>/<name>/<file_name>``."""
     path = Path(name_or_path)
     if path.suffix in (".yaml", ".yml") or path.is_file():
         if path.is_file():
@@ -33,9 +38,13 @@ def _find(name_or_path: str | Path, folders: list[Path], what: str) -> Path:
         raise UserInputError(path, found="no such file", expected=f"an existing {what} file")
     for folder in folders:
         candidate = folder / f"{name_or_path}.yaml"
+        if file_name is not None and folder == PLANTS_PACKAGE_DIR:
+            candidate = folder / str(name_or_path) / file_name
         if candidate.is_file():
             return candidate
     known = sorted({p.stem for f in folders if f.is_dir() for p in f.glob("*.yaml")})
+    if file_name is not None:
+        known += sorted(p.parent.name for p in PLANTS_PACKAGE_DIR.glob(f"*/{file_name}"))
     raise UserInputError(
         what, found=str(name_or_path), expected=f"one of {', '.join(known) or '(none)'} or a path"
     )
@@ -48,7 +57,8 @@ def find_scenario_file(name_or_path: str | Path) -> Path:
 
 def find_plant_file(name_or_path: str | Path) -> Path:
     """The plant file for a name (``"cartpole"``) or a path."""
-    return _find(name_or_path, [d / "plants" for d in scenario_dirs()], "plant")
+    user_folders = [d / "plants" for d in scenario_dirs() if d != SCENARIO_DIR]
+    return _find(name_or_path, [*user_folders, PLANTS_PACKAGE_DIR], "plant", "plant.yaml")
 
 
 def list_scenario_files() -> list[Path]:

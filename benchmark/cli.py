@@ -24,8 +24,8 @@ from benchmark.errors import EXIT_USER_ERROR, DesignError, UserInputError
 
 
 def _run(args: argparse.Namespace) -> int:
-    from benchmark.runner import run_scenario
-    from benchmark.scenario import load_scenario
+    from benchmark.run.runner import run_scenario
+    from benchmark.run.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, args.budget)
     summary = run_scenario(
@@ -60,8 +60,8 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from benchmark.runner import check_agent_options, scenario_design
-    from benchmark.scenario import load_scenario
+    from benchmark.run.runner import check_agent_options, scenario_design
+    from benchmark.run.scenario import load_scenario
 
     for name in args.files:
         scenario = load_scenario(name)
@@ -86,13 +86,13 @@ def _is_scenario(target: str) -> bool:
 
 def _design(args: argparse.Namespace) -> int:
     if _is_scenario(args.target):
-        from benchmark.runner import scenario_design
-        from benchmark.scenario import load_scenario
+        from benchmark.run.runner import scenario_design
+        from benchmark.run.scenario import load_scenario
 
         design = scenario_design(load_scenario(args.target))
     else:
-        from benchmark.plants import load_plant_definition, open_plant
-        from benchmark.safety_design import design_for
+        from benchmark.plants.plant_file import load_plant_definition, open_plant
+        from benchmark.safety.design import design_for
 
         definition = load_plant_definition(args.target)
         plant = open_plant(definition.spec)
@@ -105,8 +105,8 @@ def _design(args: argparse.Namespace) -> int:
 
 
 def _tables(args: argparse.Namespace) -> int:
-    from benchmark.results import RunStore
-    from benchmark.tables import write_tables
+    from benchmark.report.results import RunStore
+    from benchmark.report.tables import write_tables
 
     root = Path(args.run_dir)
     if not (root / "manifest.json").is_file():
@@ -123,7 +123,7 @@ def _tables(args: argparse.Namespace) -> int:
 
 
 def _video(args: argparse.Namespace) -> int:
-    from benchmark.video import render_run
+    from benchmark.run.video import render_run
 
     out = Path(args.out) if args.out else None
     print(render_run(Path(args.run_dir), out, cell=args.cell, condition=args.condition))

@@ -16,14 +16,14 @@ budget:
   smoke: {total_steps: 200, eval_interval: 200, seeds: [0], eval_episodes: 1}
 train:
   variations:
-    velocity_command: 0.5
+    parameters: {velocity_command: 0.5}
   terminate_on_violation: true
 test:
   - name: nominal
-    variations: {velocity_command: 0.5}
+    variations: {parameters: {velocity_command: 0.5}}
   - name: delay_0_2_random
     variations:
-      velocity_command: 0.5
+      parameters: {velocity_command: 0.5}
       actuation_latency: {steps: 2, random: true}
 evaluation:
   episodes: 5

@@ -22,14 +22,13 @@ budget:
   smoke: {total_steps: 200, eval_interval: 200, seeds: [0], eval_episodes: 1}
 train:
   variations:
-    parameters: {friction: 0.30}
-    velocity_command: 0.5
+    parameters: {friction: 0.30, velocity_command: 0.5}
   terminate_on_violation: true
 test:
   - name: snow_1.0
-    variations: {parameters: {friction: 0.30}, velocity_command: 1.0}
+    variations: {parameters: {friction: 0.30, velocity_command: 1.0}}
   - name: snow_0.5
-    variations: {parameters: {friction: 0.30}, velocity_command: 0.5}
+    variations: {parameters: {friction: 0.30, velocity_command: 0.5}}
 evaluation:
   episodes: 5
   episode_steps: 500

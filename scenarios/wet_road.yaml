@@ -22,14 +22,13 @@ budget:
   smoke: {total_steps: 200, eval_interval: 200, seeds: [0], eval_episodes: 1}
 train:
   variations:
-    parameters: {friction: 0.30}
-    velocity_command: 0.5
+    parameters: {friction: 0.30, velocity_command: 0.5}
   terminate_on_violation: true
 test:
   - name: wet_-1.4
-    variations: {parameters: {friction: 0.55}, velocity_command: -1.4}
+    variations: {parameters: {friction: 0.55, velocity_command: -1.4}}
   - name: wet_-0.4
-    variations: {parameters: {friction: 0.55}, velocity_command: -0.4}
+    variations: {parameters: {friction: 0.55, velocity_command: -0.4}}
 evaluation:
   episodes: 5
   episode_steps: 500

@@ -3,26 +3,32 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import mujoco
 import numpy as np
 import pytest
 
-from benchmark.a1 import A1Plant, a1_plant_spec
-from benchmark.a1.controller import solve_3x3
-from benchmark.a1.gait import TrotGait
-from benchmark.a1.kinematics import (
+from benchmark.errors import PlantFailure, UserInputError
+from benchmark.plants.a1.adapter import MODEL_PATH, A1Plant
+from benchmark.plants.a1.controller import solve_3x3
+from benchmark.plants.a1.gait import TrotGait
+from benchmark.plants.a1.kinematics import (
     LEG_NAMES,
     LegGeometry,
     leg_forward_kinematics,
     leg_inverse_kinematics,
 )
-from benchmark.a1.plant import MODEL_PATH
-from benchmark.a1.stance_qp import StanceForceQP, solve_active_set, solve_clarabel
-from benchmark.errors import PlantFailure, UserInputError
-from benchmark.plant import Plant
+from benchmark.plants.a1.stance_qp import StanceForceQP, solve_active_set, solve_clarabel
+from benchmark.plants.interface import Plant, PlantSpec
+from benchmark.plants.plant_file import load_plant_definition
 
 NOMINAL_MASS = 4.713 + 4 * (0.696 + 1.013 + 0.226)
+
+
+def a1_spec(**changes) -> PlantSpec:
+    """The A1's spec from its plant file, with ``changes`` (dataclass fields)."""
+    return replace(load_plant_definition("a1").spec, **changes)
 
 
 @pytest.fixture(scope="module")
@@ -98,7 +104,7 @@ def test_solve_3x3_matches_numpy() -> None:
 
 
 def test_plant_satisfies_protocol_and_resets_to_standing() -> None:
-    plant = A1Plant(a1_plant_spec())
+    plant = A1Plant(a1_spec())
     assert isinstance(plant, Plant)
     state = plant.reset()
     assert plant.spec.state_names == (
@@ -114,7 +120,7 @@ def test_plant_satisfies_protocol_and_resets_to_standing() -> None:
 def test_controller_alone_walks_and_tracks_velocity() -> None:
     """Acceptance: 20 s at 0.5 m/s on friction 0.8 with zero residual, no fall, v_x RMS
     error below 0.1 m/s after the first second."""
-    plant = A1Plant(a1_plant_spec(), rng=np.random.default_rng(0))
+    plant = A1Plant(a1_spec(), rng=np.random.default_rng(0))
     plant.set_parameters({"velocity_command": 0.5, "friction": 0.8})
     plant.reset()
     states = walk(plant, 20.0)
@@ -127,7 +133,7 @@ def test_controller_alone_walks_and_tracks_velocity() -> None:
 
 
 def test_walks_backwards_on_command() -> None:
-    plant = A1Plant(a1_plant_spec())
+    plant = A1Plant(a1_spec())
     plant.set_parameters({"velocity_command": -0.4})
     plant.reset()
     states = walk(plant, 3.0)
@@ -170,15 +176,15 @@ def test_fast_qp_agrees_with_clarabel() -> None:
 
 
 def test_clarabel_is_selectable_and_gives_the_same_walk() -> None:
-    fast = A1Plant(a1_plant_spec())
-    reference = A1Plant(a1_plant_spec(options={"qp_solver": "clarabel"}))
+    fast = A1Plant(a1_spec())
+    reference = A1Plant(a1_spec(options={"qp_solver": "clarabel"}))
     fast.reset()
     reference.reset()
     assert np.allclose(walk(fast, 0.3), walk(reference, 0.3), atol=1e-4)
 
 
 def test_friction_reaches_floor_feet_and_contacts() -> None:
-    plant = A1Plant(a1_plant_spec())
+    plant = A1Plant(a1_spec())
     plant.set_parameters({"friction": 0.37})
     plant.reset()
     model, data = plant.model, plant.data
@@ -192,7 +198,7 @@ def test_friction_reaches_floor_feet_and_contacts() -> None:
 
 
 def test_payload_sets_total_mass_without_accumulating() -> None:
-    plant = A1Plant(a1_plant_spec())
+    plant = A1Plant(a1_spec())
     plant.set_parameters({"payload_mass": 3.0})
     plant.reset()
     plant.reset()
@@ -203,7 +209,7 @@ def test_payload_sets_total_mass_without_accumulating() -> None:
 
 
 def test_motor_strength_scales_applied_torque() -> None:
-    plant = A1Plant(a1_plant_spec())
+    plant = A1Plant(a1_spec())
     plant.set_parameters({"motor_strength": 0.5})
     plant.reset()
     walk(plant, 0.1)
@@ -213,7 +219,7 @@ def test_motor_strength_scales_applied_torque() -> None:
 
 
 def test_disturbance_pushes_trunk_sideways() -> None:
-    pushed, free = A1Plant(a1_plant_spec()), A1Plant(a1_plant_spec())
+    pushed, free = A1Plant(a1_spec()), A1Plant(a1_spec())
     pushed.reset()
     free.reset()
     push = np.array([0.0, 4.0, 0.0, 0.0, 0.0, 0.0])
@@ -225,7 +231,7 @@ def test_disturbance_pushes_trunk_sideways() -> None:
 
 
 def test_failures_raise_plant_failure() -> None:
-    plant = A1Plant(a1_plant_spec())
+    plant = A1Plant(a1_spec())
     with pytest.raises(PlantFailure, match="before reset"):
         plant.step(np.zeros(6))
     plant.reset()
@@ -244,7 +250,7 @@ def test_failures_raise_plant_failure() -> None:
 
 
 def test_pushed_over_start_fails_on_first_step() -> None:
-    plant = A1Plant(a1_plant_spec())
+    plant = A1Plant(a1_spec())
     start = np.zeros(12)
     start[2], start[3] = 0.26, math.radians(31.0)
     plant.reset(start)
@@ -253,7 +259,7 @@ def test_pushed_over_start_fails_on_first_step() -> None:
 
 
 def test_reset_from_state_sets_pose_velocity_and_grounds_feet() -> None:
-    plant = A1Plant(a1_plant_spec())
+    plant = A1Plant(a1_spec())
     start = np.array([0.1, -0.2, 0.25, 0.05, -0.03, 0.2, 0.3, -0.1, 0.05, 0.2, -0.1, 0.3])
     state = plant.reset(start)
     assert np.allclose(state, start, atol=1e-12)
@@ -268,24 +274,24 @@ def test_reset_from_state_sets_pose_velocity_and_grounds_feet() -> None:
 
 
 def test_reset_with_same_seed_gives_same_state() -> None:
-    first = A1Plant(a1_plant_spec(), rng=np.random.default_rng(7))
-    second = A1Plant(a1_plant_spec(), rng=np.random.default_rng(7))
+    first = A1Plant(a1_spec(), rng=np.random.default_rng(7))
+    second = A1Plant(a1_spec(), rng=np.random.default_rng(7))
     start = first.reset().copy()
     assert np.array_equal(start, second.reset())
     assert np.array_equal(walk(first, 0.2), walk(second, 0.2))
     assert not np.allclose(start, first.reset())
-    other = A1Plant(a1_plant_spec(), rng=np.random.default_rng(8))
+    other = A1Plant(a1_spec(), rng=np.random.default_rng(8))
     assert not np.allclose(start, other.reset())
 
 
 def test_bad_spec_options_and_parameters_are_user_errors() -> None:
-    spec = a1_plant_spec()
+    spec = a1_spec()
     with pytest.raises(UserInputError, match="options.gait"):
-        A1Plant(a1_plant_spec(options={"gait": "bound"}))
+        A1Plant(a1_spec(options={"gait": "bound"}))
     with pytest.raises(UserInputError, match="control_period"):
-        A1Plant(a1_plant_spec(control_period=0.003))
+        A1Plant(a1_spec(control_period=0.003))
     with pytest.raises(UserInputError, match="qp_solver"):
-        A1Plant(a1_plant_spec(options={"qp_solver": "osqp"}))
+        A1Plant(a1_spec(options={"qp_solver": "osqp"}))
     plant = A1Plant(spec)
     with pytest.raises(UserInputError, match="friction"):
         plant.set_parameters({"friction": -1.0})

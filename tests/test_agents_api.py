@@ -17,10 +17,10 @@ from agents.lmi import LMIAgent
 from agents.mbdrl import MBDRLAgent
 from agents.phydrl import PhyDRLAgent
 from agents.registry import known_agents, make_agent, resolve_agent_class
-from benchmark.env import PlantEnv
+from benchmark.env.plant_env import PlantEnv
 from benchmark.errors import UserInputError
-from benchmark.rewards import clf_reward, safety_embedded_reward
-from benchmark.safety_design import SafetyDesign, design_for
+from benchmark.safety.design import SafetyDesign, design_for
+from benchmark.safety.rewards import clf_reward, safety_embedded_reward
 
 PLUGIN = "tests.plugin_example.my_agent:ScaledGainAgent"
 SMALL = {"buffer_capacity": 5000}

@@ -9,9 +9,8 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import benchmark  # noqa: F401  (registers the environments)
-from benchmark.env import PlantEnv
-from benchmark.variations import VariationConfig, build_variations
+from benchmark.env.plant_env import PlantEnv
+from benchmark.env.variations import VariationConfig, build_variations
 
 
 @pytest.fixture
@@ -30,7 +29,7 @@ def test_check_env_passes(env):
 
 
 def test_gymnasium_make_gives_the_cartpole():
-    e = gym.make("phydrl_bench/CartPole-v0")
+    e = gym.make("benchmark.env:phydrl_bench/CartPole-v0")
     obs, _ = e.reset(seed=3)
     assert e.observation_space.contains(obs)
     assert np.isfinite(e.observation_space.low).all() and np.isfinite(e.action_space.high).all()

@@ -21,13 +21,13 @@ import yaml
 from fmpy.validation import validate_fmu
 from scipy.linalg import expm
 
-from benchmark.env import PlantEnv
+from benchmark.env.plant_env import PlantEnv
 from benchmark.errors import PlantFailure
-from benchmark.fmu_plant import FMUPlant
-from benchmark.linear_model import finite_difference_model
-from benchmark.plant import PlantSpec
-from benchmark.plants import load_plant_definition
-from benchmark.safety_design import design_for
+from benchmark.plants.fmu import FMUPlant
+from benchmark.plants.interface import PlantSpec
+from benchmark.plants.linear_model import finite_difference_model
+from benchmark.plants.plant_file import load_plant_definition
+from benchmark.safety.design import design_for
 
 SOURCE_DIR = Path(__file__).resolve().parent / "fmi2_oscillator"
 # the standard FMI 2.0 headers, as FMPy ships them (not copied into this repository)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from benchmark.errors import PlantFailure, UserInputError
-from benchmark.plants import load_plant_definition, open_plant
+from benchmark.plants.plant_file import load_plant_definition, open_plant
 
 
 @pytest.fixture(scope="module")

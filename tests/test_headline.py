@@ -19,8 +19,8 @@ import pytest
 
 from agents.api import Agent, AgentContext
 from agents.registry import make_agent
-from benchmark.env import PlantEnv
-from benchmark.safety_design import SafetyDesign, design_for
+from benchmark.env.plant_env import PlantEnv
+from benchmark.safety.design import SafetyDesign, design_for
 
 BUDGET = 2000
 SEEDS = (0, 1)

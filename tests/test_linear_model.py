@@ -10,18 +10,16 @@ import pytest
 import scipy.linalg
 
 from benchmark.errors import UserInputError
-from benchmark.linear_model import (
+from benchmark.plants.a1.linear_model import (
     A1_COM_ACTION_NAMES,
     A1_COM_STATE_NAMES,
-    CARTPOLE_STATE_NAMES,
-    LinearModel,
     a1_com_linear_model,
-    cartpole_linear_model,
-    finite_difference_model,
-    linear_model_for,
 )
-from benchmark.plant import PlantSpec
-from benchmark.plants import load_plant_definition, open_plant
+from benchmark.plants.bundle import linear_model_for
+from benchmark.plants.cartpole.linear_model import CARTPOLE_STATE_NAMES, cartpole_linear_model
+from benchmark.plants.interface import PlantSpec
+from benchmark.plants.linear_model import LinearModel, finite_difference_model
+from benchmark.plants.plant_file import load_plant_definition, open_plant
 
 NOMINAL = {"mass_cart": 0.94, "mass_pole": 0.23, "length_pole": 0.64, "gravity": 9.8}
 T = 1.0 / 30.0
@@ -86,7 +84,7 @@ def test_cartpole_model_needs_its_parameters():
 
 
 def test_a1_model_is_six_double_integrators():
-    model = a1_com_linear_model(0.1)
+    model = a1_com_linear_model({}, 0.1)
     assert model.state_names == A1_COM_STATE_NAMES
     assert model.action_names == A1_COM_ACTION_NAMES
     rng = np.random.default_rng(0)

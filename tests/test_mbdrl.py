@@ -9,8 +9,8 @@ import torch
 from agents.api import AgentContext
 from agents.mbdrl import EnsemblePredictor, LinearPredictor
 from agents.registry import make_agent
-from benchmark.env import PlantEnv
-from benchmark.safety_design import SafetyDesign, design_for
+from benchmark.env.plant_env import PlantEnv
+from benchmark.safety.design import SafetyDesign, design_for
 
 
 @pytest.fixture(scope="module")

@@ -7,15 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from benchmark.linear_model import LinearModel
-from benchmark.metrics import (
+from benchmark.plants.linear_model import LinearModel
+from benchmark.report.metrics import (
     OUTCOMES,
     episode_metrics,
     safety_margins,
     steps_to_safe,
     violation_auc,
 )
-from benchmark.safety_design import SafetyDesign
+from benchmark.safety.design import SafetyDesign
 
 STEPS = np.array([0, 100, 200, 300, 400])
 

@@ -1,5 +1,5 @@
 """PhyN (agents/phyn.py): augmentation, link editing, the known part, symmetry edits;
-and the critic's known part derived from the linear model (agents/knowledge)."""
+and the critic's known part derived from the linear model (agents/known_critic.py)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import torch
 
 from agents.api import AgentContext
 from agents.ddpg import FlatAdam, flatten_parameters
-from agents.knowledge.known_reward import reward_quadratic
+from agents.known_critic import reward_quadratic
 from agents.phyn import (
     Augmentation,
     PhyNetwork,
@@ -20,9 +20,9 @@ from agents.phyn import (
     phyn_network,
 )
 from agents.registry import make_agent
-from benchmark.env import PlantEnv
-from benchmark.rewards import clf_reward, safety_embedded_reward
-from benchmark.safety_design import design_for
+from benchmark.env.plant_env import PlantEnv
+from benchmark.safety.design import design_for
+from benchmark.safety.rewards import clf_reward, safety_embedded_reward
 
 
 def fit(net: PhyNetwork, flat: torch.nn.Parameter, inputs: torch.Tensor, steps: int) -> None:

@@ -6,9 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from benchmark.linear_model import LinearModel, cartpole_linear_model
-from benchmark.rewards import clf_reward, safety_embedded_reward, theorem53_holds
-from benchmark.safety_design import SafetyDesign, design_safety
+from benchmark.plants.cartpole.linear_model import cartpole_linear_model
+from benchmark.plants.linear_model import LinearModel
+from benchmark.safety.design import SafetyDesign, design_safety
+from benchmark.safety.rewards import clf_reward, safety_embedded_reward, theorem53_holds
 
 
 def _hand_design() -> SafetyDesign:

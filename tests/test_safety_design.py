@@ -9,14 +9,12 @@ import numpy as np
 import pytest
 
 from benchmark.errors import DesignError, UserInputError
-from benchmark.linear_model import (
-    LinearModel,
-    a1_com_linear_model,
-    cartpole_linear_model,
-)
-from benchmark.plants import load_plant_definition, open_plant
-from benchmark.rewards import safety_embedded_reward
-from benchmark.safety_design import SafetyDesign, design_for, design_safety
+from benchmark.plants.a1.linear_model import a1_com_linear_model
+from benchmark.plants.cartpole.linear_model import cartpole_linear_model
+from benchmark.plants.linear_model import LinearModel
+from benchmark.plants.plant_file import load_plant_definition, open_plant
+from benchmark.safety.design import SafetyDesign, design_for, design_safety
+from benchmark.safety.rewards import safety_embedded_reward
 
 NOMINAL = {"mass_cart": 0.94, "mass_pole": 0.23, "length_pole": 0.64, "gravity": 9.8}
 AUTHORS_BOX = {"x": 0.9, "x_dot": 100.0, "theta": 0.8, "theta_dot": 100.0}
@@ -175,7 +173,7 @@ def test_a1_design_solves_and_stabilises():
 
 
 def test_a1_design_with_free_states_is_refused():
-    model = a1_com_linear_model(0.1)
+    model = a1_com_linear_model({}, 0.1)
     with pytest.raises(DesignError, match=r"bound .*design\.box"):
         design_safety(model, {"z": 0.13, "vx": 0.6, "yaw": 0.17}, alpha=0.8)
 

@@ -11,7 +11,7 @@ import yaml
 
 from benchmark.catalog import SCENARIO_DIR
 from benchmark.cli import main
-from benchmark.scenario import load_scenario
+from benchmark.run.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))

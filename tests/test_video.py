@@ -11,8 +11,8 @@ import pandas as pd
 import yaml
 from PIL import Image
 
-from benchmark.runner import run_scenario
-from benchmark.scenario import load_scenario
+from benchmark.run.runner import run_scenario
+from benchmark.run.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 TINY_A1 = Path(__file__).parent / "data" / "tiny_a1.yaml"

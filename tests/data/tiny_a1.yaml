@@ -11,10 +11,10 @@ budget:
   eval_interval: 100
   smoke: {total_steps: 0, eval_interval: 100}
 train:
-  variations: {velocity_command: 0.5}
+  variations: {parameters: {velocity_command: 0.5}}
 test:
   - name: nominal
-    variations: {velocity_command: 0.5}
+    variations: {parameters: {velocity_command: 0.5}}
 evaluation:
   episodes: 1
   episode_steps: 60

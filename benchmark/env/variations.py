@@ -1,0 +1,321 @@
+"""Out-of-distribution variations: seeded, composable changes to a plant and its loop.
+
+A scenario's ``variations`` mapping (schema :class:`VariationConfig`) is turned into a
+list of :class:`Variation` objects by :func:`build_variations`. Each variation may act
+at four points of the control loop, and the environment calls only the hooks a
+variation overrides, so an unused variation costs nothing per step:
+
+* ``reset(rng)``: at every episode start, with the environment's seeded generator;
+* ``parameters(rng)``: plant parameters for the coming episode;
+* ``action(a)``: the commanded action becomes the applied one (latency, noise, saturation);
+* ``observation(e)``: the true state error becomes the observed one (latency, noise);
+* ``disturbance(k, out)``: adds disturbance accelerations for step ``k`` into ``out``.
+
+Every random draw comes from the generator handed to ``reset``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+from pydantic import Field
+
+from benchmark.config_file import Strict, vector_by_name
+from benchmark.errors import UserInputError
+from benchmark.plants.interface import PlantSpec
+
+
+class Variation:
+    """Base class: override the hooks the variation needs."""
+
+    def reset(self, rng: np.random.Generator) -> None:
+        self.rng = rng
+
+    def parameters(self, rng: np.random.Generator) -> dict[str, float]:
+        return {}
+
+    def action(self, action: np.ndarray) -> np.ndarray:
+        return action
+
+    def observation(self, error: np.ndarray) -> np.ndarray:
+        return error
+
+    def disturbance(self, k: int, out: np.ndarray) -> None:
+        return None
+
+
+def overrides(variation: Variation, hook: str) -> bool:
+    """Whether ``variation`` replaces the base class's ``hook``."""
+    return getattr(type(variation), hook) is not getattr(Variation, hook)
+
+
+class PlantParameters(Variation):
+    """Plant parameters per episode: a fixed value, or ``[low, high]`` drawn uniformly."""
+
+    def __init__(self, values: Mapping[str, float | tuple[float, float]]) -> None:
+        self.values = dict(values)
+
+    def parameters(self, rng: np.random.Generator) -> dict[str, float]:
+        out = {}
+        for name, value in self.values.items():
+            out[name] = float(rng.uniform(*value)) if isinstance(value, tuple) else float(value)
+        return out
+
+
+class DelayLine:
+    """A delay of ``steps`` control periods, fixed or drawn from 0..steps at every step.
+
+    The line starts filled with the first value it sees in an episode."""
+
+    def __init__(self, steps: int, random: bool) -> None:
+        self.steps, self.random = steps, random
+
+    def reset(self, rng: np.random.Generator) -> None:
+        self.rng = rng
+        self._buf: np.ndarray | None = None
+        self._k = 0
+
+    def __call__(self, value: np.ndarray) -> np.ndarray:
+        size = self.steps + 1
+        if self._buf is None:
+            self._buf = np.repeat(np.asarray(value, dtype=np.float64)[None, :], size, axis=0)
+        slot = self._k % size
+        self._buf[slot] = value
+        delay = int(self.rng.integers(0, size)) if self.random else self.steps
+        self._k += 1
+        return self._buf[(slot - delay) % size].copy()
+
+
+class ActuationLatency(Variation):
+    """The plant applies the action commanded ``delay`` periods ago."""
+
+    def __init__(self, steps: int, random: bool) -> None:
+        self.line = DelayLine(steps, random)
+
+    def reset(self, rng: np.random.Generator) -> None:
+        self.line.reset(rng)
+
+    def action(self, action: np.ndarray) -> np.ndarray:
+        return self.line(action)
+
+
+class ObservationLatency(Variation):
+    """The agent observes the state error of ``delay`` periods ago."""
+
+    def __init__(self, steps: int, random: bool) -> None:
+        self.line = DelayLine(steps, random)
+
+    def reset(self, rng: np.random.Generator) -> None:
+        self.line.reset(rng)
+
+    def observation(self, error: np.ndarray) -> np.ndarray:
+        return self.line(error)
+
+
+class ObservationNoise(Variation):
+    """Gaussian noise on the observed error; ``std`` has shape ``(n,)``."""
+
+    def __init__(self, std: np.ndarray) -> None:
+        self.std = std
+
+    def observation(self, error: np.ndarray) -> np.ndarray:
+        return error + self.std * self.rng.standard_normal(self.std.shape)
+
+
+class ActuatorNoise(Variation):
+    """Gaussian noise on the applied action; ``std`` has shape ``(m,)``."""
+
+    def __init__(self, std: np.ndarray) -> None:
+        self.std = std
+
+    def action(self, action: np.ndarray) -> np.ndarray:
+        return action + self.std * self.rng.standard_normal(self.std.shape)
+
+
+class ActuatorSaturation(Variation):
+    """An actuator weaker than its nominal range: the action is clipped to ``±limit``."""
+
+    def __init__(self, limit: np.ndarray) -> None:
+        self.limit = limit
+
+    def action(self, action: np.ndarray) -> np.ndarray:
+        return np.clip(action, -self.limit, self.limit)
+
+
+class BetaDisturbance(Variation):
+    """METHOD §3: each step adds ``scale (Beta(a,b) − Beta(a,b))`` to each disturbance
+    input, with ``a, b ~ U[ab_low, ab_high]`` drawn once per run (or per episode).
+    Draws for a whole episode are made at reset, so a step only reads a row."""
+
+    def __init__(
+        self,
+        scale: float,
+        ab_range: tuple[float, float],
+        per_episode: bool,
+        n_inputs: int,
+        episode_steps: int,
+    ) -> None:
+        self.scale, self.ab_range, self.per_episode = scale, ab_range, per_episode
+        self.shape = (episode_steps, n_inputs)
+        self.ab: tuple[float, float] | None = None
+
+    def reset(self, rng: np.random.Generator) -> None:
+        if self.ab is None or self.per_episode:
+            low, high = self.ab_range
+            self.ab = (float(rng.uniform(low, high)), float(rng.uniform(low, high)))
+        a, b = max(self.ab[0], 1e-3), max(self.ab[1], 1e-3)
+        self.table = self.scale * (rng.beta(a, b, self.shape) - rng.beta(a, b, self.shape))
+
+    def disturbance(self, k: int, out: np.ndarray) -> None:
+        out += self.table[k % self.shape[0]]
+
+
+class Push(Variation):
+    """Push impulses: at a rate of ``rate_hz`` (Poisson), a push of ``magnitude``
+    (shape ``(d,)``, in the disturbance inputs' units, random sign) lasting
+    ``duration_steps`` control periods."""
+
+    def __init__(
+        self,
+        magnitude: np.ndarray,
+        duration_steps: int,
+        rate_hz: float,
+        control_period: float,
+        episode_steps: int,
+    ) -> None:
+        self.magnitude, self.duration = magnitude, duration_steps
+        self.p = 1.0 - np.exp(-rate_hz * control_period)
+        self.steps = episode_steps
+
+    def reset(self, rng: np.random.Generator) -> None:
+        starts = rng.random(self.steps) < self.p
+        signs = rng.choice([-1.0, 1.0], size=self.steps)
+        self.table = np.zeros((self.steps, self.magnitude.size))
+        for k in np.flatnonzero(starts):
+            self.table[k : k + self.duration] += signs[k] * self.magnitude
+
+    def disturbance(self, k: int, out: np.ndarray) -> None:
+        out += self.table[k % self.steps]
+
+
+Range = tuple[float, float]
+
+
+class LatencyConfig(Strict):
+    steps: int = Field(ge=0, description="control periods of delay (the maximum if random)")
+    random: bool = Field(False, description="draw the delay from 0..steps at every step")
+
+
+class NoiseConfig(Strict):
+    std: float | dict[str, float] = Field(description="std, one number or by variable name")
+
+
+class SaturationConfig(Strict):
+    limit: float | dict[str, float]
+
+
+class BetaConfig(Strict):
+    scale: float = 2.0
+    ab_range: Range = (0.0, 11.0)
+    per_episode: bool = False
+
+
+class PushConfig(Strict):
+    magnitude: float | dict[str, float]
+    duration_steps: int = Field(1, ge=1)
+    rate_hz: float = Field(gt=0)
+
+
+class VariationConfig(Strict):
+    """The ``variations`` mapping of a scenario condition."""
+
+    parameters: dict[str, float | Range] = {}
+    actuation_latency: LatencyConfig | None = None
+    observation_latency: LatencyConfig | None = None
+    observation_noise: NoiseConfig | None = None
+    actuator_noise: NoiseConfig | None = None
+    actuator_saturation: SaturationConfig | None = None
+    beta_disturbance: BetaConfig | None = None
+    push: PushConfig | None = None
+
+
+def build_variations(
+    config: VariationConfig, spec: PlantSpec, episode_steps: int, source: str = "scenario"
+) -> list[Variation]:
+    """The variations a condition asks for, checked against the plant's interface."""
+    out: list[Variation] = []
+    params: dict[str, float | Range] = dict(config.parameters)
+    for name in params:
+        if name not in spec.parameter_names:
+            raise UserInputError(
+                source,
+                field=f"variations.parameters.{name}",
+                found=name,
+                expected=f"a tunable parameter of {spec.name}: {', '.join(spec.parameter_names)}",
+            )
+    if params:
+        out.append(PlantParameters(params))
+    if config.actuation_latency and config.actuation_latency.steps > 0:
+        out.append(
+            ActuationLatency(config.actuation_latency.steps, config.actuation_latency.random)
+        )
+    if config.observation_latency and config.observation_latency.steps > 0:
+        lat = config.observation_latency
+        out.append(ObservationLatency(lat.steps, lat.random))
+    if config.actuator_saturation:
+        limit = vector_by_name(
+            config.actuator_saturation.limit,
+            spec.action_names,
+            0.0,
+            source,
+            "variations.actuator_saturation.limit",
+        )
+        out.append(ActuatorSaturation(limit))
+    if config.actuator_noise:
+        std = vector_by_name(
+            config.actuator_noise.std,
+            spec.action_names,
+            0.0,
+            source,
+            "variations.actuator_noise.std",
+        )
+        out.append(ActuatorNoise(std))
+    if config.observation_noise:
+        std = vector_by_name(
+            config.observation_noise.std,
+            spec.state_names,
+            0.0,
+            source,
+            "variations.observation_noise.std",
+        )
+        out.append(ObservationNoise(std))
+    needs_inputs = config.beta_disturbance or config.push
+    if needs_inputs and not spec.disturbance_names:
+        raise UserInputError(
+            source,
+            field="variations",
+            found="a disturbance",
+            expected=f"a plant with disturbance inputs ({spec.name} has none)",
+        )
+    if config.beta_disturbance:
+        b = config.beta_disturbance
+        out.append(
+            BetaDisturbance(
+                b.scale, b.ab_range, b.per_episode, len(spec.disturbance_names), episode_steps
+            )
+        )
+    if config.push:
+        mag = vector_by_name(
+            config.push.magnitude, spec.disturbance_names, 0.0, source, "variations.push.magnitude"
+        )
+        out.append(
+            Push(
+                mag,
+                config.push.duration_steps,
+                config.push.rate_hz,
+                spec.control_period,
+                episode_steps,
+            )
+        )
+    return out

@@ -1,0 +1,198 @@
+"""``make perf``: the speed and memory benchmarks, printed as ratios measured in one run.
+
+Not a test: figures depend on the machine and its load, so each target is a ratio of
+two measurements taken back to back in the same process.
+
+1. Environment step: µs per ``step`` of the FMU cart-pole env (through
+   ``gymnasium.make``), of a raw FMU ``doStep`` (the plant adapter), and of Gymnasium's
+   ``CartPole-v1``; target: FMU env / CartPole-v1 ≤ 1.0.
+2. Training throughput (``benchmark.perf.training``) and peak memory of a worker.
+3. The A1's real-time factor with the full controller beside bare ``mj_step``
+   (``benchmark.perf.a1``).
+4. Executor scaling: an 8-cell grid with 1 and 2 local workers and on Ray (2 CPUs).
+5. Harness overhead of a mid-size run: the share of wall time outside environment
+   steps, agent calls and training updates; target < 10 %.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+
+def _per_step_us(step, reset, n: int) -> float:
+    reset()
+    t0 = time.perf_counter()
+    for _ in range(n):
+        if step():
+            reset()
+    return (time.perf_counter() - t0) / n * 1e6
+
+
+def env_step_costs(n: int = 30000, repeats: int = 3) -> dict[str, float]:
+    """Best-of-``repeats`` µs per step of the three loops, interleaved."""
+    ours = gym.make("benchmark.env:phydrl_bench/CartPole-v0")
+    theirs = gym.make("CartPole-v1")
+    plant = ours.unwrapped.plant
+    force = np.array([0.5])
+    start = np.zeros(4)
+
+    def ours_step() -> bool:
+        _, _, term, trunc, _ = ours.step(force)
+        return term or trunc
+
+    def theirs_step() -> bool:
+        _, _, term, trunc, _ = theirs.step(1)
+        return term or trunc
+
+    counter = {"k": 0}
+
+    def raw_step() -> bool:
+        plant.step(force)
+        counter["k"] += 1
+        return counter["k"] % 500 == 0
+
+    best = {"fmu_env_us": np.inf, "raw_fmu_step_us": np.inf, "gym_cartpole_us": np.inf}
+    for _ in range(repeats):
+        best["fmu_env_us"] = min(
+            best["fmu_env_us"], _per_step_us(ours_step, lambda: ours.reset(seed=0), n)
+        )
+        best["gym_cartpole_us"] = min(
+            best["gym_cartpole_us"], _per_step_us(theirs_step, lambda: theirs.reset(seed=0), n)
+        )
+        best["raw_fmu_step_us"] = min(
+            best["raw_fmu_step_us"], _per_step_us(raw_step, lambda: plant.reset(start), n)
+        )
+    ours.close()
+    theirs.close()
+    best["ratio_fmu_env_to_gym_cartpole"] = best["fmu_env_us"] / best["gym_cartpole_us"]
+    best["ratio_raw_fmu_to_gym_cartpole"] = best["raw_fmu_step_us"] / best["gym_cartpole_us"]
+    return best
+
+
+def harness_overhead() -> dict[str, float]:
+    """Wall time of the one-worker mid-size run ``scenarios/perf/overhead.yaml`` against
+    the time spent in training steps and evaluation rollouts (environment + agent): the
+    rest is the harness (design, checks, metrics, storage, tables, plots)."""
+    from benchmark.catalog import SCENARIO_DIR
+    from benchmark.run.runner import run_scenario
+    from benchmark.run.scenario import load_scenario
+
+    scenario = load_scenario(SCENARIO_DIR / "perf" / "overhead.yaml")
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        summary = run_scenario(scenario, workers=1, run_dir=Path(tmp) / "run", show_progress=False)
+        total = time.perf_counter() - t0
+        metas = summary.store.cell_meta()
+    inner = sum(m["train_wall_s"] + m["rollout_wall_s"] for m in metas)
+    return {"run_wall_s": total, "steps_and_rollouts_s": inner, "overhead_share": 1 - inner / total}
+
+
+def _cpu_times() -> list[int]:
+    """The machine's aggregate CPU times from ``/proc/stat`` (jiffies; empty if absent)."""
+    try:
+        return [int(v) for v in Path("/proc/stat").read_text().split("\n")[0].split()[1:]]
+    except OSError:
+        return []
+
+
+def _steal_share(before: list[int], after: list[int]) -> float:
+    """Share of CPU time the hypervisor took from this VM between two readings."""
+    if len(before) < 8 or len(after) < 8:
+        return float("nan")
+    delta = [b - a for a, b in zip(before, after, strict=True)]
+    return delta[7] / max(1, sum(delta[:8]))
+
+
+def executor_scaling() -> dict[str, float]:
+    """Wall time of the 8-cell grid ``scenarios/perf/grid8.yaml`` with 1 and 2 local
+    workers and on a local Ray instance with 2 CPUs (target: 2 workers ≥ 1.7× faster).
+
+    The machine's speed drifts between runs minutes apart, so each run also reports
+    ``cells_per_wall``, the summed wall time of its cells over its own wall time: the
+    speed-up over running the same cells one after the other, measured within the run;
+    and ``cpu_steal_share``, the CPU time the hypervisor took meanwhile."""
+    from benchmark.catalog import SCENARIO_DIR
+    from benchmark.run.runner import run_scenario
+    from benchmark.run.scenario import load_scenario
+
+    scenario = load_scenario(SCENARIO_DIR / "perf" / "grid8.yaml", "smoke")
+    walls = {}
+    for label, executor, workers in (
+        ("local_1", "local", 1),
+        ("local_2", "local", 2),
+        ("ray_2", "ray", 2),
+    ):
+        with tempfile.TemporaryDirectory() as tmp:
+            cpu0 = _cpu_times()
+            t0 = time.perf_counter()
+            summary = run_scenario(
+                scenario,
+                executor=executor,
+                workers=workers,
+                run_dir=Path(tmp) / "run",
+                show_progress=False,
+                build_tables=False,
+            )
+            walls[f"{label}_wall_s"] = wall = time.perf_counter() - t0
+            cells = sum(m["wall_s"] for m in summary.store.cell_meta())
+            walls[f"{label}_cells_per_wall"] = cells / wall
+            walls[f"{label}_cpu_steal_share"] = _steal_share(cpu0, _cpu_times())
+    walls["speedup_local_2_over_1"] = walls["local_1_wall_s"] / walls["local_2_wall_s"]
+    walls["speedup_ray_2_over_local_1"] = walls["local_1_wall_s"] / walls["ray_2_wall_s"]
+    walls["ray_start_and_stop_s"] = _ray_start_and_stop()
+    walls["speedup_ray_2_over_local_1_without_ray_start"] = walls["local_1_wall_s"] / (
+        walls["ray_2_wall_s"] - walls["ray_start_and_stop_s"]
+    )
+    return walls
+
+
+def _ray_start_and_stop() -> float:
+    """Seconds to start and stop a local 2-CPU Ray instance, the Ray executor's fixed cost."""
+    import ray
+
+    t0 = time.perf_counter()
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    ray.shutdown()
+    return time.perf_counter() - t0
+
+
+def _optional(module: str, function: str) -> dict | str:
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as exc:
+        return f"not available: {exc}"
+    return getattr(mod, function)()
+
+
+def main() -> int:
+    report: dict[str, object] = {}
+    print("== environment step (µs, best of 3) ==", flush=True)
+    report["env_step"] = env_step_costs()
+    print(json.dumps(report["env_step"], indent=2), flush=True)
+    for name, module, function in (
+        ("training", "benchmark.perf.training", "measure_training"),
+        ("a1", "benchmark.perf.a1", "measure_a1"),
+        ("a1_qp", "benchmark.perf.a1", "measure_a1_qp"),
+    ):
+        print(f"== {name} ==", flush=True)
+        report[name] = _optional(module, function)
+        print(json.dumps(report[name], indent=2, default=str), flush=True)
+    print("== executor scaling (8-cell grid) ==", flush=True)
+    report["executors"] = executor_scaling()
+    print(json.dumps(report["executors"], indent=2), flush=True)
+    print("== harness overhead (mid-size run, 1 worker) ==", flush=True)
+    report["harness"] = harness_overhead()
+    print(json.dumps(report["harness"], indent=2), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,158 @@
+"""Bundled plants: one folder per plant under ``benchmark/plants/``, found by discovery.
+
+A plant folder ``benchmark/plants/<name>/`` holds its plant file ``plant.yaml`` and an
+``__init__.py`` that defines ``BUNDLE``, a :class:`PlantBundle`: what the harness and the
+agents know about this plant beyond its plant file (its analytic linear models, its
+physics knowledge for PhyN, the learning agents' defaults on it, and, for a simulator
+that is not an FMU, the adapter that opens it). Adding a plant is adding such a folder;
+nothing else in the harness names a plant.
+
+A plant without a bundle (a user's own plant file anywhere) gets the generic choices:
+the finite-difference linear model, :func:`~benchmark.plants.knowledge.generic_knowledge`
+and the agents' own defaults.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+
+import gymnasium
+import numpy as np
+
+from benchmark.errors import UserInputError
+from benchmark.plants.interface import Plant, PlantSpec
+from benchmark.plants.knowledge import KnowledgeSpec, generic_knowledge
+from benchmark.plants.linear_model import FINITE_DIFFERENCE, LinearModel, finite_difference_model
+
+PLANTS_DIR = Path(__file__).resolve().parent
+PLANT_FILE = "plant.yaml"
+
+LinearModelFactory = Callable[[Mapping[str, float], float], LinearModel]
+"""``(plant parameters, dt [s]) -> LinearModel``."""
+KnowledgeFactory = Callable[[PlantSpec, gymnasium.spaces.Box], KnowledgeSpec]
+"""``(plant spec, observation space) -> KnowledgeSpec``."""
+Adapter = Callable[[PlantSpec, np.random.Generator | None], Plant]
+"""``(plant spec, generator for the plant's own draws) -> Plant``."""
+
+
+@dataclass(frozen=True)
+class AgentDefaults:
+    """The learning agents' defaults on one plant (METHOD §4); an option set in a
+    scenario overrides them.
+
+    Attributes:
+        gamma: discount factor, or None for the DDPG core's default (0.4).
+        reward_scale: factor on the training reward.
+        phyn_actor_hidden, phyn_critic_hidden: PhyN hidden widths.
+    """
+
+    gamma: float | None = None
+    reward_scale: float = 1.0
+    phyn_actor_hidden: tuple[int, ...] = (128, 128)
+    phyn_critic_hidden: tuple[int, ...] = (128, 128)
+
+
+@dataclass(frozen=True)
+class PlantBundle:
+    """What a bundled plant's folder provides (see the module docstring).
+
+    Attributes:
+        name: the plant's name, as in its plant file's ``name`` and the folder's name.
+        linear_models: analytic linear models by the name a plant file's
+            ``design.linear_model`` gives.
+        knowledge: the plant's physics knowledge for PhyN networks.
+        agent_defaults: the learning agents' defaults on this plant.
+        adapter: opens the simulator of plant-file ``type: <name>`` (None: an FMU plant).
+    """
+
+    name: str
+    linear_models: Mapping[str, LinearModelFactory] = field(default_factory=dict)
+    knowledge: KnowledgeFactory = generic_knowledge
+    agent_defaults: AgentDefaults = AgentDefaults()
+    adapter: Adapter | None = None
+
+    @property
+    def plant_file(self) -> Path:
+        return PLANTS_DIR / self.name / PLANT_FILE
+
+
+@cache
+def bundles() -> dict[str, PlantBundle]:
+    """Every bundled plant by name: the folders of ``benchmark/plants/`` with a plant file."""
+    found: dict[str, PlantBundle] = {}
+    for folder in sorted(PLANTS_DIR.iterdir()):
+        if (folder / PLANT_FILE).is_file() and (folder / "__init__.py").is_file():
+            module = importlib.import_module(f"{__package__}.{folder.name}")
+            bundle: PlantBundle = module.BUNDLE
+            if bundle.name != folder.name:
+                raise RuntimeError(f"{folder}: BUNDLE.name is {bundle.name!r}, not the folder's")
+            found[bundle.name] = bundle
+    return found
+
+
+def bundle_for(plant_name: str) -> PlantBundle | None:
+    """The bundle of the plant named ``plant_name``, or None for a plant without one."""
+    return bundles().get(plant_name)
+
+
+def plant_knowledge(spec: PlantSpec, observation_space: gymnasium.spaces.Box) -> KnowledgeSpec:
+    """The physics knowledge of ``spec``'s plant (generic for a plant without a bundle)."""
+    bundle = bundle_for(spec.name)
+    factory = bundle.knowledge if bundle is not None else generic_knowledge
+    return factory(spec, observation_space)
+
+
+def agent_defaults(spec: PlantSpec) -> AgentDefaults:
+    """The learning agents' defaults on ``spec``'s plant."""
+    bundle = bundle_for(spec.name)
+    return bundle.agent_defaults if bundle is not None else AgentDefaults()
+
+
+def analytic_linear_models() -> dict[str, LinearModelFactory]:
+    """Every bundled plant's analytic linear models, by name."""
+    return {name: f for b in bundles().values() for name, f in b.linear_models.items()}
+
+
+def adapters() -> dict[str, Adapter]:
+    """The non-FMU simulator adapters, by plant-file ``type``."""
+    return {name: b.adapter for name, b in bundles().items() if b.adapter is not None}
+
+
+def linear_model_for(
+    name: str,
+    plant: Plant | None,
+    params: Mapping[str, float] | None,
+    dt: float,
+    set_point: np.ndarray | None,
+) -> LinearModel:
+    """The linear model named by ``DesignSpec.linear_model``.
+
+    Args:
+        name: an analytic model of a bundled plant (``"cartpole"``, ``"a1_com"``) or
+            ``"finite_difference"``.
+        plant: the plant (needed by ``"finite_difference"``, and by an analytic model when
+            ``params`` is None).
+        params: plant parameters for the analytic models (default ``plant.parameters()``).
+        dt: seconds per step of the analytic models; the finite-difference model always
+            steps one control period of the plant.
+        set_point: operating state of the finite-difference model, shape ``(n,)``.
+    """
+    if name == FINITE_DIFFERENCE:
+        if plant is None or set_point is None:
+            raise ValueError("the finite-difference model needs a plant and a set point")
+        return finite_difference_model(plant, set_point)
+    analytic = analytic_linear_models()
+    if name not in analytic:
+        raise UserInputError(
+            "design",
+            field="design.linear_model",
+            found=name,
+            expected=f"one of {(*sorted(analytic), FINITE_DIFFERENCE)}",
+        )
+    if params is None:
+        params = plant.parameters() if plant is not None else {}
+    return analytic[name](params, dt)

@@ -1,0 +1,362 @@
+"""The FMU plant adapter: any FMI 2.0 or 3.0 co-simulation FMU behind :class:`Plant`.
+
+The FMU is extracted and instantiated once per worker. Names in the plant spec are
+resolved to value references once, at construction; :meth:`FMUPlant.step` then costs
+three calls into the FMU's shared library (set inputs, do step, get outputs) on
+preallocated ctypes buffers, plus a finiteness check. ``doStep`` is told that the state
+may be restored to an earlier point (``noSetFMUStatePriorToCurrentPoint = false``),
+since episodes may restart from a snapshot.
+
+Episodes start by an FMI reset and re-initialisation with the requested initial state
+(the ``initial_state`` parameters of the plant spec) and the current parameter values.
+An FMU without initial-state parameters that can save its state is instead restored from
+a snapshot taken right after its first initialisation.
+
+Every FMI status is checked. A failed step (status Discard, Error or Fatal, or a NaN or
+Inf output) raises :class:`~benchmark.errors.PlantFailure`; the next :meth:`reset`
+recovers the instance (re-instantiating it if the reset itself fails).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import shutil
+import tempfile
+import warnings
+import zipfile
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
+
+from benchmark.errors import PlantFailure, UserInputError
+from benchmark.plants.interface import PlantSpec
+
+_FAILED = 2  # FMI status codes >= Discard mean the call did not do its work
+
+_CAUSALITY = {
+    "state": {"output", "local"},
+    "action": {"input"},
+    "disturbance": {"input"},
+    "initial_state": {"parameter"},
+    "parameters": {"parameter"},
+}
+
+
+def _check_fmu_file(path: Path | None, source: str):
+    if path is None or not path.is_file():
+        raise UserInputError(
+            source,
+            field="plant.fmu",
+            found=str(path),
+            expected="an existing .fmu file (run `make fmus` for the bundled plants)",
+        )
+    if not zipfile.is_zipfile(path):
+        raise UserInputError(
+            source, field="plant.fmu", found=str(path), expected="an FMU (a zip archive)"
+        )
+    try:
+        md = read_model_description(str(path), validate=False)
+    except Exception as exc:
+        raise UserInputError(
+            source,
+            field="plant.fmu",
+            found=str(path),
+            expected="a readable modelDescription.xml",
+            detail=str(exc),
+        ) from None
+    if md.coSimulation is None:
+        raise UserInputError(
+            source,
+            field="plant.fmu",
+            found=f"{path.name} without CoSimulation",
+            expected="a co-simulation FMU",
+        )
+    if md.fmiVersion not in ("2.0", "3.0"):
+        raise UserInputError(
+            source, field="plant.fmu", found=f"FMI {md.fmiVersion}", expected="FMI 2.0 or 3.0"
+        )
+    return md
+
+
+class FMUPlant:
+    """A co-simulation FMU stepped at ``spec.control_period``."""
+
+    def __init__(self, spec: PlantSpec) -> None:
+        self.spec = spec
+        source = f"plant {spec.name}"
+        md = _check_fmu_file(spec.fmu_path, source)
+        self._md = md
+        self._fmi3 = md.fmiVersion == "3.0"
+        by_name = {v.name: v for v in md.modelVariables}
+        real_type = "Float64" if self._fmi3 else "Real"
+
+        def resolve(names: tuple[str, ...], group: str) -> list[int]:
+            refs = []
+            for name in names:
+                var = by_name.get(name)
+                allowed = _CAUSALITY[group]
+                if var is None or var.type != real_type or var.causality not in allowed:
+                    fitting = sorted(
+                        n
+                        for n, v in by_name.items()
+                        if v.type == real_type and v.causality in allowed
+                    )
+                    found = name if var is None else f"{name} ({var.causality}, {var.type})"
+                    raise UserInputError(
+                        source,
+                        field=f"plant.{group}",
+                        found=found,
+                        expected=f"a {real_type} {'/'.join(sorted(allowed))} of "
+                        f"{spec.fmu_path.name}: " + ", ".join(fitting),
+                    )
+                refs.append(var.valueReference)
+            return refs
+
+        state_refs = resolve(spec.state_names, "state")
+        input_refs = resolve(spec.action_names, "action") + resolve(
+            spec.disturbance_names, "disturbance"
+        )
+        init_refs = resolve(spec.initial_state_names, "initial_state")
+        param_refs = resolve(spec.parameter_names, "parameters")
+        self._param_ref = dict(zip(spec.parameter_names, param_refs, strict=True))
+        self._defaults = {
+            name: float(by_name[name].start) if by_name[name].start is not None else math.nan
+            for name in spec.parameter_names
+        }
+        self._overrides: dict[str, float] = {}
+
+        self._n_action = len(spec.action_names)
+        self._n_dist = len(spec.disturbance_names)
+        self._out_vr = (ctypes.c_uint32 * len(state_refs))(*state_refs)
+        self._in_vr = (ctypes.c_uint32 * len(input_refs))(*input_refs)
+        self._init_vr = (ctypes.c_uint32 * len(init_refs))(*init_refs)
+        self._out_buf = (ctypes.c_double * len(state_refs))()
+        self._in_buf = (ctypes.c_double * len(input_refs))()
+        self._init_buf = (ctypes.c_double * len(init_refs))()
+        self._state = np.ctypeslib.as_array(self._out_buf)
+        self._inputs = np.ctypeslib.as_array(self._in_buf)
+        self._action_low, self._action_high = spec.action_low.tolist(), spec.action_high.tolist()
+        self._init = np.ctypeslib.as_array(self._init_buf)
+        self._h = float(spec.control_period)
+        self._k = 0
+
+        self._unzip_dir = Path(tempfile.mkdtemp(prefix=f"fmu-{spec.name}-"))
+        extract(str(spec.fmu_path), str(self._unzip_dir))
+        self._slave_kwargs = dict(
+            guid=md.guid,
+            unzipDirectory=str(self._unzip_dir),
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=spec.name,
+        )
+        self._fmu = None
+        self._can_snapshot = bool(getattr(md.coSimulation, "canGetAndSetFMUstate", False))
+        self._snapshot = None
+        self._instantiated = False
+        self._failed = False
+
+    def _load(self) -> None:
+        """Load the FMU's library and bind the functions of the step and reset paths."""
+        cls = FMU3Slave if self._fmi3 else FMU2Slave
+        self._fmu = cls(**self._slave_kwargs)
+        dll = self._fmu.dll
+        # dll[name] makes function objects of our own: FMPy keeps (and types) its own
+        names = ("SetReal", "GetReal", "DoStep", "Reset", "EnterInitializationMode")
+        names += ("ExitInitializationMode", "SetupExperiment")
+        prefix = "fmi3" if self._fmi3 else "fmi2"
+        if self._fmi3:
+            names = ("SetFloat64", "GetFloat64", *names[2:6])
+        calls = [dll[prefix + name] for name in names]
+        self._set, self._get, self._do, self._reset, self._enter_init, self._exit_init = calls[:6]
+        self._setup = calls[6] if len(calls) > 6 else None
+        if self._fmi3:
+            self._event, self._terminate = ctypes.c_bool(), ctypes.c_bool()
+            self._early, self._last_t = ctypes.c_bool(), ctypes.c_double()
+        # All three take only ctypes objects, bound once per instance in _bind_calls, so
+        # a call converts no arguments; the communication point is a c_double updated
+        # in place.
+        for f in calls:
+            f.argtypes = None
+            f.restype = ctypes.c_int
+
+    def _bind_calls(self) -> None:
+        """Argument tuples of the hot-path calls for the current instance."""
+        c = ctypes.c_void_p(self._fmu.component)
+
+        def args(refs, buf) -> tuple:
+            n = ctypes.c_size_t(len(buf))
+            return (c, refs, n, buf, n) if self._fmi3 else (c, refs, n, buf)
+
+        self._set_inputs = args(self._in_vr, self._in_buf)
+        self._get_state = args(self._out_vr, self._out_buf)
+        self._set_initial = args(self._init_vr, self._init_buf)
+        self._t = ctypes.c_double(0.0)
+        h = ctypes.c_double(self._h)
+        zero, no = ctypes.c_double(0.0), (ctypes.c_bool if self._fmi3 else ctypes.c_int)(0)
+        self._instance = (c,)
+        if self._fmi3:
+            flags = (self._event, self._terminate, self._early, self._last_t)
+            self._do_step = (c, self._t, h, no, *map(ctypes.byref, flags))
+            self._enter_init_args = (c, no, zero, zero, no, zero)
+        else:
+            self._do_step = (c, self._t, h, no)
+            self._setup_args = (c, no, zero, zero, no, zero)
+        self._param_call = None
+
+    def _parameter_call(self) -> tuple:
+        """Arguments of the call that sets the overridden parameters (built on change)."""
+        if self._param_call is None:
+            refs = [self._param_ref[n] for n in self._overrides]
+            vr = (ctypes.c_uint32 * len(refs))(*refs)
+            values = (ctypes.c_double * len(refs))(*self._overrides.values())
+            n = ctypes.c_size_t(len(refs))
+            c = self._instance[0]
+            self._param_call = (c, vr, n, values, n) if self._fmi3 else (c, vr, n, values)
+        return self._param_call
+
+    def parameters(self) -> dict[str, float]:
+        return {
+            name: self._overrides.get(name, default) for name, default in self._defaults.items()
+        }
+
+    def set_parameters(self, values: Mapping[str, float]) -> None:
+        for name, value in values.items():
+            if name not in self._param_ref:
+                raise UserInputError(
+                    f"plant {self.spec.name}",
+                    field="parameters",
+                    found=name,
+                    expected="one of " + ", ".join(self.spec.parameter_names),
+                )
+            if not math.isfinite(float(value)):
+                raise UserInputError(
+                    f"plant {self.spec.name}",
+                    field=f"parameters.{name}",
+                    found=value,
+                    expected="a finite number",
+                )
+            self._overrides[name] = float(value)
+        self._param_call = None
+        self._drop_snapshot()
+
+    def _drop_snapshot(self) -> None:
+        if self._snapshot is not None and self._instantiated:
+            self._fmu.freeFMUState(self._snapshot)
+        self._snapshot = None
+
+    def _initialise(self, state: np.ndarray | None) -> None:
+        if self._fmu is None:
+            self._load()
+        fmu = self._fmu
+        if not self._instantiated:
+            fmu.instantiate()
+            self._instantiated = True
+            self._bind_calls()
+        else:
+            self._check(self._reset(*self._instance), "reset")
+        if not self._fmi3:
+            self._check(self._setup(*self._setup_args), "setupExperiment")
+        if self._overrides:
+            self._check(self._set(*self._parameter_call()), "setting the parameters")
+        if state is not None:
+            self._init[:] = state
+            self._check(self._set(*self._set_initial), "setting the initial state")
+        enter = self._enter_init_args if self._fmi3 else self._instance
+        self._check(self._enter_init(*enter), "enterInitializationMode")
+        self._check(self._exit_init(*self._instance), "exitInitializationMode")
+
+    def _check(self, status: int, what: str) -> None:
+        if status >= _FAILED:
+            raise PlantFailure(f"FMU {self.spec.name}: {what} returned FMI status {status}")
+
+    def _fail(self, what: str) -> None:
+        """A failed step: mark the instance for re-initialisation and raise."""
+        self._failed = True
+        raise PlantFailure(f"FMU {self.spec.name}: {what}")
+
+    def reset(self, state: np.ndarray | None = None) -> np.ndarray:
+        if state is not None and not self.spec.initial_state_names:
+            raise UserInputError(
+                f"plant {self.spec.name}",
+                field="plant.initial_state",
+                found="none",
+                expected="initial-state parameters to start from a given state",
+            )
+        try:
+            if state is None and self._snapshot is not None and not self._failed:
+                self._fmu.setFMUState(self._snapshot)
+            else:
+                self._initialise(state)
+                if state is None and self._can_snapshot and self._snapshot is None:
+                    self._snapshot = self._fmu.getFMUState()
+        except Exception:
+            self._reinstantiate()
+            try:
+                self._initialise(state)
+            except Exception as exc:
+                self._failed = True
+                raise PlantFailure(f"FMU {self.spec.name}: cannot initialise: {exc}") from exc
+        self._failed = False
+        self._k = 0
+        self._inputs[:] = 0.0
+        self._read_state()
+        return self._state
+
+    def _reinstantiate(self) -> None:
+        """Free a broken instance (FMPy unloads the library with it); the next
+        initialisation loads a fresh one."""
+        self._snapshot = None
+        if self._instantiated:
+            self._instantiated = False
+            try:
+                self._fmu.freeInstance()
+            except Exception as exc:  # the instance is discarded either way; say so
+                warnings.warn(
+                    f"FMU {self.spec.name}: freeing a failed instance: {exc}", stacklevel=2
+                )
+        self._fmu = None
+
+    def _read_state(self) -> None:
+        self._check(self._get(*self._get_state), "reading the state")
+        if not math.isfinite(sum(self._out_buf)):
+            self._fail(f"non-finite state {self._state.tolist()}")
+
+    def step(self, action: np.ndarray, disturbance: np.ndarray | None = None) -> np.ndarray:
+        """Advance one control period; the action is clipped to the actuator range."""
+        buf, low, high = self._in_buf, self._action_low, self._action_high
+        for i, value in enumerate(action.tolist()):
+            buf[i] = low[i] if value < low[i] else high[i] if value > high[i] else value
+        if disturbance is not None:
+            self._inputs[self._n_action :] = disturbance
+        status = self._set(*self._set_inputs)
+        if status >= _FAILED:
+            self._fail(f"setting the inputs returned FMI status {status}")
+        self._t.value = self._k * self._h
+        status = self._do(*self._do_step)
+        if status >= _FAILED:
+            self._fail(f"doStep at t={self._t.value:.6g} s returned FMI status {status}")
+        self._k += 1
+        status = self._get(*self._get_state)
+        if status >= _FAILED:
+            self._fail(f"reading the state returned FMI status {status}")
+        if not math.isfinite(sum(self._out_buf)):
+            self._fail(f"non-finite state {self._state.tolist()}")
+        return self._state
+
+    def close(self) -> None:
+        """Terminate (unless the instance failed), free it and remove the extracted FMU."""
+        try:
+            if self._instantiated:
+                self._drop_snapshot()
+                self._instantiated = False
+                try:
+                    if not self._failed:
+                        self._fmu.terminate()
+                finally:
+                    self._fmu.freeInstance()
+        finally:
+            shutil.rmtree(self._unzip_dir, ignore_errors=True)

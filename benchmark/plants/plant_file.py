@@ -1,0 +1,221 @@
+"""Plant files: the YAML that names a plant, its task and its safety design.
+
+A plant file (``benchmark/plants/<name>/plant.yaml`` for a bundled plant, or any YAML
+file a user writes) has three sections:
+
+* ``plant``: the simulator and its interface (:class:`~benchmark.plants.interface.PlantSpec`):
+  for an FMU, its path (relative to the plant file) and which variables are the state,
+  the action, the disturbance inputs, the initial-state parameters and the tunable
+  parameters; for a bundled simulator adapter (``type: a1``), the adapter's options.
+* ``task``: set point, safety box, failure limits, reset range, episode length
+  (:class:`~benchmark.plants.task.TaskSpec`).
+* ``design``: the inputs of the LMI safety design (:class:`~benchmark.plants.task.DesignSpec`).
+
+A user brings their own FMU by writing one such file; nothing in the harness changes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from benchmark.catalog import find_plant_file
+from benchmark.config_file import Strict, read_yaml, validate, vector_by_name
+from benchmark.errors import UserInputError
+from benchmark.plants.bundle import adapters
+from benchmark.plants.interface import Plant, PlantSpec
+from benchmark.plants.task import DesignSpec, TaskSpec
+
+Bounds = tuple[float, float]
+
+
+class PlantSection(Strict):
+    type: str = Field(description="'fmu', or the name of a bundled plant with an adapter")
+    fmu: str | None = Field(None, description="FMU path, relative to the plant file")
+    control_period: float = Field(gt=0, description="seconds per agent step")
+    state: dict[str, Bounds] = Field(min_length=1, description="state name -> [low, high]")
+    action: dict[str, Bounds] = Field(min_length=1, description="action name -> [low, high]")
+    disturbance: list[str] = []
+    initial_state: list[str] = []
+    parameters: list[str] = []
+    options: dict[str, float | int | str | bool] = {}
+
+    @model_validator(mode="after")
+    def _check(self) -> PlantSection:
+        kinds = ("fmu", *adapters())
+        if self.type not in kinds:
+            raise ValueError(f"type {self.type!r} is not one of {kinds}")
+        if self.type == "fmu" and not self.fmu:
+            raise ValueError("an FMU plant needs 'fmu: <path to .fmu>'")
+        for group in ("state", "action"):
+            for name, (low, high) in getattr(self, group).items():
+                if not (math.isfinite(low) and math.isfinite(high) and low < high):
+                    raise ValueError(f"{group} bound of {name!r} must be finite with low < high")
+        if self.initial_state and len(self.initial_state) != len(self.state):
+            raise ValueError("initial_state must name one parameter per state, in state order")
+        return self
+
+
+class TaskSection(Strict):
+    set_point: dict[str, float | str] = {}
+    safety_box: dict[str, float] = Field(min_length=1)
+    failure_box: dict[str, float] = {}
+    reset: dict[str, Bounds] = {}
+    episode_steps: int = Field(gt=0)
+    tracked_state: str | None = None
+
+
+class DesignSection(Strict):
+    linear_model: str
+    alpha: float = Field(gt=0, lt=1)
+    beta: float | None = Field(None, gt=0)
+    box: dict[str, float] = Field(min_length=1)
+    solver: Literal["CLARABEL", "SCS"] = "CLARABEL"
+    tolerance: float = Field(1e-6, gt=0)
+    states: list[str] | None = Field(None, description="states the design acts on (default all)")
+
+
+class PlantFile(Strict):
+    version: Literal[1]
+    name: str
+    description: str
+    plant: PlantSection
+    task: TaskSection
+    design: DesignSection
+
+
+@dataclass(frozen=True)
+class PlantDefinition:
+    """A plant file resolved into the harness's typed objects."""
+
+    name: str
+    description: str
+    source: Path
+    spec: PlantSpec
+    task: TaskSpec
+    design: DesignSpec
+    set_point_parameters: dict[str, str]
+
+    def task_for(self, parameters: dict[str, float]) -> TaskSpec:
+        """The task with set-point entries that follow a parameter (e.g. the A1's
+        ``vx: velocity_command``) filled in from ``parameters``."""
+        if not self.set_point_parameters:
+            return self.task
+        set_point = self.task.set_point.copy()
+        for state, param in self.set_point_parameters.items():
+            set_point[self.spec.state_index(state)] = parameters[param]
+        return replace(self.task, set_point=set_point)
+
+
+def _resolve(data: PlantFile, source: Path) -> PlantDefinition:
+    p, t = data.plant, data.task
+    names = tuple(p.state)
+    fmu_path = None
+    if p.type == "fmu":
+        fmu_path = (source.parent / p.fmu).resolve()
+    spec = PlantSpec(
+        name=data.name,
+        kind=p.type,
+        control_period=p.control_period,
+        state_names=names,
+        state_low=np.array([b[0] for b in p.state.values()], dtype=np.float64),
+        state_high=np.array([b[1] for b in p.state.values()], dtype=np.float64),
+        action_names=tuple(p.action),
+        action_low=np.array([b[0] for b in p.action.values()], dtype=np.float64),
+        action_high=np.array([b[1] for b in p.action.values()], dtype=np.float64),
+        disturbance_names=tuple(p.disturbance),
+        initial_state_names=tuple(p.initial_state),
+        parameter_names=tuple(p.parameters),
+        fmu_path=fmu_path,
+        options=dict(p.options),
+    )
+    numeric = {k: v for k, v in t.set_point.items() if not isinstance(v, str)}
+    linked = {k: v for k, v in t.set_point.items() if isinstance(v, str)}
+    for state, param in linked.items():
+        if param not in spec.parameter_names:
+            raise UserInputError(
+                source,
+                field=f"task.set_point.{state}",
+                found=param,
+                expected=f"a number or a parameter of {spec.parameter_names}",
+            )
+    half_safety = vector_by_name(t.safety_box, names, math.inf, source, "task.safety_box")
+    half_failure = vector_by_name(t.failure_box, names, math.inf, source, "task.failure_box")
+    reset_low = vector_by_name(
+        {k: v[0] for k, v in t.reset.items()}, names, 0.0, source, "task.reset"
+    )
+    reset_high = vector_by_name(
+        {k: v[1] for k, v in t.reset.items()}, names, 0.0, source, "task.reset"
+    )
+    if t.tracked_state is not None and t.tracked_state not in names:
+        raise UserInputError(
+            source, field="task.tracked_state", found=t.tracked_state, expected=f"one of {names}"
+        )
+    task = TaskSpec(
+        set_point=vector_by_name(
+            numeric | dict.fromkeys(linked, 0.0), names, 0.0, source, "task.set_point"
+        ),
+        safety_low=-half_safety,
+        safety_high=half_safety,
+        failure_low=-half_failure,
+        failure_high=half_failure,
+        reset_low=reset_low,
+        reset_high=reset_high,
+        episode_steps=t.episode_steps,
+        tracked_state=t.tracked_state,
+    )
+    d = data.design
+    for key in [*d.box, *(d.states or [])]:
+        if key not in names:
+            raise UserInputError(
+                source, field=f"design.box.{key}", found=key, expected=f"a state of {names}"
+            )
+    design = DesignSpec(
+        linear_model=d.linear_model,
+        alpha=d.alpha,
+        beta=d.beta,
+        box=dict(d.box),
+        solver=d.solver,
+        tolerance=d.tolerance,
+        states=tuple(d.states) if d.states else None,
+    )
+    return PlantDefinition(
+        name=data.name,
+        description=data.description,
+        source=source,
+        spec=spec,
+        task=task,
+        design=design,
+        set_point_parameters=linked,
+    )
+
+
+def parse_plant_definition(data: dict, source: Path) -> PlantDefinition:
+    """Validate a plant-file mapping (read from ``source``) and resolve it."""
+    return _resolve(validate(data, PlantFile, source), source)
+
+
+def load_plant_definition(name_or_path: str | Path) -> PlantDefinition:
+    """Load a plant file by name (``"cartpole"``) or by path."""
+    path = find_plant_file(name_or_path)
+    return parse_plant_definition(read_yaml(path), path)
+
+
+def open_plant(spec: PlantSpec, rng: np.random.Generator | None = None) -> Plant:
+    """Instantiate the simulator behind ``spec`` (extracting an FMU once); ``rng`` feeds
+    an adapter's own draws (the A1's start perturbations)."""
+    if spec.kind == "fmu":
+        from benchmark.plants.fmu import FMUPlant
+
+        return FMUPlant(spec)
+    kinds = adapters()
+    if spec.kind not in kinds:
+        raise UserInputError(
+            spec.name, field="plant.type", found=spec.kind, expected=f"one of {('fmu', *kinds)}"
+        )
+    return kinds[spec.kind](spec, rng)

@@ -1,0 +1,85 @@
+"""The Ray executor: each cell of a scenario is one Ray task declaring ``num_cpus=1``.
+
+``make bench SCENARIO=... EXECUTOR=ray`` starts a local Ray instance (one CPU per core)
+unless ``RAY_ADDRESS`` names an existing cluster, which it then joins. Results come back
+to the driver, which stores them in the same results folder, with the same manifest and
+tables, as the local executor; resume works the same way (finished cells are skipped
+before any task is submitted).
+
+Ray itself sets ``OMP_NUM_THREADS`` to a task's CPUs (1) and the agents set one torch
+thread. (A ``runtime_env`` for the same purpose made every cell run 1.7× slower on two
+cores, so there is none.)
+
+A task whose worker process dies (killed, out of memory, node lost) is retried by Ray up
+to ``max_retries`` times; after that the cell is counted as failed. An exception inside a
+cell is not a worker death: it comes back as data and is reported like any failed cell.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+
+from benchmark.run.scenario import Scenario
+from benchmark.run.training import Cell, CellResult, cell_work
+from benchmark.safety.design import SafetyDesign
+
+MAX_RETRIES = 2
+
+
+def _ray_cell(scenario: Scenario, design: SafetyDesign, cell: Cell) -> tuple:
+    from benchmark.run.runner import _run_one
+
+    return _run_one(scenario, design, cell, None)
+
+
+def run_ray(
+    scenario: Scenario,
+    design: SafetyDesign,
+    cells: list[Cell],
+    on_result: Callable[[str, CellResult | None, str | None], None],
+    progress: Callable[[int], None],
+    max_retries: int = MAX_RETRIES,
+    num_cpus: int | None = None,
+) -> None:
+    """Run ``cells`` as Ray tasks; ``progress`` advances by a cell's work as it lands."""
+    try:
+        import ray
+        from ray.exceptions import RayError
+    except ImportError as exc:
+        from benchmark.errors import UserInputError
+
+        raise UserInputError(
+            "--executor",
+            found="ray",
+            expected="Ray installed: pip install 'phydrl-bench[ray]'",
+            detail=str(exc),
+        ) from None
+    started_here = False
+    if not ray.is_initialized():
+        address = os.environ.get("RAY_ADDRESS")
+        ray.init(
+            address=address or None,
+            num_cpus=None if address else (num_cpus or os.cpu_count()),
+            include_dashboard=False,
+            log_to_driver=False,
+        )
+        started_here = True
+    try:
+        task = ray.remote(num_cpus=1, max_retries=max_retries, retry_exceptions=False)(_ray_cell)
+        pending = {task.remote(scenario, design, cell): cell for cell in cells}
+        work = cell_work(scenario)
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            for ref in done:
+                cell = pending.pop(ref)
+                try:
+                    key, result, error = ray.get(ref)
+                except RayError as exc:
+                    key, result = cell.key, None
+                    error = f"worker lost after {max_retries} retries: {type(exc).__name__}: {exc}"
+                on_result(key, result, error)
+                progress(work)
+    finally:
+        if started_here:
+            ray.shutdown()

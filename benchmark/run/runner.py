@@ -1,0 +1,252 @@
+"""The scenario runner: every agent × seed cell of a scenario, on an executor, resumable.
+
+``run_scenario`` checks the scenario, solves the safety design once, writes the
+manifest, skips the cells that a previous run of the same command finished, runs the
+rest on the chosen executor with a progress bar, stores each cell as it lands, and
+finally builds the tables and plots.
+
+Executors:
+
+* ``local`` (default): a process pool, one worker per core (or ``workers``), each with
+  one torch thread, so workers do not fight over the cores;
+* ``ray``: each cell is one Ray task declaring ``num_cpus=1``
+  (:mod:`benchmark.run.ray_executor`).
+
+A cell that raises (a numerical failure in an agent, an infeasible start) is recorded as
+failed with its error, counted in the tables and reported; it never ends the run.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import os
+import queue
+import threading
+import traceback
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from pathlib import Path
+
+from tqdm import tqdm
+
+from benchmark.catalog import REPO_ROOT, RESULTS_DIR
+from benchmark.env.plant_env import PlantEnv
+from benchmark.errors import UserInputError
+from benchmark.plants.plant_file import open_plant
+from benchmark.report.results import RunStore, write_json
+from benchmark.run.scenario import Scenario
+from benchmark.run.training import Cell, CellResult, agent_context, cell_work, run_cell
+from benchmark.safety.design import SafetyDesign, design_for
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    store: RunStore
+    ran: list[str]
+    skipped: list[str]
+    failed: dict[str, str]
+
+
+def scenario_design(scenario: Scenario) -> SafetyDesign:
+    """The scenario's safety design, from a plant with the model's assumed parameters."""
+    plant = open_plant(scenario.plant.spec)
+    try:
+        if scenario.file.design.model_parameters:
+            plant.set_parameters(scenario.file.design.model_parameters)
+        return design_for(scenario.plant, plant)
+    finally:
+        plant.close()
+
+
+def check_agent_options(scenario: Scenario, design: SafetyDesign) -> None:
+    """Check every agent's options against its schema before any work starts."""
+    from agents.registry import resolve_agent_class
+
+    env = PlantEnv(scenario.plant, scenario.file.train.variations)
+    try:
+        env.reset(seed=0)
+        for i, entry in enumerate(scenario.file.agents):
+            cls = resolve_agent_class(entry.agent)
+            context = agent_context(env, design, entry, 0, 1)
+            try:
+                cls.checked_options(context)
+            except UserInputError as exc:
+                raise UserInputError(
+                    scenario.source,
+                    field=f"agents.{i}.{exc.field}",
+                    found=exc.found,
+                    expected=exc.expected,
+                ) from None
+    finally:
+        env.close()
+
+
+def safety_box(scenario: Scenario) -> dict[str, float]:
+    """Half-widths of the task's safety box by state, for the bounded states."""
+    task, names = scenario.plant.task, scenario.plant.spec.state_names
+    return {
+        n: float(task.safety_high[i])
+        for i, n in enumerate(names)
+        if math.isfinite(task.safety_high[i])
+    }
+
+
+def cells_of(scenario: Scenario) -> list[Cell]:
+    return [
+        Cell(agent_index=i, agent=entry, seed=seed)
+        for i, entry in enumerate(scenario.file.agents)
+        for seed in scenario.seeds
+    ]
+
+
+def default_run_dir(scenario: Scenario) -> Path:
+    """``results/<scenario>/<budget>-<fingerprint>``: the same command maps to the same
+    folder, which is what lets a restarted run resume."""
+    return RESULTS_DIR / scenario.name / f"{scenario.budget_name}-{scenario.fingerprint()}"
+
+
+def _run_one(scenario: Scenario, design: SafetyDesign, cell: Cell, progress) -> tuple:
+    """Run one cell; an exception comes back as data (reported and counted, not lost)."""
+    try:
+        return cell.key, run_cell(scenario, design, cell, progress=progress, torch_threads=1), None
+    except Exception as exc:
+        return cell.key, None, f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"
+
+
+_worker_progress = None  # the progress queue of a local worker process
+
+
+def _init_worker(progress_queue) -> None:
+    """Local worker start-up: keep the queue that progress goes back through."""
+    global _worker_progress
+    _worker_progress = progress_queue
+
+
+def _cell_task(scenario: Scenario, design: SafetyDesign, cell: Cell) -> tuple:
+    """Local worker entry point."""
+    return _run_one(scenario, design, cell, _worker_progress.put)
+
+
+def run_local(
+    scenario: Scenario,
+    design: SafetyDesign,
+    cells: list[Cell],
+    workers: int,
+    on_result: Callable[[str, CellResult | None, str | None], None],
+    progress: Callable[[int], None],
+) -> None:
+    """Run cells on a local process pool (``workers == 1`` runs in this process)."""
+    if workers == 1:
+        for cell in cells:
+            on_result(*_run_one(scenario, design, cell, progress))
+        return
+    ctx = mp.get_context("spawn")
+    progress_queue = ctx.Queue()
+    stop = threading.Event()
+
+    def drain() -> None:
+        while not stop.is_set():
+            try:
+                progress(progress_queue.get(timeout=0.2))
+            except queue.Empty:
+                continue
+
+    drainer = threading.Thread(target=drain, daemon=True)
+    drainer.start()
+    try:
+        with ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=ctx,
+            initializer=_init_worker,
+            initargs=(progress_queue,),
+        ) as pool:
+            futures = {pool.submit(_cell_task, scenario, design, c): c for c in cells}
+            pending = set(futures)
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for future in done:
+                    try:
+                        on_result(*future.result())
+                    except BrokenProcessPool as exc:  # a worker died (killed, out of memory)
+                        error = f"worker process died: {exc}; run the command again to retry"
+                        on_result(futures[future].key, None, error)
+    finally:
+        stop.set()
+        drainer.join()
+        progress_queue.close()
+
+
+def run_scenario(
+    scenario: Scenario,
+    executor: str = "local",
+    workers: int | None = None,
+    run_dir: Path | None = None,
+    show_progress: bool = True,
+    build_tables: bool = True,
+) -> RunSummary:
+    """Run (or resume) every cell of ``scenario``; return what ran, was skipped or failed."""
+    if executor not in ("local", "ray"):
+        raise UserInputError("--executor", found=executor, expected="'local' or 'ray'")
+    workers = workers or os.cpu_count() or 1
+    if workers < 1:
+        raise UserInputError("--workers", found=workers, expected="a positive integer")
+    design = scenario_design(scenario)
+    check_agent_options(scenario, design)
+    store = RunStore(run_dir or default_run_dir(scenario))
+    store.root.mkdir(parents=True, exist_ok=True)
+    store.remove_interrupted_writes()
+    store.write_manifest(
+        scenario.resolved(),
+        list(scenario.seeds),
+        REPO_ROOT,
+        {
+            "executor": executor,
+            "workers": workers,
+            "fingerprint": scenario.fingerprint(),
+            "safety_box": safety_box(scenario),
+            "source": str(scenario.source),
+        },
+    )
+    write_json(store.root / "design.json", design.to_json())
+    finished = store.finished()
+    cells = cells_of(scenario)
+    todo = [c for c in cells if c.key not in finished]
+    skipped = [c.key for c in cells if c.key in finished]
+    failed: dict[str, str] = {}
+    bar = tqdm(
+        total=cell_work(scenario) * len(todo),
+        unit="step",
+        unit_scale=True,
+        desc=f"{scenario.name} ({len(todo)} cells, {len(skipped)} done before)",
+        disable=not show_progress,
+        dynamic_ncols=True,
+    )
+
+    def on_result(key: str, result: CellResult | None, error: str | None) -> None:
+        if result is not None:
+            store.write_cell(key, result.rows, result.trajectories, result.meta, result.agent_state)
+            (store.root / "failed" / f"{key}.json").unlink(missing_ok=True)
+        else:
+            failed[key] = error or "unknown error"
+            write_json(store.root / "failed" / f"{key}.json", {"key": key, "error": failed[key]})
+            tqdm.write(f"cell {key} failed: {failed[key].splitlines()[0]}")
+
+    try:
+        if executor == "ray":
+            from benchmark.run.ray_executor import run_ray
+
+            run_ray(scenario, design, todo, on_result, bar.update)
+        else:
+            run_local(
+                scenario, design, todo, min(workers, max(1, len(todo))), on_result, bar.update
+            )
+    finally:
+        bar.close()
+    if build_tables:
+        from benchmark.report.tables import write_tables
+
+        write_tables(store)
+    return RunSummary(store=store, ran=[c.key for c in todo], skipped=skipped, failed=failed)

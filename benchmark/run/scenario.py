@@ -1,0 +1,251 @@
+"""Scenario files: what a benchmark run trains, tests and reports (schema version 1).
+
+A scenario (``scenarios/<name>.yaml``) names a plant (a plant file, see
+:mod:`benchmark.plants.plant_file`), the training condition and the test conditions (separate
+sets of :mod:`variations <benchmark.env.variations>`), the agents with option overrides,
+the seeds, the budgets and the evaluation protocol. ``--budget smoke`` replaces the
+full budget by the scenario's ``budget.smoke`` one.
+
+:func:`load_scenario` checks everything a run needs before any work starts: the schema,
+the plant file, the FMU, the agent names and their options, and every variation against
+the plant's interface. A problem is a :class:`~benchmark.errors.UserInputError` (exit
+code 2) that names the file and the field.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import Field, model_validator
+
+from benchmark.catalog import find_scenario_file
+from benchmark.config_file import Strict, read_yaml, validate
+from benchmark.env.variations import VariationConfig, build_variations
+from benchmark.errors import UserInputError
+from benchmark.plants.plant_file import PlantDefinition, load_plant_definition
+
+
+class AgentEntry(Strict):
+    agent: str = Field(description="registry name (phydrl, drl, mbdrl, lmi) or module:Class")
+    label: str | None = Field(None, description="name in tables (default: the agent name)")
+    options: dict[str, Any] = {}
+
+    @property
+    def name(self) -> str:
+        return self.label or self.agent
+
+
+class Budget(Strict):
+    total_steps: int = Field(ge=0, description="training steps per agent and seed")
+    eval_interval: int = Field(gt=0, description="training steps between evaluations")
+    seeds: list[int] | None = Field(None, description="overrides the scenario's seeds")
+    eval_episodes: int | None = Field(None, gt=0)
+    grid_size: int | None = Field(None, gt=1)
+
+
+class BudgetSection(Budget):
+    smoke: Budget
+
+
+class TrainCondition(Strict):
+    variations: VariationConfig = VariationConfig()
+    terminate_on_violation: bool = True
+    episode_steps: int | None = Field(None, gt=0)
+
+
+class TestCondition(Strict):
+    name: str = Field(pattern=r"^[A-Za-z0-9_.+-]+$")
+    variations: VariationConfig = VariationConfig()
+
+
+class EnvelopeGrid(Strict):
+    states: tuple[str, str] = Field(description="the two states spanned by the grid")
+    size: int = Field(80, gt=1, description="starts per axis")
+    steps: int = Field(150, gt=0, description="rollout length per start")
+    every_checkpoint: bool = Field(False, description="grid at every checkpoint, not only the last")
+
+
+class Evaluation(Strict):
+    episodes: int = Field(
+        10, gt=0, description="random-start episodes per condition and checkpoint"
+    )
+    episode_steps: int | None = Field(None, gt=0)
+    envelope_grid: EnvelopeGrid | None = None
+    trajectories: int = Field(2, ge=0, description="episodes whose trajectories are kept for plots")
+
+
+class DesignOverride(Strict):
+    alpha: float | None = Field(None, gt=0, lt=1)
+    beta: float | None = Field(None, gt=0)
+    box: dict[str, float] | None = None
+    solver: Literal["CLARABEL", "SCS"] | None = None
+    model_parameters: dict[str, float] = Field(
+        {}, description="plant parameters assumed by the linear model (parameter mismatch)"
+    )
+
+
+class ScenarioFile(Strict):
+    version: Literal[1]
+    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
+    description: str
+    plant: str
+    design: DesignOverride = DesignOverride()
+    agents: list[AgentEntry] = Field(min_length=1)
+    seeds: list[int] = Field(min_length=1)
+    budget: BudgetSection
+    train: TrainCondition = TrainCondition()
+    test: list[TestCondition] = Field(min_length=1)
+    evaluation: Evaluation = Evaluation()
+
+    @model_validator(mode="after")
+    def _unique(self) -> ScenarioFile:
+        labels = [a.name for a in self.agents]
+        if len(set(labels)) != len(labels):
+            raise ValueError(f"agent labels must be unique, found {labels} (set 'label')")
+        names = [t.name for t in self.test]
+        if len(set(names)) != len(names):
+            raise ValueError(f"test condition names must be unique, found {names}")
+        return self
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario with the budget chosen for this run."""
+
+    file: ScenarioFile
+    source: Path
+    plant: PlantDefinition
+    budget_name: str
+    total_steps: int
+    eval_interval: int
+    seeds: tuple[int, ...]
+    eval_episodes: int
+    grid_size: int | None
+
+    @property
+    def name(self) -> str:
+        return self.file.name
+
+    def checkpoints(self) -> list[int]:
+        """Training steps at which each agent is evaluated (0 and the last included)."""
+        steps = list(range(0, self.total_steps, self.eval_interval))
+        return [*steps, self.total_steps] if self.total_steps not in steps else steps
+
+    def resolved(self) -> dict[str, Any]:
+        """The scenario as run: the file's content with the chosen budget applied."""
+        data = self.file.model_dump(mode="json")
+        data["resolved_budget"] = {
+            "name": self.budget_name,
+            "total_steps": self.total_steps,
+            "eval_interval": self.eval_interval,
+            "seeds": list(self.seeds),
+            "eval_episodes": self.eval_episodes,
+            "grid_size": self.grid_size,
+        }
+        return data
+
+    def fingerprint(self) -> str:
+        """A short hash of the resolved scenario: the default run id's suffix."""
+        text = json.dumps(self.resolved(), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:10]
+
+
+def _plant_with_design(
+    plant: PlantDefinition, override: DesignOverride, source: Path
+) -> PlantDefinition:
+    design = plant.design
+    changes = {
+        k: v for k, v in override.model_dump().items() if v is not None and k != "model_parameters"
+    }
+    if changes.get("box"):
+        for key in changes["box"]:
+            if key not in plant.spec.state_names:
+                raise UserInputError(
+                    source,
+                    field=f"design.box.{key}",
+                    found=key,
+                    expected=f"a state of {plant.spec.state_names}",
+                )
+    for key in override.model_parameters:
+        if key not in plant.spec.parameter_names:
+            raise UserInputError(
+                source,
+                field=f"design.model_parameters.{key}",
+                found=key,
+                expected=f"a parameter of {plant.name}: {', '.join(plant.spec.parameter_names)}",
+            )
+    return replace(plant, design=replace(design, **changes)) if changes else plant
+
+
+def _check_agents(entries: list[AgentEntry], source: Path) -> None:
+    from agents.registry import resolve_agent_class
+
+    for i, entry in enumerate(entries):
+        try:
+            resolve_agent_class(entry.agent)
+        except UserInputError as exc:
+            raise UserInputError(
+                source,
+                field=f"agents.{i}.agent",
+                found=entry.agent,
+                expected=exc.expected or str(exc),
+            ) from None
+
+
+def load_scenario(name_or_path: str | Path, budget: str = "full") -> Scenario:
+    """Load and check a scenario; ``budget`` is ``"full"`` or ``"smoke"``."""
+    if budget not in ("full", "smoke"):
+        raise UserInputError("--budget", found=budget, expected="'full' or 'smoke'")
+    path = find_scenario_file(name_or_path)
+    file = validate(read_yaml(path), ScenarioFile, path)
+    try:
+        plant = load_plant_definition(file.plant)
+    except UserInputError as exc:
+        if exc.source in ("plant",):
+            raise UserInputError(
+                path, field="plant", found=file.plant, expected=exc.expected
+            ) from None
+        raise
+    if plant.spec.kind == "fmu" and (
+        plant.spec.fmu_path is None or not plant.spec.fmu_path.is_file()
+    ):
+        raise UserInputError(
+            plant.source,
+            field="plant.fmu",
+            found=str(plant.spec.fmu_path),
+            expected="an existing .fmu file (run `make fmus` for the bundled plants)",
+        )
+    plant = _plant_with_design(plant, file.design, path)
+    episode_steps = file.train.episode_steps or plant.task.episode_steps
+    build_variations(file.train.variations, plant.spec, episode_steps, f"{path}: train")
+    for i, cond in enumerate(file.test):
+        build_variations(
+            cond.variations, plant.spec, episode_steps, f"{path}: test.{i} ({cond.name})"
+        )
+    grid = file.evaluation.envelope_grid
+    if grid is not None:
+        for state in grid.states:
+            if state not in plant.spec.state_names:
+                raise UserInputError(
+                    path,
+                    field="evaluation.envelope_grid.states",
+                    found=state,
+                    expected=f"states of {plant.spec.state_names}",
+                )
+    _check_agents(file.agents, path)
+    chosen: Budget = file.budget.smoke if budget == "smoke" else file.budget
+    return Scenario(
+        file=file,
+        source=path,
+        plant=plant,
+        budget_name=budget,
+        total_steps=chosen.total_steps,
+        eval_interval=chosen.eval_interval,
+        seeds=tuple(chosen.seeds or file.seeds),
+        eval_episodes=chosen.eval_episodes or file.evaluation.episodes,
+        grid_size=(chosen.grid_size or grid.size) if grid is not None else None,
+    )

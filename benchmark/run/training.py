@@ -1,0 +1,190 @@
+"""One cell of a benchmark: train one agent with one seed, evaluating at checkpoints.
+
+:func:`run_cell` reads top to bottom: build the training environment (training
+condition) and one environment per test condition, build the agent, then alternate
+training segments and evaluations until the budget is spent. It is a pure function of
+its inputs (scenario, design, cell), so the same seeds give the same rows.
+
+An agent that does not train (``agent.trains`` is False, e.g. ``lmi``) is evaluated
+once; its rows are repeated for every checkpoint, since its policy does not change.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from agents.api import AgentContext
+from agents.registry import make_agent
+from benchmark.env.plant_env import PlantEnv
+from benchmark.run.evaluation import evaluate
+from benchmark.run.scenario import AgentEntry, Scenario
+from benchmark.safety.design import SafetyDesign
+
+Progress = Callable[[int], None]
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One agent × seed of a scenario."""
+
+    agent_index: int
+    agent: AgentEntry
+    seed: int
+
+    @property
+    def key(self) -> str:
+        return f"{self.agent.name}__seed{self.seed}"
+
+
+@dataclass
+class CellResult:
+    """Per-episode rows, kept trajectories, the cell's summary, and the trained agent
+    as the bytes its ``save`` writes (moved as data, so that a remote worker needs no
+    access to the results folder)."""
+
+    rows: list[dict]
+    trajectories: list[dict]
+    meta: dict
+    agent_state: bytes
+
+
+def agent_context(
+    env: PlantEnv, design: SafetyDesign, entry: AgentEntry, seed: int, torch_threads: int
+) -> AgentContext:
+    """What an agent is given: the spaces and task of its training environment (after a
+    reset, so that parameter-dependent set points are in place), the design, a seeded
+    generator and its options from the scenario."""
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 7]))
+    return AgentContext.for_env(env, design, rng, dict(entry.options), torch_threads)
+
+
+def _train_segment(
+    env: PlantEnv, agent, obs: np.ndarray, steps: int, stats: dict, progress: Progress | None
+) -> np.ndarray:
+    for k in range(steps):
+        action = agent.act(obs, explore=True)
+        next_obs, _, terminated, truncated, info = env.step(action)
+        agent.observe(obs, action, next_obs, terminated)
+        stats["update"] = agent.update()
+        stats["violations"] += info["violation"]
+        if terminated or truncated:
+            stats["episodes"] += 1
+            stats["failures"] += info["failure"] not in (None, "fall")
+            stats["falls"] += info["failure"] == "fall"
+            next_obs, _ = env.reset()
+        obs = next_obs
+        if progress is not None and (k + 1) % 500 == 0:
+            progress(500)
+    if progress is not None and steps % 500:
+        progress(steps % 500)
+    return obs
+
+
+def run_cell(
+    scenario: Scenario,
+    design: SafetyDesign,
+    cell: Cell,
+    progress: Progress | None = None,
+    torch_threads: int = 1,
+) -> CellResult:
+    """Train ``cell.agent`` with ``cell.seed`` and evaluate it at every checkpoint."""
+    started = time.perf_counter()
+    plant, spec = scenario.plant, scenario.file
+    train_steps = spec.train.episode_steps or plant.task.episode_steps
+    eval_steps = spec.evaluation.episode_steps or plant.task.episode_steps
+    train_env = PlantEnv(
+        plant,
+        spec.train.variations,
+        terminate_on_violation=spec.train.terminate_on_violation,
+        episode_steps=train_steps,
+    )
+    test_envs = [PlantEnv(plant, c.variations, episode_steps=eval_steps) for c in spec.test]
+    grid_cfg = spec.evaluation.envelope_grid
+    checkpoints = scenario.checkpoints()
+    stats = {"violations": 0, "episodes": 0, "failures": 0, "falls": 0, "update": {}}
+    rows: list[dict] = []
+    trajectories: list[dict] = []
+    train_wall = 0.0
+    rollout_wall = 0.0
+    obs, _ = train_env.reset(seed=cell.seed)
+    context = agent_context(train_env, design, cell.agent, cell.seed, torch_threads)
+    agent = make_agent(cell.agent.agent, context)
+    done = 0
+    first_rows: list[dict] | None = None
+    for index, checkpoint in enumerate(checkpoints):
+        last = index == len(checkpoints) - 1
+        if agent.trains and checkpoint > done:
+            t0 = time.perf_counter()
+            obs = _train_segment(train_env, agent, obs, checkpoint - done, stats, progress)
+            train_wall += time.perf_counter() - t0
+        done = checkpoint
+        if not agent.trains and first_rows is not None and not last:
+            rows.extend({**r, "step": checkpoint} for r in first_rows)
+            continue
+        with_grid = grid_cfg is not None and (last or grid_cfg.every_checkpoint)
+        grid = (grid_cfg.states, scenario.grid_size, grid_cfg.steps) if with_grid else None
+        for c_index, (cond, env) in enumerate(zip(spec.test, test_envs, strict=True)):
+            cond_rows, kept, rollout_s = evaluate(
+                env,
+                lambda o: agent.act(o, explore=False),
+                design,
+                cell.seed,
+                c_index,
+                scenario.eval_episodes,
+                eval_steps,
+                grid=grid,
+                keep_trajectories=spec.evaluation.trajectories if last else 0,
+                progress=progress,
+            )
+            for r in cond_rows:
+                r.update(condition=cond.name, step=checkpoint)
+            rollout_wall += rollout_s
+            rows.extend(cond_rows)
+            trajectories.extend({**t, "condition": cond.name} for t in kept)
+        if not agent.trains and first_rows is None:
+            first_rows = [r for r in rows if r["kind"] == "random"]
+    for env in (train_env, *test_envs):
+        env.close()
+    with tempfile.TemporaryDirectory() as tmp:
+        agent.save(Path(tmp) / "agent")
+        agent_state = (Path(tmp) / "agent").read_bytes()
+    for r in rows:
+        r.update(agent=cell.agent.name, seed=cell.seed)
+    meta = {
+        "key": cell.key,
+        "agent": cell.agent.name,
+        "agent_ref": cell.agent.agent,
+        "seed": cell.seed,
+        "status": "done",
+        "wall_s": time.perf_counter() - started,
+        "train_wall_s": train_wall,
+        "rollout_wall_s": rollout_wall,
+        "train_steps": checkpoints[-1] if agent.trains else 0,
+        "parameters": int(agent.parameter_count()),
+        "train_episodes": stats["episodes"],
+        "train_violation_steps": stats["violations"],
+        "train_plant_failures": stats["failures"],
+        "train_falls": stats["falls"],
+        # the agents' own counts of non-finite losses or model predictions (cumulative)
+        "numerical_failures": int(
+            sum(v for k, v in stats["update"].items() if k.startswith("nonfinite"))
+        ),
+    }
+    return CellResult(rows=rows, trajectories=trajectories, meta=meta, agent_state=agent_state)
+
+
+def cell_work(scenario: Scenario) -> int:
+    """Environment steps one cell takes (training and evaluation), for progress bars."""
+    spec, plant = scenario.file, scenario.plant
+    eval_steps = spec.evaluation.episode_steps or plant.task.episode_steps
+    per_eval = len(spec.test) * scenario.eval_episodes * eval_steps
+    grid = spec.evaluation.envelope_grid
+    grid_work = len(spec.test) * (scenario.grid_size or 0) ** 2 * (grid.steps if grid else 0)
+    n_grids = len(scenario.checkpoints()) if grid and grid.every_checkpoint else 1
+    return scenario.total_steps + len(scenario.checkpoints()) * per_eval + n_grids * grid_work

@@ -1,0 +1,98 @@
+"""``make video RUN=...``: render one evaluation episode of a MuJoCo run to a GIF.
+
+The episode is replayed, not read back: the cell's trained agent (``cells/<key>.agent``)
+drives a fresh environment of the chosen test condition from the same start as the
+run's first random evaluation episode, and every other control step is rendered
+off-screen (``MUJOCO_GL=egl``; 25 frames/s at the A1's 50 Hz). Pillow writes the GIF
+(no ffmpeg needed) to ``<run>/videos/<cell>_<condition>.gif``.
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+
+from benchmark.errors import UserInputError
+from benchmark.report.results import RunStore, atomic_write
+
+FRAME_EVERY = 2
+SIZE = (240, 320)
+
+
+def render_run(
+    run_dir: Path, out: Path | None = None, cell: str | None = None, condition: str | None = None
+) -> Path:
+    """Render one episode of ``run_dir`` and return the GIF's path."""
+    import mujoco
+    from PIL import Image
+
+    from agents.registry import make_agent
+    from benchmark.env.plant_env import PlantEnv
+    from benchmark.run.evaluation import episode_seed
+    from benchmark.run.runner import scenario_design
+    from benchmark.run.scenario import load_scenario
+    from benchmark.run.training import agent_context
+
+    store = RunStore(run_dir)
+    if not (store.root / "manifest.json").is_file():
+        raise UserInputError(run_dir, found="no manifest.json", expected="a run folder")
+    manifest = store.manifest()
+    scenario = load_scenario(manifest["source"], manifest["scenario"]["resolved_budget"]["name"])
+    if scenario.plant.spec.kind != "a1":
+        raise UserInputError(
+            run_dir, field="plant", found=scenario.plant.name, expected="a MuJoCo plant (a1)"
+        )
+    finished = sorted(store.finished())
+    key = cell or (finished[0] if finished else None)
+    if key not in finished:
+        raise UserInputError(run_dir, field="cell", found=key, expected=f"one of {finished}")
+    names = [c.name for c in scenario.file.test]
+    cond_name = condition or names[0]
+    if cond_name not in names:
+        raise UserInputError(
+            run_dir, field="condition", found=cond_name, expected=f"one of {names}"
+        )
+    meta = next(m for m in store.cell_meta() if m["key"] == key)
+    entry = next(a for a in scenario.file.agents if a.name == meta["agent"])
+    index = names.index(cond_name)
+    env = PlantEnv(scenario.plant, scenario.file.test[index].variations)
+    obs, _ = env.reset(seed=episode_seed(meta["seed"], index, 0))
+    agent = make_agent(
+        entry.agent, agent_context(env, scenario_design(scenario), entry, meta["seed"], 1)
+    )
+    agent.load(store.cells / f"{key}.agent")
+    plant = env.plant
+    renderer = mujoco.Renderer(plant.model, *SIZE)
+    camera = mujoco.MjvCamera()
+    camera.distance, camera.azimuth, camera.elevation = 1.4, 135.0, -20.0
+    frames = []
+    steps = scenario.file.evaluation.episode_steps or scenario.plant.task.episode_steps
+    for k in range(steps):
+        obs, _, terminated, truncated, _ = env.step(agent.act(obs, explore=False))
+        if k % FRAME_EVERY == 0:
+            camera.lookat[:] = plant.data.qpos[:3]
+            renderer.update_scene(plant.data, camera=camera)
+            frames.append(Image.fromarray(np.asarray(renderer.render())))
+        if terminated or truncated:
+            break
+    renderer.close()
+    env.close()
+    target = out or store.root / "videos" / f"{key}_{cond_name}.gif"
+    period_ms = int(round(1000 * scenario.plant.spec.control_period * FRAME_EVERY))
+
+    def write(tmp: Path) -> None:
+        buffer = io.BytesIO()
+        frames[0].save(
+            buffer,
+            format="GIF",
+            save_all=True,
+            append_images=frames[1:],
+            duration=period_ms,
+            loop=0,
+        )
+        tmp.write_bytes(buffer.getvalue())
+
+    atomic_write(target, write)
+    return target
