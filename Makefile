@@ -8,8 +8,9 @@ PYTHON_SYS ?= python3
 VENV       := .venv
 PY         := $(VENV)/bin/python
 STAMP      := $(VENV)/.installed
-FMU_SRC    := $(wildcard fmus/cartpole/*.c fmus/cartpole/*.h fmus/cartpole/*.xml) fmus/build_fmu.py
-FMUS       := fmus/build/CartPole.fmu
+# Every folder fmus/<model>/ with a modelDescription.xml is built into fmus/build/<model>.fmu.
+FMU_MODELS := $(patsubst fmus/%/modelDescription.xml,%,$(wildcard fmus/*/modelDescription.xml))
+FMUS       := $(FMU_MODELS:%=fmus/build/%.fmu)
 
 SCENARIO  ?= cartpole_nominal
 BUDGET    ?= full
@@ -30,8 +31,9 @@ $(STAMP): pyproject.toml constraints.txt
 
 fmus: $(FMUS)
 
-$(FMUS): $(FMU_SRC) $(STAMP)
-	$(PY) fmus/build_fmu.py cartpole --out $@
+.SECONDEXPANSION:
+fmus/build/%.fmu: $$(wildcard fmus/%/*.c fmus/%/*.h fmus/%/*.xml fmus/%/include/*.h) fmus/build_fmu.py $(STAMP)
+	$(PY) fmus/build_fmu.py $* --out $@
 
 test: setup
 	$(PY) -m pytest $(PYTEST_ARGS)

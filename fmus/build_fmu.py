@@ -1,6 +1,6 @@
 """Build an FMI 3.0 co-simulation FMU from the C sources in fmus/<model>/.
 
-    python fmus/build_fmu.py cartpole --out fmus/build/CartPole.fmu
+    python fmus/build_fmu.py cartpole --out fmus/build/cartpole.fmu
 
 The model folder holds modelDescription.xml, buildDescription.xml, the C sources (*.c) and the
 standard FMI 3.0 headers (include/). The script compiles the sources with gcc (or $CC) into

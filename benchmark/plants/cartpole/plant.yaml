@@ -6,7 +6,7 @@ name: cartpole
 description: Cart-pole (Barto/Florian with friction), FMI 3.0 FMU, 30 Hz control
 plant:
   type: fmu
-  fmu: ../../../fmus/build/CartPole.fmu
+  fmu: ../../../fmus/build/cartpole.fmu
   control_period: 0.03333333333333333
   state:                      # name: [low, high], the finite observation bounds
     x: [-5.0, 5.0]            # m
