@@ -48,15 +48,6 @@ class KnowledgeSpec:
     odd_symmetric: bool = False
     rationale: str = ""
 
-    def feature_names(self) -> tuple[str, ...]:
-        names: list[str] = []
-        for i, name in enumerate(self.state_names):
-            if i in self.angles:
-                names += [f"sin({name})", f"cos({name})"]
-            elif i not in self.dropped:
-                names.append(name)
-        return tuple(names)
-
     @property
     def n_features(self) -> int:
         return len(self.state_names) + len(self.angles) - len(self.dropped)
