@@ -38,10 +38,10 @@ class UserInputError(Exception):
         if self.field:
             parts.append(f"field '{self.field}'")
         text = ": ".join(parts)
-        if self.found is not None or self.expected:
-            text += f": found {self.found!r}" if self.found is not None else ":"
-            if self.expected:
-                text += f", expected {self.expected}"
+        said = [f"found {self.found!r}"] if self.found is not None else []
+        said += [f"expected {self.expected}"] if self.expected else []
+        if said:
+            text += ": " + ", ".join(said)
         if self.detail:
             text += f" ({self.detail})"
         return text

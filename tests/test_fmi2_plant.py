@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 import subprocess
 import zipfile
+from dataclasses import replace
 from pathlib import Path
 
 import fmpy
@@ -22,7 +23,7 @@ from fmpy.validation import validate_fmu
 from scipy.linalg import expm
 
 from benchmark.env.plant_env import PlantEnv
-from benchmark.errors import PlantFailure
+from benchmark.errors import PlantFailure, UserInputError
 from benchmark.plants.fmu import FMUPlant
 from benchmark.plants.interface import PlantSpec
 from benchmark.plants.linear_model import finite_difference_model
@@ -141,13 +142,16 @@ def test_the_action_is_clipped_to_the_actuator_range(plant):
         )
 
 
-def test_a_bad_parameter_is_a_plant_failure_and_the_plant_recovers(plant, capsys):
+def test_a_bad_parameter_is_a_plant_failure_and_the_plant_recovers(plant, capsys, caplog):
     start = np.array([0.3, 0.2])
     plant.reset(start)
     plant.set_parameters({"mass": -1.0})
     with pytest.raises(PlantFailure, match="cannot initialise"):
         plant.reset(start)
-    assert "mass = -1 must be > 0" in capsys.readouterr().out
+    # the FMU's own message reaches the logger at ERROR, and nothing is printed
+    errors = [r.getMessage() for r in caplog.records if r.levelname == "ERROR"]
+    assert any("mass = -1 must be > 0" in m for m in errors), caplog.records
+    assert capsys.readouterr().out == ""
     plant.set_parameters({"mass": 1.0})
     np.testing.assert_array_equal(plant.reset(start), start)
     expected = exact_step(**NOMINAL) @ [*start, 1.0, 0.0]
@@ -164,12 +168,13 @@ def test_close_after_a_failed_reset_releases_the_plant(fmu_path):
     assert not folder.exists()
 
 
-def test_a_non_finite_state_is_a_plant_failure_and_the_plant_recovers(plant, capsys):
+def test_a_non_finite_state_is_a_plant_failure_and_the_plant_recovers(plant, capsys, caplog):
     start = np.array([0.1, 0.0])
     plant.reset(start)
     with pytest.raises(PlantFailure, match="doStep"):
         plant.step(np.zeros(1), np.array([np.inf]))
-    assert "non-finite state" in capsys.readouterr().out
+    assert any("non-finite state" in r.getMessage() for r in caplog.records)
+    assert capsys.readouterr().out == ""
     np.testing.assert_array_equal(plant.reset(start), start)
     expected = exact_step(**NOMINAL) @ [*start, 0.0, 0.0]
     np.testing.assert_allclose(plant.step(np.zeros(1), np.zeros(1)), expected, atol=1e-8)
@@ -230,3 +235,17 @@ def test_the_environment_and_the_safety_design_run_over_the_fmu(fmu_path, tmp_pa
         assert max(abs(np.linalg.eigvals(closed_loop))) < 1.0
     finally:
         env.close()
+
+
+def test_an_fmu_that_ignores_its_initial_state_is_a_plant_file_error(fmu_path):
+    """The oscillator applies x0, v0; naming other parameters as the initial state (the
+    mass and the stiffness, which it does not start from) leaves the state at its
+    default: the reset must say so instead of starting every episode there."""
+    spec = replace(oscillator_spec(fmu_path), initial_state_names=("mass", "stiffness"))
+    plant = FMUPlant(spec)
+    try:
+        with pytest.raises(UserInputError, match="initial_state") as caught:
+            plant.reset(np.array([2.0, 3.0]))
+        assert "x = " in str(caught.value) and "through mass" in str(caught.value)
+    finally:
+        plant.close()

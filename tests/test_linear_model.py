@@ -118,6 +118,21 @@ def test_finite_differences_refuse_an_operating_action_at_the_actuator_limit():
         finite_difference_model(plant, np.zeros(2), np.array([1.0]))
 
 
+@pytest.mark.parametrize(
+    ("a", "b", "message"),
+    [
+        (np.zeros((2, 2)), np.ones((2, 1)), "A = 0"),
+        (np.eye(2), np.array([[0.0, 1.0], [0.0, 2.0]]), "no effect of a0"),
+    ],
+)
+def test_finite_differences_refuse_a_degenerate_model(a, b, message):
+    """A plant that ignores its state (A = 0, as an FMU ignoring its initial state gives)
+    or an input without effect would give an "optimal" design of nothing."""
+    plant = LinearPlant(a, b, dt=0.1)
+    with pytest.raises(UserInputError, match=message):
+        finite_difference_model(plant, np.zeros(2))
+
+
 def test_linear_model_for_dispatches_on_the_name():
     plant = LinearPlant(np.eye(2), np.ones((2, 1)), dt=0.1)
     by_name = linear_model_for("cartpole", None, NOMINAL, T, None)

@@ -12,6 +12,14 @@ Episodes start by an FMI reset and re-initialisation with the requested initial 
 An FMU without initial-state parameters that can save its state is instead restored from
 a snapshot taken right after its first initialisation.
 
+After a reset to a requested state, the state read back must equal it (within
+:data:`INITIAL_STATE_RTOL`): an FMU that ignores its initial-state parameters would
+otherwise start every episode at its own default, silently. A mismatch is a plant-file
+error naming the variables.
+
+The FMU's log messages go to the ``benchmark.plants.fmu`` logger (FMPy prints them to
+stdout by default, through a progress bar).
+
 Every FMI status is checked. A failed step (status Discard, Error or Fatal, or a NaN or
 Inf output) raises :class:`~benchmark.errors.PlantFailure`; the next :meth:`reset`
 recovers the instance (re-instantiating it if the reset itself fails).
@@ -20,6 +28,7 @@ recovers the instance (re-instantiating it if the reset itself fails).
 from __future__ import annotations
 
 import ctypes
+import logging
 import math
 import shutil
 import tempfile
@@ -29,14 +38,62 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
+from fmpy import calloc, extract, free, read_model_description
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
 from fmpy.fmi3 import FMU3Slave
+from fmpy.logging import addLoggerProxy
 
 from benchmark.errors import PlantFailure, UserInputError
 from benchmark.plants.interface import PlantSpec
 
 _FAILED = 2  # FMI status codes >= Discard mean the call did not do its work
+_STATUS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
+_LEVEL = (logging.DEBUG, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL)
+
+INITIAL_STATE_RTOL = 1e-6
+"""Relative tolerance (with an absolute floor of the same size) of the state read back
+after a reset against the requested one."""
+
+logger = logging.getLogger(__name__)
+
+
+def _log(instance: bytes | None, status: int, category: bytes | None, message: bytes) -> None:
+    """Forward one FMU log message to :data:`logger` at the level of its status."""
+    name = (instance or b"?").decode("utf-8", "replace")
+    text = (message or b"").decode("utf-8", "replace")
+    level = _LEVEL[status] if 0 <= status < len(_LEVEL) else logging.ERROR
+    label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+    logger.log(level, "FMU %s [%s] %s", name, label, text)
+
+
+def _fmi3_log(environment, status, category, message) -> None:
+    _log(None, status, category, message)
+
+
+def _fmi2_log(environment, instance, status, category, message) -> None:
+    _log(instance, status, category, message)
+
+
+def _fmi2_callbacks() -> fmi2CallbackFunctions:
+    """FMI 2.0 callbacks whose logger is :func:`_fmi2_log` (formatted by FMPy's proxy)."""
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(_fmi2_log)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(ctypes.byref(callbacks))
+    return callbacks
+
+
+def plant_source(spec: PlantSpec) -> str:
+    """How messages name a plant: its plant file, or ``plant <name>`` without one."""
+    return str(spec.plant_file) if spec.plant_file is not None else f"plant {spec.name}"
+
 
 _CAUSALITY = {
     "state": {"output", "local"},
@@ -88,7 +145,7 @@ class FMUPlant:
 
     def __init__(self, spec: PlantSpec) -> None:
         self.spec = spec
-        source = f"plant {spec.name}"
+        source = self._source = plant_source(spec)
         md = _check_fmu_file(spec.fmu_path, source)
         self._md = md
         self._fmi3 = md.fmiVersion == "3.0"
@@ -113,6 +170,13 @@ class FMUPlant:
                         found=found,
                         expected=f"a {real_type} {'/'.join(sorted(allowed))} of "
                         f"{spec.fmu_path.name}: " + ", ".join(fitting),
+                    )
+                if var.dimensions:
+                    raise UserInputError(
+                        source,
+                        field=f"plant.{group}",
+                        found=f"{name} (an array variable)",
+                        expected="scalar variables: array variables are not supported",
                     )
                 refs.append(var.valueReference)
             return refs
@@ -158,6 +222,7 @@ class FMUPlant:
         self._snapshot = None
         self._instantiated = False
         self._failed = False
+        self._requested = np.zeros(len(state_refs))
 
     def _load(self) -> None:
         """Load the FMU's library and bind the functions of the step and reset paths."""
@@ -227,14 +292,14 @@ class FMUPlant:
         for name, value in values.items():
             if name not in self._param_ref:
                 raise UserInputError(
-                    f"plant {self.spec.name}",
+                    self._source,
                     field="parameters",
                     found=name,
                     expected="one of " + ", ".join(self.spec.parameter_names),
                 )
             if not math.isfinite(float(value)):
                 raise UserInputError(
-                    f"plant {self.spec.name}",
+                    self._source,
                     field=f"parameters.{name}",
                     found=value,
                     expected="a finite number",
@@ -253,7 +318,11 @@ class FMUPlant:
             self._load()
         fmu = self._fmu
         if not self._instantiated:
-            fmu.instantiate()
+            if self._fmi3:
+                fmu.instantiate(logMessage=_fmi3_log)
+            else:
+                self._callbacks = _fmi2_callbacks()
+                fmu.instantiate(callbacks=self._callbacks)
             self._instantiated = True
             self._bind_calls()
         else:
@@ -281,7 +350,7 @@ class FMUPlant:
     def reset(self, state: np.ndarray | None = None) -> np.ndarray:
         if state is not None and not self.spec.initial_state_names:
             raise UserInputError(
-                f"plant {self.spec.name}",
+                self._source,
                 field="plant.initial_state",
                 found="none",
                 expected="initial-state parameters to start from a given state",
@@ -304,7 +373,34 @@ class FMUPlant:
         self._k = 0
         self._inputs[:] = 0.0
         self._read_state()
+        if state is not None:
+            self._check_initial_state(state)
         return self._state
+
+    def _check_initial_state(self, state: np.ndarray) -> None:
+        """The state read back after a reset equals the one asked for (module docstring)."""
+        requested = self._requested
+        requested[:] = state
+        tolerance = INITIAL_STATE_RTOL * (1.0 + np.abs(requested))
+        if (np.abs(self._state - requested) <= tolerance).all():
+            return
+        wrong = [
+            f"{name} = {got:.6g} after asking {want:.6g} through {param}"
+            for name, param, got, want in zip(
+                self.spec.state_names,
+                self.spec.initial_state_names,
+                self._state.tolist(),
+                requested.tolist(),
+                strict=True,
+            )
+            if abs(got - want) > INITIAL_STATE_RTOL * (1.0 + abs(want))
+        ]
+        raise UserInputError(
+            self._source,
+            field="plant.initial_state",
+            found="; ".join(wrong),
+            expected="initial-state parameters that the FMU applies at initialisation",
+        )
 
     def _reinstantiate(self) -> None:
         """Free a broken instance (FMPy unloads the library with it); the next

@@ -40,6 +40,7 @@ class PlantSpec:
         parameter_names: tunable parameters (set between episodes).
         fmu_path: the FMU file for ``kind == "fmu"``.
         options: adapter-specific settings (e.g. the A1's gait), passed through.
+        plant_file: the plant file this spec was read from (for messages), or None.
     """
 
     name: str
@@ -56,6 +57,7 @@ class PlantSpec:
     parameter_names: tuple[str, ...] = ()
     fmu_path: Path | None = None
     options: Mapping[str, object] = field(default_factory=dict)
+    plant_file: Path | None = None
 
     @property
     def n_state(self) -> int:

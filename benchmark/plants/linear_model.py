@@ -19,7 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from benchmark.errors import UserInputError
-from benchmark.plants.interface import Plant
+from benchmark.plants.interface import Plant, PlantSpec
+
+DEGENERATE = 1e-12
+"""Entries below this magnitude count as zero in :func:`finite_difference_model`'s check."""
 
 FINITE_DIFFERENCE = "finite_difference"
 """The ``design.linear_model`` name of :func:`finite_difference_model`."""
@@ -115,6 +118,7 @@ def finite_difference_model(
     a = np.column_stack([column(h * eye_n[i], zero_m, h) for i, h in enumerate(state_step)])
     b = np.column_stack([column(zero_n, h * eye_m[j], h) for j, h in enumerate(action_step)])
     plant.reset(state0)
+    _refuse_degenerate(spec, a, b)
     return LinearModel(
         A=a,
         B=b,
@@ -122,3 +126,29 @@ def finite_difference_model(
         state_names=spec.state_names,
         action_names=spec.action_names,
     )
+
+
+def _refuse_degenerate(spec: PlantSpec, a: np.ndarray, b: np.ndarray) -> None:
+    """A zero ``A`` (the plant ignores its state, e.g. an FMU that ignores the initial
+    state it is reset to) or an input with no effect (a zero column of ``B``) is no model
+    to design against: the LMI would come out "optimal" for a plant that is not there."""
+    source = str(spec.plant_file) if spec.plant_file is not None else f"plant {spec.name}"
+    if np.all(np.abs(a) < DEGENERATE):
+        raise UserInputError(
+            source,
+            field="design.linear_model",
+            found="finite differences with A = 0 (the next state ignores the current one)",
+            expected="a plant whose reset applies the state it is given (plant.initial_state)",
+        )
+    dead = [
+        name
+        for name, col in zip(spec.action_names, b.T, strict=True)
+        if np.all(np.abs(col) < DEGENERATE)
+    ]
+    if dead:
+        raise UserInputError(
+            source,
+            field="plant.action",
+            found=f"finite differences with no effect of {', '.join(dead)} on the state",
+            expected="inputs that act on the state within one control period",
+        )

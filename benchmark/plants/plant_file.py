@@ -133,6 +133,7 @@ def _resolve(data: PlantFile, source: Path) -> PlantDefinition:
         parameter_names=tuple(p.parameters),
         fmu_path=fmu_path,
         options=dict(p.options),
+        plant_file=source,
     )
     numeric = {k: v for k, v in t.set_point.items() if not isinstance(v, str)}
     linked = {k: v for k, v in t.set_point.items() if isinstance(v, str)}
