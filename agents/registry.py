@@ -40,19 +40,27 @@ def _expected() -> str:
     return "one of " + ", ".join(known_agents()) + ", or package.module:Class"
 
 
+def _import_failure(exc: BaseException, module_name: str) -> str:
+    """Why ``module_name`` did not import, with the file and line of a syntax error."""
+    if isinstance(exc, SyntaxError):
+        return f"{exc.filename}:{exc.lineno}: SyntaxError: {exc.msg}"
+    return f"cannot import {module_name}: {type(exc).__name__}: {exc}"
+
+
 def _import(reference: str, name: str) -> type:
     module_name, _, class_name = reference.partition(":")
     if not module_name or not class_name:
         raise UserInputError("agents", field="agent", found=name, expected=_expected())
+    expected = f"an importable module {module_name} defining {class_name}"
     try:
         module = importlib.import_module(module_name)
-    except ImportError as exc:
+    except Exception as exc:  # any error raised while importing a plug-in is its author's
         raise UserInputError(
             "agents",
             field="agent",
             found=name,
-            expected=_expected(),
-            detail=f"cannot import {module_name}: {exc}",
+            expected=expected,
+            detail=_import_failure(exc, module_name),
         ) from None
     try:
         return getattr(module, class_name)
@@ -61,8 +69,8 @@ def _import(reference: str, name: str) -> type:
             "agents",
             field="agent",
             found=name,
-            expected=_expected(),
-            detail=f"module {module_name} has no {class_name}",
+            expected=expected,
+            detail=f"module {module_name} ({module.__file__}) has no {class_name}",
         ) from None
 
 

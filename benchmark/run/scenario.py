@@ -193,6 +193,7 @@ def _check_agents(entries: list[AgentEntry], source: Path) -> None:
                 field=f"agents.{i}.agent",
                 found=entry.agent,
                 expected=exc.expected or str(exc),
+                detail=exc.detail,
             ) from None
 
 
