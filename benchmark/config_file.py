@@ -1,15 +1,17 @@
 """Reading YAML configuration files into pydantic models, with user-facing errors.
 
-Every configuration file (plant files, scenario files) goes through :func:`load_model`,
+Every configuration file (plant files, scenario files) goes through :func:`read_yaml` and
+:func:`validate`,
 so a bad file always fails the same way: a :class:`~benchmark.errors.UserInputError`
 that names the file, the field, what was found and what was expected.
 """
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeVar, get_args
 
 import numpy as np
 import yaml
@@ -27,11 +29,21 @@ class Strict(BaseModel):
 
 
 def read_yaml(path: Path) -> dict[str, Any]:
-    """Parse a YAML file that must hold a mapping."""
+    """Parse a UTF-8 YAML file that must hold a mapping."""
     if not path.is_file():
         raise UserInputError(path, found="no such file", expected="an existing YAML file")
     try:
-        data = yaml.safe_load(path.read_text())
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise UserInputError(
+            path,
+            found=f"a byte {exc.object[exc.start]:#04x} at offset {exc.start}",
+            expected="UTF-8 text",
+        ) from None
+    except OSError as exc:
+        raise UserInputError(path, found=exc.strerror, expected="a readable file") from None
+    try:
+        data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise UserInputError(path, expected="valid YAML", detail=str(exc)) from None
     if not isinstance(data, dict):
@@ -39,35 +51,82 @@ def read_yaml(path: Path) -> dict[str, Any]:
     return data
 
 
+def _models_in(annotation: Any) -> list[type[BaseModel]]:
+    """The pydantic models an annotation can hold (through Optional, list, dict, unions)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    return [m for arg in get_args(annotation) for m in _models_in(arg)]
+
+
+def _keys_at(model: type[BaseModel], location: tuple[Any, ...]) -> list[str] | None:
+    """The valid keys of the mapping at ``location`` (a pydantic error's ``loc`` without
+    its last part), or None where that is not a model."""
+    current: list[type[BaseModel]] = [model]
+    for part in location:
+        if isinstance(part, int) or not current:
+            continue  # a list index or a dict key: the item's model is the same
+        fields = {name: f for m in current for name, f in m.model_fields.items()}
+        if part not in fields:
+            return None
+        current = _models_in(fields[part].annotation)
+    if not current:
+        return None
+    return sorted({name for m in current for name in m.model_fields})
+
+
+def _schema_errors(
+    exc: ValidationError, model: type[BaseModel], source: Path | str
+) -> list[UserInputError]:
+    """One UserInputError per schema error. An unknown key names its closest valid key;
+    a required key that is missing because it was misspelt is reported once, as the
+    unknown key with its "did you mean"."""
+    errors = exc.errors()
+    missing = {tuple(e["loc"]) for e in errors if e["type"] == "missing"}
+    suggestion: dict[tuple[Any, ...], str] = {}
+    for err in errors:
+        if err["type"] == "extra_forbidden":
+            loc = tuple(err["loc"])
+            keys = _keys_at(model, loc[:-1]) or []
+            close = difflib.get_close_matches(str(loc[-1]), keys, n=1)
+            if close:
+                suggestion[loc] = close[0]
+    misspelt = {loc[:-1] + (key,) for loc, key in suggestion.items()} & missing
+    out: list[UserInputError] = []
+    for err in errors:
+        loc = tuple(err["loc"])
+        field = ".".join(str(part) for part in loc) or None
+        if err["type"] == "missing":
+            if loc not in misspelt:
+                out.append(
+                    UserInputError(source, field=field, found="nothing", expected="a required key")
+                )
+        elif err["type"] == "extra_forbidden":
+            keys = _keys_at(model, loc[:-1])
+            hint = f"did you mean {suggestion[loc]!r}? " if loc in suggestion else ""
+            valid = f"valid keys here: {', '.join(keys)}" if keys else "no key here"
+            out.append(
+                UserInputError(
+                    source, field=field, found=f"unknown key {loc[-1]!r}", expected=hint + valid
+                )
+            )
+        else:
+            out.append(
+                UserInputError(source, field=field, found=err.get("input"), expected=err["msg"])
+            )
+    return out
+
+
 def validate(data: dict[str, Any], model: type[M], source: Path | str) -> M:
-    """Validate ``data`` against ``model``; the first error becomes a UserInputError."""
+    """Validate ``data`` against ``model``; every schema error is reported at once, the
+    first as the UserInputError's fields and all of them in its message."""
     try:
         return model.model_validate(data)
     except ValidationError as exc:
-        err = exc.errors()[0]
-        field = ".".join(str(part) for part in err["loc"]) or None
-        found = err.get("input")
-        if err["type"] == "missing":
-            found = "nothing"
-        elif err["type"] == "extra_forbidden":
-            found = f"unknown key {err['loc'][-1]!r}"
-        expected = err["msg"]
-        if err["type"] == "extra_forbidden":
-            parent = model
-            for part in err["loc"][:-1]:
-                fields = getattr(parent, "model_fields", {})
-                ann = fields[part].annotation if part in fields else None
-                parent = ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
-                if parent is None:
-                    break
-            if parent is not None:
-                expected = "one of " + ", ".join(sorted(parent.model_fields))
-        raise UserInputError(source, field=field, found=found, expected=expected) from None
-
-
-def load_model(path: Path, model: type[M]) -> M:
-    """Read and validate one YAML file."""
-    return validate(read_yaml(path), model, path)
+        errors = _schema_errors(exc, model, source)
+        first = errors[0]
+        raise UserInputError(
+            source, field=first.field, found=first.found, expected=first.expected, also=errors[1:]
+        ) from None
 
 
 def vector_by_name(

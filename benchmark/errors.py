@@ -16,7 +16,8 @@ EXIT_USER_ERROR = 2
 
 
 class UserInputError(Exception):
-    """A bad user input, reported with where it is and what was expected."""
+    """A bad user input, reported with where it is and what was expected; ``also`` holds
+    further errors found in the same input, reported in the same message."""
 
     def __init__(
         self,
@@ -25,12 +26,14 @@ class UserInputError(Exception):
         found: Any = None,
         expected: str | None = None,
         detail: str | None = None,
+        also: list[UserInputError] | None = None,
     ) -> None:
         self.source = str(source)
         self.field = field
         self.found = found
         self.expected = expected
         self.detail = detail
+        self.also = list(also or [])
         super().__init__(self.message())
 
     def message(self) -> str:
@@ -44,6 +47,8 @@ class UserInputError(Exception):
             text += ": " + ", ".join(said)
         if self.detail:
             text += f" ({self.detail})"
+        for other in self.also:
+            text += "\n  and " + other.message()
         return text
 
 

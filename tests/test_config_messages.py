@@ -1,0 +1,71 @@
+"""Schema errors of configuration files: every error at once, unknown keys with their
+closest valid name, nested typos with the valid keys, bad encodings as user errors.
+
+The expected texts follow from the scenario schema (benchmark/run/scenario.py) by hand:
+``seeds`` is a required top-level key, ``episodes`` a key of ``evaluation``, ``options``
+and ``label`` keys of an agent entry.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from benchmark.config_file import read_yaml, validate
+from benchmark.errors import UserInputError
+from benchmark.run.scenario import ScenarioFile
+
+TINY = Path(__file__).resolve().parent / "data" / "tiny_cartpole.yaml"
+
+
+def tiny() -> dict:
+    return yaml.safe_load(TINY.read_text())
+
+
+def test_a_misspelt_required_key_is_named_with_its_correction():
+    data = tiny()
+    data["seeeds"] = data.pop("seeds")
+    with pytest.raises(UserInputError) as caught:
+        validate(data, ScenarioFile, "s.yaml")
+    err = caught.value
+    assert err.field == "seeeds"
+    assert err.found == "unknown key 'seeeds'"
+    assert err.expected.startswith("did you mean 'seeds'?")
+    assert err.also == []  # the missing 'seeds' is the same mistake, not a second one
+    assert "found 'nothing'" not in str(err)
+
+
+def test_every_schema_error_is_reported_at_once():
+    data = tiny()
+    data["evaluation"]["episodez"] = data["evaluation"].pop("episodes")
+    data["agents"][0]["optionz"] = {}
+    data["seeds"] = "zero"
+    with pytest.raises(UserInputError) as caught:
+        validate(data, ScenarioFile, "s.yaml")
+    errors = [caught.value, *caught.value.also]
+    fields = sorted(e.field for e in errors)
+    assert fields == ["agents.0.optionz", "evaluation.episodez", "seeds"]
+    nested = next(e for e in errors if e.field == "agents.0.optionz")
+    assert "did you mean 'options'?" in nested.expected
+    assert "label" in nested.expected and "Extra inputs" not in str(caught.value)
+    assert str(caught.value).count("\n  and ") == 2
+
+
+def test_a_nested_unknown_key_without_a_close_match_lists_the_valid_keys():
+    data = tiny()
+    data["evaluation"]["zzz"] = 1
+    with pytest.raises(UserInputError) as caught:
+        validate(data, ScenarioFile, "s.yaml")
+    assert caught.value.field == "evaluation.zzz"
+    assert "did you mean" not in caught.value.expected
+    assert "episodes" in caught.value.expected and "envelope_grid" in caught.value.expected
+
+
+def test_a_file_that_is_not_utf8_is_a_user_error(tmp_path):
+    path = tmp_path / "latin1.yaml"
+    path.write_bytes("name: caf\xe9\n".encode("latin-1"))
+    with pytest.raises(UserInputError, match="UTF-8") as caught:
+        read_yaml(path)
+    assert "0xe9" in str(caught.value) and str(path) in str(caught.value)
