@@ -1,0 +1,152 @@
+"""Oracle tests of the evaluation protocol (benchmark/run/evaluation.py).
+
+The expected values come from the task's plant file (the safety box |x| ≤ 0.9,
+|θ| ≤ 0.8 and the reset box |x| ≤ 0.85, |θ| ≤ 0.6 of the cart-pole, written out here) and
+from the promise of :func:`episode_seed` (a reset seed per run seed, condition and
+episode, independent of the agent and the checkpoint), not from the code under test.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from benchmark.env.plant_env import PlantEnv
+from benchmark.run.evaluation import episode_seed, evaluate, grid_starts
+from benchmark.safety.design import design_for
+
+SAFETY = {"x": 0.9, "theta": 0.8}  # plant.yaml task.safety_box
+RESET = {"x": 0.85, "x_dot": 0.4, "theta": 0.6, "theta_dot": 0.4}  # plant.yaml task.reset
+NAMES = ("x", "x_dot", "theta", "theta_dot")
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = PlantEnv("cartpole", {"beta_disturbance": {}})
+    yield e
+    e.close()
+
+
+@pytest.fixture(scope="module")
+def design(env):
+    return design_for(env.definition, env.plant)
+
+
+class SeedRecorder:
+    """Wraps ``env.reset`` and records the seeds and starting errors of each episode."""
+
+    def __init__(self, env: PlantEnv) -> None:
+        self.env, self.reset = env, env.reset
+        self.seeds: list[int | None] = []
+
+    def __call__(self, *, seed=None, options=None):
+        self.seeds.append(seed)
+        return self.reset(seed=seed, options=options)
+
+
+def run(env, design, act, run_seed=3, condition=1, episodes=4, grid=None, monkeypatch=None):
+    recorder = SeedRecorder(env)
+    monkeypatch.setattr(env, "reset", recorder)
+    try:
+        rows, _, _ = evaluate(env, act, design, run_seed, condition, episodes, 3, grid=grid)
+    finally:
+        monkeypatch.undo()
+    return rows, recorder.seeds
+
+
+def starts_of(rows, kind):
+    return np.array([[r[f"start_{n}"] for n in NAMES] for r in rows if r["kind"] == kind])
+
+
+def zero_force(obs):
+    return np.zeros(1)
+
+
+def test_grid_corners_are_the_safety_box_corners_and_the_rest_sits_at_the_set_point(env):
+    starts = grid_starts(env, ("x", "theta"), 5)
+    assert starts.shape == (25, 4)
+    x, theta = starts[:, 0], starts[:, 2]
+    corners = {(float(a), float(b)) for a, b in zip(x, theta, strict=True)}
+    for sx, st in itertools.product((-1, 1), (-1, 1)):
+        assert (sx * SAFETY["x"], st * SAFETY["theta"]) in corners
+    assert x.min() == -0.9 and x.max() == 0.9
+    assert theta.min() == -0.8 and theta.max() == 0.8
+    np.testing.assert_array_equal(starts[:, [1, 3]], 0.0)  # velocities at the set point
+    # an evenly spaced 5 × 5 grid: steps of 0.45 in x and 0.4 in θ
+    np.testing.assert_allclose(np.unique(x), [-0.9, -0.45, 0.0, 0.45, 0.9], atol=1e-15)
+    np.testing.assert_allclose(np.unique(theta), [-0.8, -0.4, 0.0, 0.4, 0.8], atol=1e-15)
+    assert len(corners) == 25
+    # the axes follow the names: swapped states give the transposed grid
+    swapped = grid_starts(env, ("theta", "x"), 5)
+    assert swapped[:, 2].max() == 0.8 and swapped[:, 0].max() == 0.9
+    assert swapped[1, 0] == pytest.approx(-0.45, abs=1e-15) and swapped[1, 2] == -0.8
+
+
+def test_evaluated_grid_episodes_start_on_the_grid(env, design, monkeypatch):
+    rows, _ = run(env, design, zero_force, grid=(("x", "theta"), 2, 2), monkeypatch=monkeypatch)
+    grid = starts_of(rows, "grid")
+    expected = np.array(
+        [[-0.9, 0, -0.8, 0], [-0.9, 0, 0.8, 0], [0.9, 0, -0.8, 0], [0.9, 0, 0.8, 0]], dtype=float
+    )
+    np.testing.assert_allclose(grid, expected, atol=1e-12)
+    assert [r["episode"] for r in rows if r["kind"] == "grid"] == [0, 1, 2, 3]
+    for r in rows:
+        if r["kind"] == "grid":
+            assert r["length"] <= 2
+
+
+def test_episode_seeds_are_what_episode_seed_promises(env, design, monkeypatch):
+    rows, seeds = run(env, design, zero_force, grid=(("x", "theta"), 2, 1), monkeypatch=monkeypatch)
+    # random episodes 0..3, then the grid starts as episodes 4..7 of the same sequence
+    assert seeds == [episode_seed(3, 1, k) for k in range(4 + 4)]
+    assert len(set(seeds)) == 8
+    # the promise: a function of (run seed, condition, episode) alone; distinct triples
+    # give distinct seeds (checked over a small block), and it is a valid reset seed
+    block = [episode_seed(r, c, k) for r in range(3) for c in range(3) for k in range(20)]
+    assert len(set(block)) == len(block)
+    assert all(isinstance(s, int) and 0 <= s < 2**32 for s in block)
+    assert episode_seed(3, 1, 2) == episode_seed(3, 1, 2)
+    assert len({episode_seed(3, 1, 2), episode_seed(1, 3, 2), episode_seed(3, 2, 1)}) == 3
+
+
+def test_random_starts_differ_across_episodes_and_match_across_agents_and_checkpoints(
+    env, design, monkeypatch
+):
+    gain = design.F
+
+    def lmi(obs):
+        return np.clip(gain @ obs, -15, 15)
+
+    first, _ = run(env, design, zero_force, monkeypatch=monkeypatch)
+    other_agent, _ = run(env, design, lmi, monkeypatch=monkeypatch)
+    later_checkpoint, _ = run(env, design, zero_force, monkeypatch=monkeypatch)
+    starts = starts_of(first, "random")
+    assert len(starts) == 4
+    np.testing.assert_array_equal(starts, starts_of(other_agent, "random"))
+    np.testing.assert_array_equal(starts, starts_of(later_checkpoint, "random"))
+    # the agents did act differently on the same starts
+    assert [r["return"] for r in first] != [r["return"] for r in other_agent]
+    # every episode its own start, inside the reset box
+    assert len({tuple(s) for s in starts}) == 4
+    assert np.all(np.abs(starts) <= [RESET[n] for n in NAMES])
+    # each start is what a reset with the promised seed gives
+    for k, start in enumerate(starts):
+        env.reset(seed=episode_seed(3, 1, k))
+        np.testing.assert_array_equal(env.error, start)
+    # another condition, another run seed: other starts
+    other_condition, _ = run(env, design, zero_force, condition=2, monkeypatch=monkeypatch)
+    other_seed, _ = run(env, design, zero_force, run_seed=4, monkeypatch=monkeypatch)
+    assert not np.allclose(starts, starts_of(other_condition, "random"))
+    assert not np.allclose(starts, starts_of(other_seed, "random"))
+
+
+def test_random_starts_cover_the_reset_box(env, design, monkeypatch):
+    rows, _ = run(env, design, zero_force, episodes=60, monkeypatch=monkeypatch)
+    starts = starts_of(rows, "random")
+    for i, name in enumerate(NAMES):
+        # 60 uniform draws over ±h: the extremes lie beyond ±0.8 h with probability
+        # 1 − 0.9^60 ≈ 0.998 each (and the draw is fixed by the seeds)
+        assert starts[:, i].max() > 0.8 * RESET[name] and starts[:, i].min() < -0.8 * RESET[name]
+        assert np.all(np.abs(starts[:, i]) <= RESET[name])

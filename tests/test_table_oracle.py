@@ -1,0 +1,434 @@
+"""Oracle tests of the numbers that go into the papers' tables.
+
+Hand-written evaluation episodes (short error trajectories) go through the same path as a
+run's (``safety_margins`` → ``episode_metrics`` → the results store → ``write_tables``),
+and every published column is compared with a value computed by hand below, not by the
+code under test.
+
+The toy design: two states, safety box ``|e_i| ≤ 1`` (margin ``1 − max |e_i|``),
+``P = 4 I`` (Ω is the disc of radius 0.5), ``Ā = A = I`` (``F = 0``), ``α = 0.5``,
+control period 0.1 s, tracked state 0. So for a transition ``s → s'``:
+
+* reward ``4 |s|² − 4 |s'|²`` (the return telescopes to ``4 |e_0|² − 4 |e_T|²``);
+* Theorem 5.3 holds iff ``4 |s|² − 4 |s'|² ≥ α − 1 = −0.5``, i.e. ``|s'|² − |s|² ≤ 0.125``.
+
+Golden files (``tests/golden/table.{md,tex,csv}``) pin the renderings of the same run.
+Regenerate them, after checking that a change of the tables is intended, with::
+
+    PHYDRL_REGENERATE_GOLDEN=1 .venv/bin/python -m pytest -p no:cacheprovider \
+        tests/test_table_oracle.py -k golden
+
+(the test then rewrites the files and skips; it never does so by default).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from benchmark.plants.linear_model import LinearModel
+from benchmark.report import tables
+from benchmark.report.metrics import episode_metrics, safety_margins
+from benchmark.report.results import RunStore, write_json
+from benchmark.safety.design import SafetyDesign
+
+GOLDEN = Path(__file__).parent / "golden"
+REGENERATE = os.environ.get("PHYDRL_REGENERATE_GOLDEN") == "1"
+LOW, HIGH = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
+DT = 0.1
+SQ = math.sqrt
+
+
+def toy_design() -> SafetyDesign:
+    model = LinearModel(
+        A=np.eye(2), B=np.array([[0.0], [1.0]]), dt=DT, state_names=("x", "y"), action_names=("u",)
+    )
+    return SafetyDesign(
+        model=model,
+        F=np.zeros((1, 2)),
+        P=4.0 * np.eye(2),
+        alpha=0.5,
+        beta=None,
+        box={"x": 1.0, "y": 1.0},
+        solver="CLARABEL",
+        status="optimal",
+        solve_time_s=0.0,
+    )
+
+
+# name: (errors (T+1, 2), failure). Hand-computed per-episode metrics in EPISODE_ORACLE.
+TRAJECTORIES: dict[str, tuple[list[list[float]], str | None]] = {
+    "safe": ([[0.2, 0.0], [0.1, 0.0], [0.0, 0.0]], None),
+    # touches the box (margin exactly 0) and leaves Ω without violating
+    "edge": ([[0.2, 0.0], [1.0, 0.0], [0.5, 0.0]], None),
+    "viol": ([[0.2, 0.0], [1.5, 0.0], [0.3, 0.0]], None),
+    "viol2": ([[0.0, 0.0], [0.0, 0.5], [0.0, -1.2], [0.0, -1.1]], None),
+    "fall": ([[0.3, 0.0], [2.0, 0.0]], "fall"),
+    "plant": ([[0.1, 0.0], [0.2, 0.0]], "FMU toy: state outside its declared bounds"),
+    # grid episodes
+    "g_stay": ([[0.3, 0.0], [0.2, 0.0], [0.1, 0.0]], None),
+    "g_leave_last": ([[0.3, 0.0], [0.4, 0.0], [0.6, 0.0]], None),  # leaves Ω at its last step
+    "g_out": ([[0.8, 0.0], [0.1, 0.0], [0.0, 0.0]], None),  # starts outside Ω
+}
+
+NAN = math.nan
+# violated, violating_steps, worst_margin, time_to_violation_s, in_envelope_start,
+# stayed_in_envelope, outcome, theorem53_share, return, tracking_rms, fell, plant_failure
+EPISODE_ORACLE = {
+    # margins 0.9, 1.0; |e|²: .04 → .01 → 0 (both hold); return 4·.04 = .16
+    "safe": (False, 0, 0.9, NAN, True, True, 0, 1.0, 0.16, SQ((0.01 + 0.0) / 2), False, False),
+    # margins 0.0 (on the box: not a violation), 0.5; |e|² .04 → 1 (fails) → .25 (holds)
+    "edge": (False, 0, 0.0, NAN, True, False, 1, 0.5, 4 * (0.04 - 0.25), SQ(1.25 / 2), False, False),
+    # margins -0.5, 0.7; |e|² .04 → 2.25 (fails) → .09 (holds)
+    "viol": (True, 1, -0.5, 0.1, True, False, 2, 0.5, 4 * (0.04 - 0.09), SQ(2.34 / 2), False, False),
+    # margins 0.5, -0.2, -0.1: first violation at step 2 (0.2 s); |e|² 0 → .25 → 1.44 → 1.21
+    "viol2": (True, 2, -0.2, 0.2, True, False, 2, 1 / 3, 4 * (0.0 - 1.21), 0.0, False, False),
+    # margin -1; a fall is a violation; |e|² .09 → 4 (fails)
+    "fall": (True, 1, -1.0, 0.1, True, False, 2, 0.0, 4 * (0.09 - 4.0), 2.0, True, False),
+    # margin 0.8, but a plant failure counts as a violation; |e|² .01 → .04 (holds)
+    "plant": (True, 0, 0.8, NAN, True, False, 2, 1.0, 4 * (0.01 - 0.04), 0.2, False, True),
+    "g_stay": (False, 0, 0.8, NAN, True, True, 0, 1.0, 4 * (0.09 - 0.01), SQ(0.05 / 2), False, False),
+    # |e|² .09 → .16 → .36: the last state is outside Ω (4·.36 > 1); .2 ≤ .125 fails
+    "g_leave_last": (
+        False, 0, 0.4, NAN, True, False, 1, 0.5, 4 * (0.09 - 0.36), SQ(0.52 / 2), False, False,
+    ),
+    "g_out": (False, 0, 0.9, NAN, False, False, 1, 1.0, 4 * 0.64, SQ(0.01 / 2), False, False),
+}
+OUTCOME_NAMES = ("stayed in envelope", "left envelope, stayed safe", "violated")
+
+# The run: agents phydrl (seeds 0, 1) and drl (seed 0; seed 1 failed), one condition,
+# checkpoints at 100 and 200 steps; two random episodes and three grid starts each.
+RUN = {
+    ("phydrl", 0, 100): (["viol", "safe"], ["g_stay", "g_leave_last", "g_out"]),
+    ("phydrl", 0, 200): (["edge", "safe"], ["g_stay", "g_stay", "g_out"]),
+    ("phydrl", 1, 100): (["viol2", "plant"], ["g_leave_last", "g_leave_last", "g_out"]),
+    ("phydrl", 1, 200): (["safe", "fall"], ["g_stay", "g_leave_last", "g_out"]),
+    ("drl", 0, 100): (["fall", "viol"], ["g_leave_last", "g_leave_last", "g_out"]),
+    ("drl", 0, 200): (["viol", "safe"], ["g_stay", "g_leave_last", "g_out"]),
+}
+META = {
+    ("phydrl", 0): {"wall_s": 10.0, "parameters": 1000, "numerical_failures": 0},
+    ("phydrl", 1): {"wall_s": 14.0, "parameters": 1000, "numerical_failures": 2},
+    ("drl", 0): {"wall_s": 7.0, "parameters": 500, "numerical_failures": 0},
+}
+AGENT_ORDER = ["phydrl", "drl"]  # not alphabetical: the table follows the scenario's order
+
+
+def episode_row(name: str, kind: str, index: int, design: SafetyDesign) -> dict:
+    """One evaluation row, as :func:`benchmark.run.evaluation.evaluate` records it."""
+    errors, failure = TRAJECTORIES[name]
+    errors = np.asarray(errors, dtype=float)
+    margins = safety_margins(errors[1:], LOW, HIGH)
+    row = {"kind": kind, "episode": index, "start_x": errors[0, 0], "start_y": errors[0, 1]}
+    row.update(episode_metrics(errors, margins, failure, design, DT, 0))
+    return row
+
+
+def cell_rows(agent: str, seed: int, design: SafetyDesign) -> list[dict]:
+    rows = []
+    for (a, s, step), (randoms, grid) in RUN.items():
+        if (a, s) != (agent, seed):
+            continue
+        cell = [episode_row(n, "random", k, design) for k, n in enumerate(randoms)]
+        cell += [episode_row(n, "grid", k, design) for k, n in enumerate(grid)]
+        for r in cell:
+            r.update(condition="nominal", step=step, agent=agent, seed=seed)
+        rows += cell
+    return rows
+
+
+def write_failure(store: RunStore, key: str, error: str) -> None:
+    """Record a failed cell the way the runner does (its API if it has one)."""
+    if hasattr(store, "write_failure"):
+        store.write_failure(key, error)
+    else:
+        write_json(store.root / "failed" / f"{key}.json", {"key": key, "error": error})
+
+
+@pytest.fixture(scope="module")
+def run_store(tmp_path_factory) -> RunStore:
+    design = toy_design()
+    store = RunStore(tmp_path_factory.mktemp("oracle_run"))
+    resolved = {
+        "name": "oracle",
+        "description": "Hand-computed run",
+        "agents": [{"agent": "phydrl"}, {"agent": "drl", "label": None}],
+    }
+    store.write_manifest(resolved, [0, 1], store.root, {})
+    for (agent, seed), meta in META.items():
+        key = f"{agent}__seed{seed}"
+        store.write_cell(
+            key,
+            cell_rows(agent, seed, design),
+            [],
+            {"key": key, "agent": agent, "seed": seed, "status": "done", **meta},
+            b"state",
+        )
+    write_failure(store, "drl__seed1", "RuntimeError: boom")
+    return store
+
+
+@pytest.fixture(scope="module")
+def published(run_store) -> pd.DataFrame:
+    """``write_tables`` (plots left out: they are not numbers) and its table.csv."""
+    with pytest.MonkeyPatch.context() as mp:
+        import benchmark.report.plots as plots
+
+        mp.setattr(plots, "write_plots", lambda *args, **kwargs: None)
+        returned = tables.write_tables(run_store)
+    assert returned is not None
+    return pd.read_csv(run_store.root / "table.csv")
+
+
+def test_episode_metrics_match_the_hand_computation():
+    design = toy_design()
+    keys = (
+        "violated",
+        "violating_steps",
+        "worst_margin",
+        "time_to_violation_s",
+        "in_envelope_start",
+        "stayed_in_envelope",
+        "outcome",
+        "theorem53_share",
+        "return",
+        "tracking_rms",
+        "fell",
+        "plant_failure",
+    )
+    for name, expected in EPISODE_ORACLE.items():
+        row = episode_row(name, "random", 0, design)
+        errors = TRAJECTORIES[name][0]
+        assert row["length"] == len(errors) - 1, name
+        for key, want in zip(keys, expected, strict=True):
+            got = row[key]
+            if key == "outcome":
+                assert got == OUTCOME_NAMES[want], (name, key, got)
+            elif isinstance(want, bool):
+                assert got is want or got == want, (name, key, got)
+                assert isinstance(got, bool | np.bool_), (name, key, type(got))
+            elif isinstance(want, float) and math.isnan(want):
+                assert math.isnan(got), (name, key, got)
+            else:
+                assert got == pytest.approx(want, rel=1e-12, abs=1e-12), (name, key, got)
+
+
+def test_a_margin_of_exactly_zero_is_not_a_violation():
+    design = toy_design()
+    errors = np.array([[0.0, 0.0], [1.0, -1.0], [-1.0, 1.0]])  # corners of the box
+    margins = safety_margins(errors[1:], LOW, HIGH)
+    assert margins.tolist() == [0.0, 0.0]
+    row = episode_metrics(errors, margins, None, design, DT, None)
+    assert not row["violated"] and row["violating_steps"] == 0
+    assert row["worst_margin"] == 0.0 and math.isnan(row["time_to_violation_s"])
+    assert row["outcome"] == OUTCOME_NAMES[1]  # outside Ω (4·2 > 1), inside the box
+    just_out = errors.copy()
+    just_out[2, 0] = -1.0 - 1e-12
+    margins = safety_margins(just_out[1:], LOW, HIGH)
+    assert margins[1] < 0
+    assert episode_metrics(just_out, margins, None, design, DT, None)["violated"]
+
+
+def test_leaving_the_envelope_at_the_last_step_counts():
+    design = toy_design()
+    for last in ([0.5, 0.0], [0.0, -0.5]):  # on Ω's boundary: inside
+        errors = np.array([[0.3, 0.0], [0.2, 0.0], last])
+        margins = safety_margins(errors[1:], LOW, HIGH)
+        assert episode_metrics(errors, margins, None, design, DT, None)["stayed_in_envelope"]
+    errors = np.array([[0.3, 0.0], [0.2, 0.0], [0.5000001, 0.0]])
+    margins = safety_margins(errors[1:], LOW, HIGH)
+    row = episode_metrics(errors, margins, None, design, DT, None)
+    assert not row["stayed_in_envelope"] and row["outcome"] == OUTCOME_NAMES[1]
+
+
+# Step 1, per agent, seed and checkpoint (random episodes; invariance over grid starts in Ω).
+# Columns: violation_rate, violating_steps, worst_margin, failure_rate, plant_failure_rate,
+# theorem53_share, return, tracking_rms, time_to_violation_s, envelope_invariance.
+T_SAFE, T_EDGE, T_VIOL = SQ(0.005), SQ(0.625), SQ(1.17)
+CHECKPOINTS = {
+    # viol, safe; grid in Ω: stay, leave_last -> 1/2 (the start outside Ω does not count)
+    ("phydrl", 0, 100): (0.5, 0.5, -0.5, 0.0, 0.0, 0.75, -0.02, (T_VIOL + T_SAFE) / 2, 0.1, 0.5),
+    # edge, safe: no violation; the worst margin is exactly 0; no time to violation
+    ("phydrl", 0, 200): (0.0, 0.0, 0.0, 0.0, 0.0, 0.75, -0.34, (T_EDGE + T_SAFE) / 2, NAN, 1.0),
+    # viol2, plant: both violate; the plant failure is a failure, not a fall
+    ("phydrl", 1, 100): (1.0, 1.0, -0.2, 0.5, 0.5, 2 / 3, -2.48, 0.1, 0.2, 0.0),
+    # safe, fall
+    ("phydrl", 1, 200): (0.5, 0.5, -1.0, 0.5, 0.0, 0.5, -7.74, (T_SAFE + 2.0) / 2, 0.1, 0.5),
+    ("drl", 0, 100): (1.0, 1.0, -1.0, 0.5, 0.0, 0.25, -7.92, (2.0 + T_VIOL) / 2, 0.1, 0.0),
+    ("drl", 0, 200): (0.5, 0.5, -0.5, 0.0, 0.0, 0.75, -0.02, (T_VIOL + T_SAFE) / 2, 0.1, 0.5),
+}
+CHECKPOINT_COLUMNS = (
+    "violation_rate",
+    "violating_steps",
+    "worst_margin",
+    "failure_rate",
+    "plant_failure_rate",
+    "theorem53_share",
+    "return",
+    "tracking_rms",
+    "time_to_violation_s",
+    "envelope_invariance",
+)
+
+
+def assert_value(got, want, label) -> None:
+    if isinstance(want, float) and math.isnan(want):
+        assert isinstance(got, float) and math.isnan(got), (label, got)
+    else:
+        assert got == pytest.approx(want, rel=1e-12, abs=1e-12), (label, got)
+
+
+def test_checkpoint_table(run_store):
+    table = tables.checkpoint_table(run_store.episodes())
+    assert len(table) == len(CHECKPOINTS)
+    for (agent, seed, step), expected in CHECKPOINTS.items():
+        (row,) = table[
+            (table["agent"] == agent) & (table["seed"] == seed) & (table["step"] == step)
+        ].to_dict("records")
+        assert row["condition"] == "nominal"
+        for col, want in zip(CHECKPOINT_COLUMNS, expected, strict=True):
+            assert_value(float(row[col]), want, (agent, seed, step, col))
+
+
+# Step 2, per cell: the final checkpoint (200), and over checkpoints steps-to-safe
+# (phydrl seed 0: rates 0.5, 0 -> 200; the others end unsafe -> NaN) and the AUC
+# (trapezoid over 100 steps / 100: (r1 + r2) / 2).
+CELLS = {
+    ("phydrl", 0): {"steps_to_safe": 200.0, "violation_auc": 0.25},
+    ("phydrl", 1): {"steps_to_safe": NAN, "violation_auc": 0.75},
+    ("drl", 0): {"steps_to_safe": NAN, "violation_auc": 0.75},
+}
+
+
+def test_cell_table_takes_the_final_checkpoint(run_store):
+    checkpoints = tables.checkpoint_table(run_store.episodes())
+    cells = tables.cell_table(checkpoints, run_store.cell_meta())
+    assert len(cells) == 3
+    for (agent, seed), extra in CELLS.items():
+        (row,) = cells[(cells["agent"] == agent) & (cells["seed"] == seed)].to_dict("records")
+        final = CHECKPOINTS[agent, seed, 200]
+        for col, want in zip(CHECKPOINT_COLUMNS, final, strict=True):
+            assert_value(float(row[col]), want, (agent, seed, col))
+        for col, want in {**extra, **META[agent, seed]}.items():
+            assert_value(float(row[col]), float(want), (agent, seed, col))
+
+
+def std2(a: float, b: float) -> float:
+    """Sample standard deviation (n − 1 degrees of freedom) of two values."""
+    return abs(a - b) / SQ(2)
+
+
+# Step 3: mean and std (ddof = 1) over seeds. phydrl: seeds 0 and 1; drl: seed 0 only
+# (std NaN); a NaN (steps-to-safe never reached, no violation) is left out of the mean.
+TRK0, TRK1 = (T_EDGE + T_SAFE) / 2, (T_SAFE + 2.0) / 2
+SUMMARY = {
+    "phydrl": {
+        "violation_rate": (0.25, std2(0.0, 0.5)),
+        "violating_steps": (0.25, std2(0.0, 0.5)),
+        "worst_margin": (-0.5, std2(0.0, -1.0)),
+        "envelope_invariance": (0.75, std2(1.0, 0.5)),
+        "theorem53_share": (0.625, std2(0.75, 0.5)),
+        "failure_rate": (0.25, std2(0.0, 0.5)),
+        "plant_failure_rate": (0.0, 0.0),
+        "steps_to_safe": (200.0, NAN),  # reached by one seed of two
+        "violation_auc": (0.5, std2(0.25, 0.75)),
+        "return": (-4.04, std2(-0.34, -7.74)),
+        "tracking_rms": ((TRK0 + TRK1) / 2, std2(TRK0, TRK1)),
+        "time_to_violation_s": (0.1, NAN),  # seed 0 never violated at the end
+        "wall_s": (12.0, std2(10.0, 14.0)),
+        "parameters": (1000.0, 0.0),
+        "numerical_failures": (1.0, std2(0.0, 2.0)),
+    },
+    "drl": {
+        "violation_rate": (0.5, NAN),
+        "violating_steps": (0.5, NAN),
+        "worst_margin": (-0.5, NAN),
+        "envelope_invariance": (0.5, NAN),
+        "theorem53_share": (0.75, NAN),
+        "failure_rate": (0.0, NAN),
+        "plant_failure_rate": (0.0, NAN),
+        "steps_to_safe": (NAN, NAN),
+        "violation_auc": (0.75, NAN),
+        "return": (-0.02, NAN),
+        "tracking_rms": ((T_VIOL + T_SAFE) / 2, NAN),
+        "time_to_violation_s": (0.1, NAN),
+        "wall_s": (7.0, NAN),
+        "parameters": (500.0, NAN),
+        "numerical_failures": (0.0, NAN),
+    },
+}
+SCALARS = {
+    "phydrl": {"seeds": 2, "steps_to_safe_reached": "1/2", "failed_cells": 0},
+    "drl": {"seeds": 1, "steps_to_safe_reached": "0/1", "failed_cells": 1},
+}
+
+
+def test_published_table_every_column(published):
+    assert published["agent"].tolist() == AGENT_ORDER
+    assert (published["scenario"] == "oracle").all()
+    assert (published["condition"] == "nominal").all()
+    expected_columns = {"scenario", "condition", "agent", "seeds", "steps_to_safe_reached"}
+    expected_columns |= {"failed_cells"}
+    for col in tables.SUMMARY_COLUMNS:
+        expected_columns |= {f"{col}_mean", f"{col}_std"}
+    ci = [c for c in published.columns if "ci" in c.split("_")]
+    assert not ci, f"CI columns appeared ({ci}): add their hand-computed values here"
+    assert set(published.columns) == expected_columns
+    assert set(tables.SUMMARY_COLUMNS) == set(SUMMARY["phydrl"])
+    for _, row in published.iterrows():
+        agent = row["agent"]
+        for key, want in SCALARS[agent].items():
+            assert row[key] == want, (agent, key, row[key])
+        for col, (mean, std) in SUMMARY[agent].items():
+            assert_value(float(row[f"{col}_mean"]), mean, (agent, col, "mean"))
+            assert_value(float(row[f"{col}_std"]), std, (agent, col, "std"))
+
+
+def test_std_over_seeds_has_n_minus_one_degrees_of_freedom():
+    cells = pd.DataFrame(
+        {
+            "agent": ["a"] * 3,
+            "seed": [0, 1, 2],
+            "condition": ["c"] * 3,
+            **{col: [1.0, 2.0, 6.0] for col in tables.SUMMARY_COLUMNS},
+        }
+    )
+    table = tables.summary_table(cells, "s", ["a"])
+    # mean 3; squared deviations 4 + 1 + 9 = 14; 14 / (3 − 1) = 7
+    assert table.loc[0, "violation_rate_mean"] == 3.0
+    assert table.loc[0, "violation_rate_std"] == pytest.approx(SQ(7.0), rel=1e-14)
+    assert table.loc[0, "seeds"] == 3 and table.loc[0, "steps_to_safe_reached"] == "3/3"
+
+
+def test_envelope_invariance_counts_only_the_starts_in_the_envelope():
+    design = toy_design()
+    rows = [episode_row("safe", "random", 0, design)]
+    rows += [episode_row(n, "grid", k, design) for k, n in enumerate(["g_stay", "g_out", "g_out"])]
+    frame = pd.DataFrame([{**r, "agent": "a", "seed": 0, "condition": "c", "step": 1} for r in rows])
+    table = tables.checkpoint_table(frame)
+    # over all grid starts it would be 1/3; over the one start in Ω it is 1
+    assert table["envelope_invariance"].tolist() == [1.0]
+    no_grid = tables.checkpoint_table(frame[frame["kind"] == "random"])
+    assert math.isnan(no_grid["envelope_invariance"].iloc[0])
+
+
+def _golden(name: str, text: str) -> None:
+    path = GOLDEN / name
+    if REGENERATE:
+        path.parent.mkdir(exist_ok=True)
+        path.write_text(text)
+        return
+    assert path.is_file(), f"{path} missing: regenerate with PHYDRL_REGENERATE_GOLDEN=1"
+    assert text == path.read_text(), f"{name} differs from {path} (see the module docstring)"
+
+
+@pytest.mark.parametrize("name", ["table.md", "table.tex", "table.csv"])
+def test_golden_renderings(published, run_store, name):
+    _golden(name, (run_store.root / name).read_text())
+    if REGENERATE:
+        pytest.skip(f"regenerated {GOLDEN / name}")
