@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from benchmark.plants.linear_model import LinearModel
+from benchmark.plants.task import TaskSpec
 from benchmark.report.metrics import (
     OUTCOMES,
     episode_metrics,
@@ -63,13 +64,27 @@ def _design() -> SafetyDesign:
     )
 
 
+def _task() -> TaskSpec:
+    box, wide = np.ones(2), np.full(2, 10.0)
+    return TaskSpec(
+        set_point=np.zeros(2),
+        safety_low=-box,
+        safety_high=box,
+        failure_low=-wide,
+        failure_high=wide,
+        reset_low=np.zeros(2),
+        reset_high=np.zeros(2),
+        state_low=-wide,
+        state_high=wide,
+        episode_steps=10,
+    )
+
+
 def test_episode_outcomes():
-    design = _design()
-    box = (np.array([-1.0, -1.0]), np.array([1.0, 1.0]))
+    design, task = _design(), _task()
 
     def metrics(errors, failure=None):
-        errors = np.asarray(errors, dtype=float)
-        return episode_metrics(errors, safety_margins(errors[1:], *box), failure, design, 0.1, 0)
+        return episode_metrics(np.asarray(errors, dtype=float), task, failure, design, 0.1, 0)
 
     stayed = metrics([[0.5, 0.0], [0.4, 0.0], [0.3, 0.0]])
     assert stayed["outcome"] == OUTCOMES[0] and not stayed["violated"]

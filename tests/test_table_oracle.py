@@ -32,6 +32,7 @@ import pandas as pd
 import pytest
 
 from benchmark.plants.linear_model import LinearModel
+from benchmark.plants.task import TaskSpec
 from benchmark.report import tables
 from benchmark.report.metrics import episode_metrics, safety_margins
 from benchmark.report.results import RunStore, write_json
@@ -40,6 +41,19 @@ from benchmark.safety.design import SafetyDesign
 GOLDEN = Path(__file__).parent / "golden"
 REGENERATE = os.environ.get("PHYDRL_REGENERATE_GOLDEN") == "1"
 LOW, HIGH = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
+WIDE = np.full(2, 10.0)
+TASK = TaskSpec(
+    set_point=np.zeros(2),
+    safety_low=LOW,
+    safety_high=HIGH,
+    failure_low=-WIDE,
+    failure_high=WIDE,
+    reset_low=np.zeros(2),
+    reset_high=np.zeros(2),
+    state_low=-WIDE,
+    state_high=WIDE,
+    episode_steps=10,
+)
 DT = 0.1
 SQ = math.sqrt
 
@@ -123,9 +137,8 @@ def episode_row(name: str, kind: str, index: int, design: SafetyDesign) -> dict:
     """One evaluation row, as :func:`benchmark.run.evaluation.evaluate` records it."""
     errors, failure = TRAJECTORIES[name]
     errors = np.asarray(errors, dtype=float)
-    margins = safety_margins(errors[1:], LOW, HIGH)
     row = {"kind": kind, "episode": index, "start_x": errors[0, 0], "start_y": errors[0, 1]}
-    row.update(episode_metrics(errors, margins, failure, design, DT, 0))
+    row.update(episode_metrics(errors, TASK, failure, design, DT, 0))
     return row
 
 
@@ -223,7 +236,7 @@ def test_a_margin_of_exactly_zero_is_not_a_violation():
     errors = np.array([[0.0, 0.0], [1.0, -1.0], [-1.0, 1.0]])  # corners of the box
     margins = safety_margins(errors[1:], LOW, HIGH)
     assert margins.tolist() == [0.0, 0.0]
-    row = episode_metrics(errors, margins, None, design, DT, None)
+    row = episode_metrics(errors, TASK, None, design, DT, None)
     assert not row["violated"] and row["violating_steps"] == 0
     assert row["worst_margin"] == 0.0 and math.isnan(row["time_to_violation_s"])
     assert row["outcome"] == OUTCOME_NAMES[1]  # outside Ω (4·2 > 1), inside the box
@@ -231,18 +244,16 @@ def test_a_margin_of_exactly_zero_is_not_a_violation():
     just_out[2, 0] = -1.0 - 1e-12
     margins = safety_margins(just_out[1:], LOW, HIGH)
     assert margins[1] < 0
-    assert episode_metrics(just_out, margins, None, design, DT, None)["violated"]
+    assert episode_metrics(just_out, TASK, None, design, DT, None)["violated"]
 
 
 def test_leaving_the_envelope_at_the_last_step_counts():
     design = toy_design()
     for last in ([0.5, 0.0], [0.0, -0.5]):  # on Ω's boundary: inside
         errors = np.array([[0.3, 0.0], [0.2, 0.0], last])
-        margins = safety_margins(errors[1:], LOW, HIGH)
-        assert episode_metrics(errors, margins, None, design, DT, None)["stayed_in_envelope"]
+        assert episode_metrics(errors, TASK, None, design, DT, None)["stayed_in_envelope"]
     errors = np.array([[0.3, 0.0], [0.2, 0.0], [0.5000001, 0.0]])
-    margins = safety_margins(errors[1:], LOW, HIGH)
-    row = episode_metrics(errors, margins, None, design, DT, None)
+    row = episode_metrics(errors, TASK, None, design, DT, None)
     assert not row["stayed_in_envelope"] and row["outcome"] == OUTCOME_NAMES[1]
 
 

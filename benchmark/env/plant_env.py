@@ -33,6 +33,7 @@ from benchmark.env.variations import Variation, VariationConfig, build_variation
 from benchmark.errors import PlantFailure
 from benchmark.plants.interface import Plant
 from benchmark.plants.plant_file import PlantDefinition, load_plant_definition, open_plant
+from benchmark.plants.task import TaskSpec
 
 
 class PlantEnv(gym.Env):
@@ -83,41 +84,15 @@ class PlantEnv(gym.Env):
         params.update(overrides_)
         return params
 
-    def _set_task(self, task) -> None:
+    def _set_task(self, task: TaskSpec) -> None:
         self.task = task
         spec, sp = self.plant_spec, task.set_point
         self.set_point = sp
         low, high = spec.state_low - sp, spec.state_high - sp
         self.observation_space = gym.spaces.Box(low, high, dtype=np.float64)
-        # per state: (safety low, high, failure low, high, declared low, high) as floats,
-        # so that a step classifies its error with a few float comparisons
-        self._limits = list(
-            zip(
-                task.safety_low.tolist(),
-                task.safety_high.tolist(),
-                task.failure_low.tolist(),
-                task.failure_high.tolist(),
-                low.tolist(),
-                high.tolist(),
-                strict=True,
-            )
-        )
+        self._classify = task.classify_one
         self._obs_low, self._obs_high = low, high
         self._reset_width = task.reset_high - task.reset_low
-
-    def _classify(self, error: np.ndarray) -> tuple[bool, bool, bool]:
-        """Whether the error is outside the safety box, the failure box, or the declared
-        bounds. A NaN compares false, so it counts as outside all three. (A loop of
-        float comparisons: for a few states it is several times cheaper than numpy.)"""
-        unsafe = fallen = unbounded = False
-        for e, (s_lo, s_hi, f_lo, f_hi, b_lo, b_hi) in zip(error.tolist(), self._limits):  # noqa: B905
-            if not s_lo <= e <= s_hi:
-                unsafe = True
-            if not f_lo <= e <= f_hi:
-                fallen = True
-            if not b_lo <= e <= b_hi:
-                unbounded = True
-        return unsafe, fallen, unbounded
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

@@ -167,6 +167,8 @@ def _resolve(data: PlantFile, source: Path) -> PlantDefinition:
         failure_high=half_failure,
         reset_low=reset_low,
         reset_high=reset_high,
+        state_low=spec.state_low,
+        state_high=spec.state_high,
         episode_steps=t.episode_steps,
         tracked_state=t.tracked_state,
     )

@@ -1,14 +1,39 @@
 """The control task on a plant: set point, safety box, failure limits, resets, episodes.
 
 A :class:`TaskSpec` is plant-independent data read from a plant file's ``task`` section
-(and overridable by a scenario). States are indexed by name in the plant's state order.
+(a set point that follows a plant parameter is filled in by
+:meth:`~benchmark.plants.plant_file.PlantDefinition.task_for`). States are indexed by
+name in the plant's state order. :meth:`TaskSpec.classify` is the one definition of
+where an error lies: inside the safety box, outside it (a safety violation), outside the
+failure box (a fall) or outside the plant's declared bounds (a plant failure).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
+
+
+class Classification(NamedTuple):
+    """Where errors lie; each entry is a bool array of the errors' leading shape ``(...)``.
+
+    Attributes:
+        unsafe: outside the safety box (a safety violation).
+        fallen: outside the failure box (the episode ends as a fall).
+        out_of_bounds: the state outside the plant's declared bounds (a plant failure).
+    """
+
+    unsafe: np.ndarray
+    fallen: np.ndarray
+    out_of_bounds: np.ndarray
+
+
+def _outside(error: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Whether any entry of ``error`` (``(..., n)``) leaves ``[low, high]`` (NaN does)."""
+    return ~np.all((error >= low) & (error <= high), axis=-1)
 
 
 @dataclass(frozen=True)
@@ -22,6 +47,8 @@ class TaskSpec:
         failure_low, failure_high: limits on the error beyond which the episode ends as
             a fall, shape ``(n,)`` (``inf`` where none).
         reset_low, reset_high: uniform range of the initial error, shape ``(n,)``.
+        state_low, state_high: the plant's declared (finite) state bounds, shape ``(n,)``;
+            a state outside them is a plant failure.
         episode_steps: control steps per episode.
         tracked_state: name of the state whose error is the tracking error (or None).
     """
@@ -33,8 +60,61 @@ class TaskSpec:
     failure_high: np.ndarray
     reset_low: np.ndarray
     reset_high: np.ndarray
+    state_low: np.ndarray
+    state_high: np.ndarray
     episode_steps: int
     tracked_state: str | None = None
+
+    @cached_property
+    def error_low(self) -> np.ndarray:
+        """The declared state bounds as error bounds, ``state_low − set_point``, ``(n,)``."""
+        return self.state_low - self.set_point
+
+    @cached_property
+    def error_high(self) -> np.ndarray:
+        """``state_high − set_point``, shape ``(n,)``."""
+        return self.state_high - self.set_point
+
+    def classify(self, error: np.ndarray) -> Classification:
+        """Where errors of shape ``(..., n)`` lie, as bool arrays of shape ``(...)``.
+
+        A NaN entry compares false, so it counts as outside all three boxes."""
+        e = np.asarray(error, dtype=np.float64)
+        return Classification(
+            unsafe=_outside(e, self.safety_low, self.safety_high),
+            fallen=_outside(e, self.failure_low, self.failure_high),
+            out_of_bounds=_outside(e, self.error_low, self.error_high),
+        )
+
+    @cached_property
+    def _limits(self) -> list[tuple[float, float, float, float, float, float]]:
+        """Per state: safety low, high, failure low, high, bound low, high, as floats."""
+        return list(
+            zip(
+                self.safety_low.tolist(),
+                self.safety_high.tolist(),
+                self.failure_low.tolist(),
+                self.failure_high.tolist(),
+                self.error_low.tolist(),
+                self.error_high.tolist(),
+                strict=True,
+            )
+        )
+
+    def classify_one(self, error: np.ndarray) -> tuple[bool, bool, bool]:
+        """:meth:`classify` of one error ``(n,)``: ``(unsafe, fallen, out_of_bounds)``.
+
+        The same comparisons as a loop over floats: for a few states it is several
+        times cheaper than numpy, which matters once per environment step."""
+        unsafe = fallen = out_of_bounds = False
+        for e, (s_lo, s_hi, f_lo, f_hi, b_lo, b_hi) in zip(error.tolist(), self._limits):  # noqa: B905
+            if not s_lo <= e <= s_hi:
+                unsafe = True
+            if not f_lo <= e <= f_hi:
+                fallen = True
+            if not b_lo <= e <= b_hi:
+                out_of_bounds = True
+        return unsafe, fallen, out_of_bounds
 
 
 @dataclass(frozen=True)

@@ -1,10 +1,11 @@
 """Safety and sample-efficiency metrics, one definition each.
 
 Per evaluation episode (:func:`episode_metrics`), from the true state errors of the
-trajectory (shape ``(T+1, n)``, the start included) and the environment's flags:
+trajectory (shape ``(T+1, n)``, the start included), the task and the episode's end:
 
-* ``violated`` / ``violating_steps`` / ``worst_margin``: whether, how often and how far
-  the error left the safety box (margin 1 at the set point, 0 on the box, < 0 outside);
+* ``violated`` / ``violating_steps`` / ``worst_margin``: whether, how often
+  (:meth:`~benchmark.plants.task.TaskSpec.classify`) and how far the error left the
+  safety box (margin 1 at the set point, 0 on the box, < 0 outside);
 * ``time_to_violation_s``: time of the first step outside the box (NaN if none);
 * ``in_envelope_start`` / ``stayed_in_envelope``: whether the start lies in
   Ω = {e : eᵀPe ≤ 1} and whether every visited error does (METHOD §6);
@@ -28,6 +29,7 @@ import math
 
 import numpy as np
 
+from benchmark.plants.task import TaskSpec
 from benchmark.safety.design import SafetyDesign
 from benchmark.safety.rewards import safety_embedded_reward, theorem53_holds
 
@@ -48,7 +50,7 @@ def safety_margins(errors: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.
 
 def episode_metrics(
     errors: np.ndarray,
-    margins: np.ndarray,
+    task: TaskSpec,
     failure: str | None,
     design: SafetyDesign,
     control_period: float,
@@ -58,14 +60,16 @@ def episode_metrics(
 
     Args:
         errors: true state errors, shape ``(T+1, n)``, row 0 the start.
-        margins: safety margin after each step, shape ``(T,)``.
+        task: the task whose safety box (:meth:`TaskSpec.classify`) the errors are judged by.
         failure: ``None``, ``"fall"`` or the plant's failure reason.
         design: the scenario's safety design (P, Ā, α).
         control_period: seconds per step.
         tracked_index: index of the tracked state, or None.
     """
-    steps = len(margins)
-    outside = margins < 0.0
+    after = errors[1:]
+    steps = len(after)
+    margins = safety_margins(after, task.safety_low, task.safety_high)
+    outside = task.classify(after).unsafe
     violating = int(outside.sum())
     first = int(np.argmax(outside)) if violating else -1
     inside = design.contains(errors)

@@ -21,7 +21,7 @@ from collections.abc import Callable
 import numpy as np
 
 from benchmark.env.plant_env import PlantEnv
-from benchmark.report.metrics import episode_metrics, safety_margins
+from benchmark.report.metrics import episode_metrics
 from benchmark.safety.design import SafetyDesign
 
 
@@ -113,15 +113,14 @@ def evaluate(
 
     def record(kind: str, index: int, result) -> dict:
         errors, actions, failure = result
-        margins = safety_margins(errors[1:], task.safety_low, task.safety_high)
         row = {"kind": kind, "episode": index}
         row.update(
             {f"start_{name}": float(errors[0, i]) for i, name in enumerate(spec.state_names)}
         )
-        row.update(episode_metrics(errors, margins, failure, design, spec.control_period, tracked))
+        row.update(episode_metrics(errors, task, failure, design, spec.control_period, tracked))
         rows.append(row)
         if progress is not None:
-            progress(len(margins))
+            progress(len(actions))
         return row
 
     for k in range(episodes):

@@ -1,0 +1,65 @@
+"""TaskSpec.classify: the one definition of safe, fallen and out of bounds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from benchmark.plants.plant_file import load_plant_definition
+
+
+@pytest.fixture(scope="module")
+def task():
+    definition = load_plant_definition("cartpole")
+    return definition.task
+
+
+def test_classify_names_each_box(task):
+    # cart-pole: safety |x| <= 0.9, |theta| <= 0.8; failure |x| <= 2.4, |theta| <= pi/2;
+    # declared x in [-5, 5], x_dot in [-20, 20]
+    errors = np.array(
+        [
+            [0.0, 0.0, 0.0, 0.0],  # safe
+            [0.9, 0.0, -0.8, 0.0],  # on the safety box: still safe
+            [1.0, 0.0, 0.0, 0.0],  # unsafe only
+            [2.5, 0.0, 0.0, 0.0],  # fallen (and unsafe)
+            [0.0, 25.0, 0.0, 0.0],  # out of the declared bounds only
+            [np.nan, 0.0, 0.0, 0.0],  # NaN is outside everything
+        ]
+    )
+    got = task.classify(errors)
+    np.testing.assert_array_equal(got.unsafe, [False, False, True, True, False, True])
+    np.testing.assert_array_equal(got.fallen, [False, False, False, True, False, True])
+    np.testing.assert_array_equal(got.out_of_bounds, [False, False, False, False, True, True])
+
+
+def test_classify_is_vectorised_over_leading_axes(task):
+    errors = np.random.default_rng(0).normal(scale=2.0, size=(3, 5, 4))
+    got = task.classify(errors)
+    assert got.unsafe.shape == got.fallen.shape == got.out_of_bounds.shape == (3, 5)
+    flat = task.classify(errors.reshape(15, 4))
+    np.testing.assert_array_equal(got.fallen.ravel(), flat.fallen)
+
+
+def test_classify_one_agrees_with_classify(task):
+    rng = np.random.default_rng(1)
+    errors = rng.normal(scale=[2.0, 15.0, 1.0, 30.0], size=(2000, 4))
+    errors[::50, 0] = 0.9  # exactly on a boundary
+    errors[::70, 2] = np.nan
+    errors[::90, 1] = np.inf
+    vector = task.classify(errors)
+    for e, *expected in zip(errors, *vector, strict=True):
+        assert task.classify_one(e) == tuple(bool(x) for x in expected)
+    assert vector.unsafe.any() and vector.fallen.any() and vector.out_of_bounds.any()
+    assert not vector.unsafe.all()
+
+
+def test_the_bounds_follow_the_set_point():
+    definition = load_plant_definition("a1")
+    task = definition.task_for({"velocity_command": 1.0})
+    vx = definition.spec.state_index("vx")
+    np.testing.assert_allclose(task.error_low[vx], -11.0)
+    np.testing.assert_allclose(task.error_high[vx], 9.0)
+    error = np.zeros(definition.spec.n_state)
+    error[vx] = 9.5  # vx = 10.5 m/s, above the declared 10 m/s
+    assert task.classify_one(error) == (True, False, True)
