@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -49,35 +49,32 @@ NOISE_TABLE_UPDATES = 1000
 operations per update)."""
 
 
+def _setting(default: Any, help: str, low: float | None = None, high: float | None = None) -> Any:
+    """A :class:`DDPGConfig` field whose metadata is its agent option's help and bounds
+    (:func:`agents.ddpg_agent.ddpg_options` makes the options from them)."""
+    return field(default=default, metadata={"help": help, "low": low, "high": high})
+
+
 @dataclass(frozen=True)
 class DDPGConfig:
     """Hyperparameters of :class:`DDPG` (defaults: the authors', METHOD §4).
 
-    Attributes:
-        gamma: discount factor.
-        tau: soft target update rate per actor update.
-        actor_lr, critic_lr: Adam learning rates.
-        batch_size: transitions per update.
-        buffer_capacity: replay buffer rows (float32).
-        prefill: transitions stored before the first update.
-        target_noise, target_noise_clip: target-policy smoothing N(0, σ) clipped to ±c.
-        exploration_noise: std of Gaussian noise added to the DRL action when exploring.
-        twin_critics: TD3's two critics with the minimum as target.
-        policy_delay: critic updates per actor (and target) update.
+    Each field's metadata holds the help text and the bounds of the agent option of the
+    same name; the type of the option is the field's.
     """
 
-    gamma: float = 0.4
-    tau: float = 0.005
-    actor_lr: float = 3e-4
-    critic_lr: float = 3e-4
-    batch_size: int = 128
-    buffer_capacity: int = 1_000_000
-    prefill: int = 128
-    target_noise: float = 0.3
-    target_noise_clip: float = 0.5
-    exploration_noise: float = 0.0
-    twin_critics: bool = False
-    policy_delay: int = 1
+    gamma: float = _setting(0.4, "discount factor", low=0, high=1)
+    tau: float = _setting(0.005, "soft target update rate", low=0, high=1)
+    actor_lr: float = _setting(3e-4, "actor Adam learning rate", low=0)
+    critic_lr: float = _setting(3e-4, "critic Adam learning rate", low=0)
+    batch_size: int = _setting(128, "transitions per update", low=1)
+    buffer_capacity: int = _setting(1_000_000, "replay buffer size (transitions)", low=1)
+    prefill: int = _setting(128, "transitions before the first update", low=1)
+    target_noise: float = _setting(0.3, "target smoothing noise std", low=0)
+    target_noise_clip: float = _setting(0.5, "target smoothing noise clip", low=0)
+    exploration_noise: float = _setting(0.0, "std of Gaussian noise on the DRL action", low=0)
+    twin_critics: bool = _setting(False, "TD3 twin critics")
+    policy_delay: int = _setting(1, "critic updates per actor update", low=1)
 
 
 class ReplayBuffer:

@@ -17,6 +17,10 @@ Appendix K.7):
 change ``Δs`` (one member drawn per predicted transition); ``predictor: linear`` uses
 the design's linear model ``s' = A s + B u`` (the paper's variant: the physics model as
 the predictor), which needs no fitting.
+
+The class is the base agent's class plus this training: ``mbdrl`` builds
+:class:`MBDRLOverDRL` or :class:`MBDRLOverPhyDRL` (:class:`MBDRLAgent` over
+:class:`~agents.drl.DRLAgent` or :class:`~agents.phydrl.PhyDRLAgent`).
 """
 
 from __future__ import annotations
@@ -29,11 +33,11 @@ from torch import nn
 
 from agents.api import AgentContext, Option
 from agents.ddpg import FlatAdam, ReplayBuffer, flatten_parameters
+from agents.ddpg_agent import DDPGAgentBase
 from agents.drl import DRLAgent
-from agents.learner import DDPGAgent
 from agents.phydrl import PhyDRLAgent
 
-BASES = {"drl": DRLAgent, "phydrl": PhyDRLAgent}
+BASES: dict[str, type[DDPGAgentBase]] = {"drl": DRLAgent, "phydrl": PhyDRLAgent}
 
 
 class EnsembleMLP(nn.Module):
@@ -132,16 +136,23 @@ class LinearPredictor:
         return s @ self.a.T + u @ self.b.T
 
 
-class MBDRLAgent(DDPGAgent):
-    """A ``drl`` or ``phydrl`` agent trained on real and predicted transitions."""
+class MBDRLAgent(DDPGAgentBase):
+    """A ``drl`` or ``phydrl`` agent trained on real and predicted transitions.
+
+    ``MBDRLAgent(context)`` builds :class:`MBDRLOverDRL` or :class:`MBDRLOverPhyDRL`, as
+    the option ``base`` says: this class adds the model-based training, the base agent's
+    class (next in the method resolution order) the action map, reward and networks.
+    """
 
     name = "mbdrl"
 
+    def __new__(cls, context: AgentContext) -> MBDRLAgent:
+        return super().__new__(_variant(context) if cls is MBDRLAgent else cls)
+
     @classmethod
     def option_schema(cls, context: AgentContext) -> dict[str, Option]:
-        base = BASES.get(context.options.get("base"), PhyDRLAgent)
         return {
-            **base.option_schema(context),
+            **_base(context).option_schema(context),
             "base": Option("phydrl", (str,), "agent trained with the model", tuple(BASES)),
             "predictor": Option("ensemble", (str,), "dynamics model", ("ensemble", "linear")),
             "ensemble_size": Option(5, (int,), "members of the ensemble", low=1),
@@ -161,8 +172,11 @@ class MBDRLAgent(DDPGAgent):
         }
 
     @classmethod
-    def fixed_settings_for(cls, context: AgentContext) -> dict[str, Any]:
-        return dict(BASES.get(context.options.get("base"), PhyDRLAgent).fixed_settings)
+    def checked_options(cls, context: AgentContext) -> dict[str, Any]:
+        """The options, with the checks of the base agent's class."""
+        if cls is MBDRLAgent:
+            return _variant(context).checked_options(context)
+        return super().checked_options(context)
 
     def __init__(self, context: AgentContext) -> None:
         super().__init__(context)
@@ -256,3 +270,25 @@ class MBDRLAgent(DDPGAgent):
         losses["model_loss"] = self.model_loss
         losses["nonfinite_predictions"] = float(self.nonfinite_predictions)
         return losses
+
+
+class MBDRLOverDRL(MBDRLAgent, DRLAgent):
+    """``mbdrl`` with ``base: drl``."""
+
+
+class MBDRLOverPhyDRL(MBDRLAgent, PhyDRLAgent):
+    """``mbdrl`` with ``base: phydrl``."""
+
+
+VARIANTS: dict[str, type[MBDRLAgent]] = {"drl": MBDRLOverDRL, "phydrl": MBDRLOverPhyDRL}
+
+
+def _base(context: AgentContext) -> type[DDPGAgentBase]:
+    """The base agent's class that ``context``'s options name (``phydrl`` if none, or a
+    bad name: the option check reports it)."""
+    return BASES.get(context.options.get("base"), PhyDRLAgent)
+
+
+def _variant(context: AgentContext) -> type[MBDRLAgent]:
+    """The :class:`MBDRLAgent` subclass over that base agent (:data:`VARIANTS`)."""
+    return VARIANTS.get(context.options.get("base"), MBDRLOverPhyDRL)

@@ -3,15 +3,18 @@ contract: names, options, actions inside the bounds, save/load, parameter counts
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import fields, replace
 from importlib.metadata import EntryPoint
 from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 import agents.registry as registry
 from agents.api import Agent, AgentContext
+from agents.ddpg import DDPGConfig
+from agents.ddpg_agent import ddpg_options
 from agents.drl import DRLAgent
 from agents.lmi import LMIAgent
 from agents.mbdrl import MBDRLAgent
@@ -83,12 +86,15 @@ def test_entry_point_names_are_found(monkeypatch) -> None:
         ("numpy:ndarray", None),
     ],
 )
-def test_unknown_agents_are_user_errors_naming_the_choices(name: str, detail) -> None:
+def test_unknown_agents_are_user_errors_saying_what_is_expected(name: str, detail) -> None:
     with pytest.raises(UserInputError) as error:
         resolve_agent_class(name)
     assert error.value.found == name
+    module, _, class_name = name.partition(":")
     if name == "numpy:ndarray":
         assert "subclass of agents.api.Agent" in error.value.expected
+    elif class_name:  # a module:Class reference that does not resolve
+        assert error.value.expected == f"an importable module {module} defining {class_name}"
     else:
         assert all(known in error.value.expected for known in ("phydrl", "drl", "mbdrl", "lmi"))
         assert "package.module:Class" in error.value.expected
@@ -115,6 +121,8 @@ def test_unknown_option_names_the_valid_ones(cartpole) -> None:
         ("phydrl", {"actor_activation": "relu"}, "options.actor_activation"),
         ("phydrl", {"scale": [1.0, 2.0]}, "options.scale"),
         ("mbdrl", {"predictor": "oracle"}, "options.predictor"),
+        ("mbdrl", {"actor_activation": "relu"}, "options.actor_activation"),  # phydrl's check
+        ("mbdrl", {"base": "drl", "residual": False}, "options.residual"),  # not a drl option
         (PLUGIN, {"gain": -1.0}, "options.gain"),
     ],
 )
@@ -131,10 +139,60 @@ def test_per_plant_defaults_and_overrides(cartpole) -> None:
     phydrl = make_agent("phydrl", context(cartpole, SMALL))
     drl = make_agent("drl", context(cartpole, SMALL))
     assert phydrl.scale.tolist() == [5.0] and drl.scale.tolist() == [15.0]
-    assert phydrl.settings["gamma"] == 0.4 and phydrl.settings["network"] == "phyn"
-    assert drl.settings["actor_hidden"] == [128, 128, 128] and not drl.residual
+    assert phydrl.options["gamma"] == 0.4 and phydrl.options["network"] == "phyn"
+    assert phydrl.options["actor_hidden"] == [64, 64]  # the cart-pole's PhyN widths
+    assert drl.options["actor_hidden"] == [128, 128, 128] and "residual" not in drl.options
     custom = make_agent("phydrl", context(cartpole, {**SMALL, "scale": 3, "network": "mlp"}))
-    assert custom.scale.tolist() == [3.0] and custom.settings["actor_hidden"] == [128, 128, 128]
+    assert custom.scale.tolist() == [3.0] and custom.options["actor_hidden"] == [128, 128, 128]
+
+
+def test_ddpg_options_are_the_config_fields_with_plant_defaults(cartpole) -> None:
+    env, design = cartpole
+    config = DDPGConfig()
+    for name in ("phydrl", "drl", "mbdrl"):
+        schema = resolve_agent_class(name).option_schema(context(cartpole))
+        for f in fields(DDPGConfig):
+            assert schema[f.name].default == getattr(config, f.name), (name, f.name)
+            assert schema[f.name].types == (type(getattr(config, f.name)),)
+    schema = ddpg_options(context(cartpole))
+    assert (schema["gamma"].low, schema["gamma"].high) == (0, 1)
+    assert schema["buffer_capacity"].help == "replay buffer size (transitions)"
+    assert schema["reward_scale"].default == 1.0
+    a1 = ddpg_options(replace(context(cartpole), spec=replace(env.plant_spec, name="a1")))
+    assert a1["gamma"].default == 0.2 and a1["reward_scale"].default == 0.01
+    custom = {**SMALL, "gamma": 0.9, "policy_delay": 3, "target_noise": 0.1}
+    agent = make_agent("drl", context(cartpole, custom))
+    assert agent.ddpg.config == DDPGConfig(
+        gamma=0.9, policy_delay=3, target_noise=0.1, buffer_capacity=5000
+    )
+    with pytest.raises(UserInputError) as error:  # a field's metadata bound
+        make_agent("drl", context(cartpole, {**SMALL, "policy_delay": 0}))
+    assert error.value.field == "options.policy_delay"
+
+
+def test_plant_actions_of_drl_and_phydrl(cartpole) -> None:
+    env, design = cartpole
+    rng = np.random.default_rng(4)
+    s, a = rng.uniform(-0.3, 0.3, (100, 4)), rng.uniform(-1, 1, (100, 1))
+    fs = s @ design.F.T
+    expected = {
+        "drl": np.clip(15 * a, -15, 15),
+        "phydrl": np.clip(5 * a + fs, -15, 15),
+        "phydrl residual false": np.clip(5 * a, -15, 15),
+    }
+    agents = {
+        "drl": make_agent("drl", context(cartpole, SMALL)),
+        "phydrl": make_agent("phydrl", context(cartpole, SMALL)),
+        "phydrl residual false": make_agent(
+            "phydrl", context(cartpole, {**SMALL, "residual": False})
+        ),
+    }
+    for key, agent in agents.items():
+        u = agent.plant_action(s, a)
+        np.testing.assert_allclose(u, expected[key], rtol=1e-12, atol=1e-12)
+        inside = np.abs(u[:, 0]) < 15  # the inversion recovers a where no bound clipped u
+        assert inside.sum() > 30
+        np.testing.assert_allclose(agent.drl_action(s, u)[inside], a[inside], atol=1e-12)
 
 
 @pytest.mark.parametrize("name", ["phydrl", "drl", "mbdrl", "lmi", PLUGIN])
@@ -152,6 +210,38 @@ def test_actions_stay_inside_the_actuator_range(cartpole, name) -> None:
         assert np.all(actions >= -15.0) and np.all(actions <= 15.0)
         if explore or not agent.trains:  # noise or large states saturate: the clip acts
             assert np.abs(actions).max() == 15.0
+
+
+def test_observe_keeps_the_drl_action_of_act_and_inverts_other_actions(
+    cartpole, monkeypatch
+) -> None:
+    env, design = cartpole
+    agent = make_agent("phydrl", context(cartpole, SMALL))
+    inversions = []
+    inversion = agent.drl_action
+    monkeypatch.setattr(agent, "drl_action", lambda s, u: inversions.append(1) or inversion(s, u))
+
+    def stored(k: int) -> np.ndarray:
+        return agent.ddpg.buffer.split(agent.ddpg.buffer.rows[k : k + 1])[1][0]
+
+    s, s_next = np.array([0.2, -0.1, 0.05, 0.3]), np.array([0.21, -0.05, 0.04, 0.2])
+    actor = agent.ddpg.actions(agent.knowledge.features(s))
+    u = agent.act(s, explore=False)
+    agent.observe(s, u, s_next, False)  # the action act returned: its DRL action, no F s
+    np.testing.assert_array_equal(stored(0), actor)
+    assert inversions == []
+    changed = u - 0.5  # a wrapper changed the action: the DRL action that yields it
+    agent.act(s, explore=False)
+    agent.observe(s, changed, s_next, False)
+    np.testing.assert_allclose(stored(1), (changed - design.F @ s) / 5.0, rtol=1e-6)
+    assert len(inversions) == 1
+    far = np.array([2.0, 3.0, -0.7, 2.5])  # F s is far outside ±15: the bound clips u
+    u = agent.act(far, explore=False)
+    assert abs(u[0]) == 15.0
+    agent.observe(far, u, s_next, False)
+    expected = np.clip((u - design.F @ far) / 5.0, -1, 1)
+    np.testing.assert_allclose(stored(2), expected, rtol=1e-6)
+    assert len(inversions) == 2
 
 
 def test_observe_stores_the_drl_action_and_the_agent_reward(cartpole) -> None:
@@ -189,6 +279,29 @@ def test_save_and_load_give_identical_actions(cartpole, tmp_path: Path) -> None:
         make_agent(PLUGIN, context(cartpole)).load(tmp_path / "lmi.json")
 
 
+def test_a_checkpoint_loads_only_into_the_same_agent_and_options(cartpole, tmp_path) -> None:
+    path = tmp_path / "drl.pt"
+    make_agent("drl", context(cartpole, SMALL)).save(path)
+    for name, options in (("drl", {**SMALL, "gamma": 0.5}), ("phydrl", SMALL)):
+        with pytest.raises(UserInputError) as error:
+            make_agent(name, context(cartpole, options)).load(path)
+        assert error.value.field == "settings"
+    # A drl checkpoint from before drl had its own class also records what drl fixes.
+    state = torch.load(path, weights_only=False)
+    state["settings"] = {"residual": False, "reward": "clf", "network": "mlp", **state["settings"]}
+    without_gamma = {k: v for k, v in state["settings"].items() if k != "gamma"}
+    torch.save({**state, "settings": without_gamma}, path)
+    with pytest.raises(UserInputError):  # an option the checkpoint does not record
+        make_agent("drl", context(cartpole, SMALL)).load(path)
+    torch.save(state, path)
+    fresh = make_agent("drl", context(cartpole, SMALL, seed=1))
+    weight = fresh.ddpg.actor.state_dict()["layers.0.weight"]
+    assert not torch.equal(weight, state["actor"]["layers.0.weight"])
+    fresh.load(path)
+    for key, value in state["actor"].items():
+        torch.testing.assert_close(fresh.ddpg.actor.state_dict()[key], value)
+
+
 def test_parameter_counts_of_known_architectures(cartpole) -> None:
     def mlp(widths: list[int]) -> int:
         return sum(a * b + b for a, b in zip(widths[:-1], widths[1:], strict=True))
@@ -221,4 +334,4 @@ def test_symmetry_is_refused_on_a_plant_without_it(cartpole) -> None:
     with pytest.raises(UserInputError) as error:
         make_agent("phydrl", other)
     assert error.value.field == "options.symmetry"
-    assert make_agent("phydrl", context(cartpole, {**SMALL, "symmetry": True})).settings["symmetry"]
+    assert make_agent("phydrl", context(cartpole, {**SMALL, "symmetry": True})).options["symmetry"]

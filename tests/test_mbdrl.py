@@ -7,7 +7,9 @@ import pytest
 import torch
 
 from agents.api import AgentContext
-from agents.mbdrl import EnsemblePredictor, LinearPredictor
+from agents.drl import DRLAgent
+from agents.mbdrl import EnsemblePredictor, LinearPredictor, MBDRLAgent
+from agents.phydrl import PhyDRLAgent
 from agents.registry import make_agent
 from benchmark.env.plant_env import PlantEnv
 from benchmark.safety.design import SafetyDesign, design_for
@@ -82,9 +84,10 @@ def test_a_rollout_that_leaves_the_failure_box_ends(cartpole) -> None:
 def test_training_mixes_real_and_model_transitions(cartpole) -> None:
     env, _ = cartpole
     options = {"model_train_every": 100, "rollouts": 50, "model_train_steps": 20, "prefill": 64}
-    for base, residual in (("phydrl", True), ("drl", False)):
+    for base, base_class in (("phydrl", PhyDRLAgent), ("drl", DRLAgent)):
         agent = make_agent("mbdrl", context(cartpole, {**options, "base": base}))
-        assert agent.residual is residual
+        assert isinstance(agent, MBDRLAgent) and isinstance(agent, base_class)
+        assert agent.source() == "agent mbdrl"
         obs, _ = env.reset(seed=0)
         losses: dict = {}
         for _ in range(150):
