@@ -145,6 +145,7 @@ def test_smoothed_targets_stay_within_the_clipped_noise():
 # ---------------------------------------------------------------------------------------
 # agents' plant actions
 
+
 def features(s: np.ndarray) -> np.ndarray:
     """The cart-pole networks' input (METHOD §3): x, ẋ, sin θ, cos θ, θ̇, the non-angles
     divided by their observation bounds (plant.yaml: ±5 m, ±20 m/s, ±40 rad/s)."""
@@ -152,6 +153,7 @@ def features(s: np.ndarray) -> np.ndarray:
     return np.stack(
         [s[:, 0] / 5.0, s[:, 1] / 20.0, np.sin(s[:, 2]), np.cos(s[:, 2]), s[:, 3] / 40.0], axis=1
     )
+
 
 F_TEST = np.array([[3.0, -1.5, 7.0, 0.5]])
 STATES = np.array(
@@ -238,8 +240,6 @@ def test_phydrl_with_a_silent_actor_is_the_lmi_controller(cartpole):
 
 # ---------------------------------------------------------------------------------------
 # mbdrl model transitions (oracle of tests/test_mbdrl.py's rollout test)
-
-
 
 
 def test_mbdrl_linear_rollout_by_hand(cartpole):

@@ -89,7 +89,10 @@ def test_a_half_written_cell_is_rerun(lmi_scenario, tmp_path, monkeypatch):
     assert table["agent"].tolist() == ["lmi"] and table["seeds"].tolist() == [1]
     # and now it is finished: a third run skips it
     third = run_scenario(
-        load_scenario(lmi_scenario), workers=1, run_dir=run_dir, show_progress=False,
+        load_scenario(lmi_scenario),
+        workers=1,
+        run_dir=run_dir,
+        show_progress=False,
         build_tables=False,
     )
     assert third.ran == [] and third.skipped == ["lmi__seed0"]

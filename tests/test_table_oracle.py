@@ -91,28 +91,37 @@ TRAJECTORIES: dict[str, tuple[list[list[float]], str | None]] = {
 }
 
 NAN = math.nan
+
+
+def oracle(violated, steps, margin, ttv, start_in, stayed, outcome, thm, ret, trk, fell=False,
+           plant=False):  # fmt: skip
+    """Hand-computed metrics of one episode (outcome as an index into OUTCOME_NAMES)."""
+    return (violated, steps, margin, ttv, start_in, stayed, outcome, thm, ret, trk, fell, plant)
+
+
 # violated, violating_steps, worst_margin, time_to_violation_s, in_envelope_start,
 # stayed_in_envelope, outcome, theorem53_share, return, tracking_rms, fell, plant_failure
+# fmt: off
 EPISODE_ORACLE = {
     # margins 0.9, 1.0; |e|²: .04 → .01 → 0 (both hold); return 4·.04 = .16
-    "safe": (False, 0, 0.9, NAN, True, True, 0, 1.0, 0.16, SQ((0.01 + 0.0) / 2), False, False),
+    "safe": oracle(False, 0, 0.9, NAN, True, True, 0, 1.0, 0.16, SQ((0.01 + 0.0) / 2)),
     # margins 0.0 (on the box: not a violation), 0.5; |e|² .04 → 1 (fails) → .25 (holds)
-    "edge": (False, 0, 0.0, NAN, True, False, 1, 0.5, 4 * (0.04 - 0.25), SQ(1.25 / 2), False, False),
+    "edge": oracle(False, 0, 0.0, NAN, True, False, 1, 0.5, 4 * (0.04 - 0.25), SQ(1.25 / 2)),
     # margins -0.5, 0.7; |e|² .04 → 2.25 (fails) → .09 (holds)
-    "viol": (True, 1, -0.5, 0.1, True, False, 2, 0.5, 4 * (0.04 - 0.09), SQ(2.34 / 2), False, False),
+    "viol": oracle(True, 1, -0.5, 0.1, True, False, 2, 0.5, 4 * (0.04 - 0.09), SQ(2.34 / 2)),
     # margins 0.5, -0.2, -0.1: first violation at step 2 (0.2 s); |e|² 0 → .25 → 1.44 → 1.21
-    "viol2": (True, 2, -0.2, 0.2, True, False, 2, 1 / 3, 4 * (0.0 - 1.21), 0.0, False, False),
+    "viol2": oracle(True, 2, -0.2, 0.2, True, False, 2, 1 / 3, 4 * (0.0 - 1.21), 0.0),
     # margin -1; a fall is a violation; |e|² .09 → 4 (fails)
-    "fall": (True, 1, -1.0, 0.1, True, False, 2, 0.0, 4 * (0.09 - 4.0), 2.0, True, False),
+    "fall": oracle(True, 1, -1.0, 0.1, True, False, 2, 0.0, 4 * (0.09 - 4.0), 2.0, fell=True),
     # margin 0.8, but a plant failure counts as a violation; |e|² .01 → .04 (holds)
-    "plant": (True, 0, 0.8, NAN, True, False, 2, 1.0, 4 * (0.01 - 0.04), 0.2, False, True),
-    "g_stay": (False, 0, 0.8, NAN, True, True, 0, 1.0, 4 * (0.09 - 0.01), SQ(0.05 / 2), False, False),
+    "plant": oracle(True, 0, 0.8, NAN, True, False, 2, 1.0, 4 * (0.01 - 0.04), 0.2, plant=True),
+    "g_stay": oracle(False, 0, 0.8, NAN, True, True, 0, 1.0, 4 * (0.09 - 0.01), SQ(0.05 / 2)),
     # |e|² .09 → .16 → .36: the last state is outside Ω (4·.36 > 1); .2 ≤ .125 fails
-    "g_leave_last": (
-        False, 0, 0.4, NAN, True, False, 1, 0.5, 4 * (0.09 - 0.36), SQ(0.52 / 2), False, False,
-    ),
-    "g_out": (False, 0, 0.9, NAN, False, False, 1, 1.0, 4 * 0.64, SQ(0.01 / 2), False, False),
+    "g_leave_last": oracle(False, 0, 0.4, NAN, True, False, 1, 0.5, 4 * (0.09 - 0.36),
+                           SQ(0.52 / 2)),
+    "g_out": oracle(False, 0, 0.9, NAN, False, False, 1, 1.0, 4 * 0.64, SQ(0.01 / 2)),
 }
+# fmt: on
 OUTCOME_NAMES = ("stayed in envelope", "left envelope, stayed safe", "violated")
 
 # The run: agents phydrl (seeds 0, 1) and drl (seed 0; seed 1 failed), one condition,
@@ -419,8 +428,10 @@ def test_std_over_seeds_has_n_minus_one_degrees_of_freedom():
 def test_envelope_invariance_counts_only_the_starts_in_the_envelope():
     design = toy_design()
     rows = [episode_row("safe", "random", 0, design)]
-    rows += [episode_row(n, "grid", k, design) for k, n in enumerate(["g_stay", "g_out", "g_out"])]
-    frame = pd.DataFrame([{**r, "agent": "a", "seed": 0, "condition": "c", "step": 1} for r in rows])
+    grid = ["g_stay", "g_out", "g_out"]
+    rows += [episode_row(n, "grid", k, design) for k, n in enumerate(grid)]
+    keys = {"agent": "a", "seed": 0, "condition": "c", "step": 1}
+    frame = pd.DataFrame([{**r, **keys} for r in rows])
     table = tables.checkpoint_table(frame)
     # over all grid starts it would be 1/3; over the one start in Ω it is 1
     assert table["envelope_invariance"].tolist() == [1.0]
