@@ -19,6 +19,10 @@ One update, top to bottom (:meth:`DDPG.update`)::
         actor step on −mean Q_1(s, μ(s))   (gradients reach the actor only)
         targets ← targets + τ (online − targets)
 
+:class:`ReferenceDDPG` is the same update in about 30 lines of autograd and
+``torch.optim.Adam`` (CleanRL style): the one to read first, and the one the tests hold
+the fast update to.
+
 Speed: the gradients are back-propagated by hand through the networks
 (:meth:`agents.phyn.PhyNetwork.backward`), not by autograd, whose bookkeeping costs
 more than the arithmetic on networks this small, and the layers run over tensors read
@@ -267,7 +271,9 @@ class DDPG:
         self.buffer = ReplayBuffer(config.buffer_capacity, obs_dim, act_dim)
         self.act_dim = act_dim
         self._actor_numpy = self.actor.numpy_forward()
-        self._actor_loss_grad = torch.full((config.batch_size, 1), -1.0 / config.batch_size)
+        self._actor_loss_grad = torch.full(
+            (config.batch_size, 1), -1.0 / config.batch_size, dtype=self.actor_flat.dtype
+        )
         self._noise = np.zeros((NOISE_TABLE_UPDATES, config.batch_size, act_dim), np.float32)
         self.critic_updates = 0
         self.actor_updates = 0
@@ -353,7 +359,7 @@ class DDPG:
             q, cache = critic.forward_cached(torch.cat([obs, policy_action], dim=1))
             grad = self._actor_loss_grad
             if batch != len(grad):
-                grad = torch.full((batch, 1), -1.0 / batch)
+                grad = torch.full((batch, 1), -1.0 / batch, dtype=grad.dtype)
             grad_input = critic.backward(cache, grad, parameter_grads=False, input_grad=True)
             self.actor.backward(actor_cache, grad_input[:, obs.shape[1] :])
             self.actor_optimizer.step()
@@ -387,3 +393,59 @@ class DDPG:
         self.critic_optimizer.load_state_dict(state["critic_optimizer"])
         self.critic_updates = int(state["critic_updates"])
         self.actor_updates = int(state["actor_updates"])
+
+
+class ReferenceDDPG:
+    """:meth:`DDPG.update` written with autograd and ``torch.optim.Adam``, CleanRL style.
+
+    The same update as :class:`DDPG`'s (same losses, order of steps, TD3 options), to
+    read and to check the hand-written gradients against; slower on small networks.
+
+    Args:
+        actor: ``(B, d) -> (B, m)`` in [-1, 1].
+        critics: one critic ``Q(x, a)``, or two for twin critics (:class:`Critic`).
+        config: hyperparameters (the buffer and noise settings are the caller's).
+    """
+
+    def __init__(self, actor: nn.Module, critics: list[nn.Module], config: DDPGConfig) -> None:
+        self.config, self.actor, self.critics = config, actor, nn.ModuleList(critics)
+        self.actor_target = copy.deepcopy(actor).requires_grad_(False)
+        self.critic_targets = copy.deepcopy(self.critics).requires_grad_(False)
+        self.actor_optimizer = torch.optim.Adam(actor.parameters(), lr=config.actor_lr)
+        self.critic_optimizer = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr)
+        self.critic_updates = 0
+
+    def update(
+        self,
+        obs: torch.Tensor,
+        action: torch.Tensor,
+        reward: torch.Tensor,
+        next_obs: torch.Tensor,
+        not_done: torch.Tensor,
+        noise: torch.Tensor,
+    ) -> None:
+        """One update on a batch (``reward`` and ``not_done`` ``(B, 1)``), with the
+        target-smoothing noise ``clip(N(0, σ), ±c)`` ``(B, m)`` drawn by the caller."""
+        gamma, tau = self.config.gamma, self.config.tau
+        with torch.no_grad():
+            next_action = (self.actor_target(next_obs) + noise).clamp(-1.0, 1.0)
+            next_q = torch.stack([q(next_obs, next_action) for q in self.critic_targets])
+            target_q = reward + gamma * not_done * next_q.min(dim=0).values
+        critic_loss = sum((q(obs, action) - target_q).square().mean() for q in self.critics)
+        self.critic_optimizer.zero_grad()
+        critic_loss.backward()
+        self.critic_optimizer.step()
+        self.critic_updates += 1
+
+        if self.critic_updates % self.config.policy_delay == 0:
+            actor_loss = -self.critics[0](obs, self.actor(obs)).mean()
+            self.actor_optimizer.zero_grad()
+            actor_loss.backward()
+            self.actor_optimizer.step()
+            with torch.no_grad():
+                for online, target in (
+                    (self.actor, self.actor_target),
+                    (self.critics, self.critic_targets),
+                ):
+                    for p, p_target in zip(online.parameters(), target.parameters(), strict=True):
+                        p_target.lerp_(p, tau)

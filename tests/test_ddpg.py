@@ -5,10 +5,18 @@ from __future__ import annotations
 import copy
 
 import numpy as np
+import pytest
 import torch
 
-from agents.ddpg import DDPG, DDPGConfig, FlatAdam, ReplayBuffer, flatten_parameters
-from agents.phyn import mlp_network
+from agents.ddpg import (
+    DDPG,
+    DDPGConfig,
+    FlatAdam,
+    ReferenceDDPG,
+    ReplayBuffer,
+    flatten_parameters,
+)
+from agents.phyn import PhyNetwork, mlp_network, monomial_parity, monomials, phyn_network
 
 
 def bandit(config: DDPGConfig, seed: int = 0, fill: int = 2000) -> DDPG:
@@ -179,3 +187,85 @@ def test_nonfinite_losses_are_counted() -> None:
     assert ddpg.update()["nonfinite_losses"] == 0.0
     ddpg.buffer.rows[:, 2] = np.nan  # rewards
     assert ddpg.update()["nonfinite_losses"] == 1.0
+
+
+def reference_pair(network: str, twin: bool) -> tuple[DDPG, ReferenceDDPG]:
+    """A float64 DDPG and a :class:`ReferenceDDPG` over copies of its initial networks
+    (fresh Adam states in both), γ and τ far from their defaults."""
+    config = DDPGConfig(
+        gamma=0.9,
+        tau=0.05,
+        actor_lr=1e-2,
+        critic_lr=2e-2,
+        batch_size=32,
+        buffer_capacity=10,
+        prefill=1,
+        twin_critics=twin,
+        policy_delay=2 if twin else 1,
+    )
+    d, m = 3, 1
+    generator = torch.Generator().manual_seed(7)
+    if network == "mlp":
+        actor = mlp_network(d, m, [16, 16], "relu", "tanh", generator)
+
+        def make_critic() -> PhyNetwork:
+            return mlp_network(d + m, 1, [16, 16], "relu", "identity", generator).double()
+
+    else:  # odd actor, even critic with a known part (every PhyN edit)
+        parity, critic_parity = np.array([-1, 1, -1]), np.array([-1, 1, -1, -1])
+        terms = monomials(d + m, 2)
+        even = monomial_parity(terms, critic_parity) == 1
+        known = np.where(even, np.random.default_rng(1).normal(size=len(terms)), 0.0)[None]
+        actor = phyn_network(d, m, [16], 2, "tanh", "tanh", parity, -1, generator=generator)
+
+        def make_critic() -> PhyNetwork:
+            net = phyn_network(d + m, 1, [16], 2, "relu", "identity", critic_parity, 1, known)
+            return net.double()
+
+    ddpg = DDPG(actor.double(), make_critic, d, m, config, np.random.default_rng(0))
+    ddpg.buffer.add_one(np.zeros(d), np.zeros(m), 0.0, np.zeros(d), False)  # past prefill
+    reference = ReferenceDDPG(
+        copy.deepcopy(ddpg.actor), [copy.deepcopy(c) for c in ddpg.critics], config
+    )
+    return ddpg, reference
+
+
+@pytest.mark.parametrize("network", ["mlp", "phyn"])
+@pytest.mark.parametrize("twin", [False, True], ids=["ddpg", "td3"])
+def test_the_fast_update_equals_the_autograd_reference(network: str, twin: bool) -> None:
+    ddpg, reference = reference_pair(network, twin)
+    noises = []
+    draw = ddpg._smoothing_noise
+    ddpg._smoothing_noise = lambda: noises.append(draw()) or noises[-1]
+    rng = np.random.default_rng(2)
+    d, m, batch = 3, 1, 32
+    for _ in range(6):
+        rows = np.concatenate(
+            [
+                rng.uniform(-1, 1, (batch, d + m)),  # s, a
+                rng.normal(size=(batch, 1)),  # r
+                rng.uniform(-1, 1, (batch, d)),  # s'
+                (rng.random((batch, 1)) < 0.5).astype(float),  # not_done: half are ends
+            ],
+            axis=1,
+        )
+        ddpg.update(rows)
+        parts = [torch.from_numpy(part.copy()) for part in ddpg.buffer.split(rows)]
+        reference.update(*parts, noise=torch.from_numpy(noises[-1][:batch]))
+    assert ddpg.actor_updates == (3 if twin else 6) and reference.critic_updates == 6
+    assert np.abs(noises[0]).max() > 0.1  # the smoothing noise is on
+    initial, _ = reference_pair(network, twin)
+    for moved, start in (
+        (ddpg.actor_flat, initial.actor_flat),
+        (ddpg.critic_flat, initial.critic_flat),
+    ):
+        assert (moved - start).abs().max() > 1e-2  # the updates moved the networks
+    pairs = [
+        (ddpg.actor, reference.actor),
+        (ddpg.critics, reference.critics),
+        (ddpg.actor_target, reference.actor_target),
+        (ddpg.critic_targets, reference.critic_targets),
+    ]
+    for fast, slow in pairs:
+        for a, b in zip(fast.parameters(), slow.parameters(), strict=True):
+            torch.testing.assert_close(a, b, rtol=1e-10, atol=1e-12)
