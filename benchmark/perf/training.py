@@ -31,6 +31,7 @@ import torch
 from agents.api import AgentContext
 from agents.registry import make_agent
 from benchmark.env.plant_env import PlantEnv
+from benchmark.run.episode import TrainingStats, train
 from benchmark.safety.design import design_for
 
 BETA = {"beta_disturbance": {"scale": 2.0, "ab_range": [0.0, 11.0]}}
@@ -66,16 +67,10 @@ def training_throughput(
     )
     learner = make_agent(agent, context)
     state = {"obs": env.reset(seed=seed)[0]}
+    stats = TrainingStats()
 
     def segment(n: int) -> None:
-        obs = state["obs"]
-        for _ in range(n):
-            action = learner.act(obs, explore=True)
-            next_obs, _, terminated, truncated, _ = env.step(action)
-            learner.observe(obs, action, next_obs, terminated)
-            learner.update()
-            obs = env.reset()[0] if terminated or truncated else next_obs
-        state["obs"] = obs
+        state["obs"] = train(env, learner, state["obs"], n, stats)
 
     segment(warmup)
     rates = _best_rate(segment, steps, repeats)
@@ -128,6 +123,7 @@ import numpy as np
 from agents.api import AgentContext
 from agents.registry import make_agent
 from benchmark.env.plant_env import PlantEnv
+from benchmark.run.episode import TrainingStats, train
 from benchmark.safety.design import design_for
 agent, capacity, steps = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 env = PlantEnv("cartpole", {"beta_disturbance": {}}, terminate_on_violation=True)
@@ -136,13 +132,7 @@ context = AgentContext.for_env(
     env, design, np.random.default_rng(0), {"buffer_capacity": capacity}
 )
 learner = make_agent(agent, context)
-obs, _ = env.reset(seed=0)
-for _ in range(steps):
-    action = learner.act(obs, explore=True)
-    next_obs, _, terminated, truncated, _ = env.step(action)
-    learner.observe(obs, action, next_obs, terminated)
-    learner.update()
-    obs = env.reset()[0] if terminated or truncated else next_obs
+train(env, learner, env.reset(seed=0)[0], steps, TrainingStats())
 print(json.dumps({"peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
 

@@ -22,17 +22,18 @@ import numpy as np
 
 from benchmark.env.plant_env import PlantEnv
 from benchmark.report.metrics import episode_metrics
+from benchmark.run.episode import Policy, run_episode
 from benchmark.safety.design import SafetyDesign
 
 
 def rollout(
     env: PlantEnv,
-    act: Callable[[np.ndarray], np.ndarray],
+    act: Policy,
     seed: int,
     steps: int,
     start_error: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, str | None]:
-    """One deterministic episode.
+    """One deterministic episode of at most ``steps`` steps.
 
     Returns:
         errors ``(T+1, n)`` (true errors, start included), actions ``(T, m)`` and the
@@ -44,18 +45,13 @@ def rollout(
     errors = np.empty((steps + 1, n))
     actions = np.empty((steps, m))
     errors[0] = env.error
-    failure = None
-    length = steps
-    for t in range(steps):
-        action = act(obs)
-        obs, _, terminated, truncated, info = env.step(action)
+
+    def record(t: int, action: np.ndarray) -> None:
         errors[t + 1] = env.error
         actions[t] = action
-        if terminated or truncated:
-            failure = info["failure"]
-            length = t + 1
-            break
-    return errors[: length + 1], actions[:length], failure
+
+    part = run_episode(env, act, obs, steps, on_step=record)
+    return errors[: part.steps + 1], actions[: part.steps], part.failure
 
 
 def episode_seed(run_seed: int, condition: int, episode: int) -> int:
@@ -79,7 +75,7 @@ def grid_starts(env: PlantEnv, states: tuple[str, str], size: int) -> np.ndarray
 
 def evaluate(
     env: PlantEnv,
-    act: Callable[[np.ndarray], np.ndarray],
+    act: Policy,
     design: SafetyDesign,
     run_seed: int,
     condition: int,

@@ -15,6 +15,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,7 @@ import numpy as np
 from agents.api import AgentContext
 from agents.registry import make_agent
 from benchmark.env.plant_env import PlantEnv
+from benchmark.run.episode import TrainingStats, train
 from benchmark.run.evaluation import evaluate
 from benchmark.run.scenario import AgentEntry, Scenario
 from benchmark.safety.design import SafetyDesign
@@ -64,28 +66,6 @@ def agent_context(
     return AgentContext.for_env(env, design, rng, dict(entry.options), torch_threads)
 
 
-def _train_segment(
-    env: PlantEnv, agent, obs: np.ndarray, steps: int, stats: dict, progress: Progress | None
-) -> np.ndarray:
-    for k in range(steps):
-        action = agent.act(obs, explore=True)
-        next_obs, _, terminated, truncated, info = env.step(action)
-        agent.observe(obs, action, next_obs, terminated)
-        stats["update"] = agent.update()
-        stats["violations"] += info["violation"]
-        if terminated or truncated:
-            stats["episodes"] += 1
-            stats["failures"] += info["failure"] not in (None, "fall")
-            stats["falls"] += info["failure"] == "fall"
-            next_obs, _ = env.reset()
-        obs = next_obs
-        if progress is not None and (k + 1) % 500 == 0:
-            progress(500)
-    if progress is not None and steps % 500:
-        progress(steps % 500)
-    return obs
-
-
 def run_cell(
     scenario: Scenario,
     design: SafetyDesign,
@@ -107,7 +87,7 @@ def run_cell(
     test_envs = [PlantEnv(plant, c.variations, episode_steps=eval_steps) for c in spec.test]
     grid_cfg = spec.evaluation.envelope_grid
     checkpoints = scenario.checkpoints()
-    stats = {"violations": 0, "episodes": 0, "failures": 0, "falls": 0, "update": {}}
+    stats = TrainingStats()
     rows: list[dict] = []
     trajectories: list[dict] = []
     train_wall = 0.0
@@ -121,7 +101,7 @@ def run_cell(
         last = index == len(checkpoints) - 1
         if agent.trains and checkpoint > done:
             t0 = time.perf_counter()
-            obs = _train_segment(train_env, agent, obs, checkpoint - done, stats, progress)
+            obs = train(train_env, agent, obs, checkpoint - done, stats, progress)
             train_wall += time.perf_counter() - t0
         done = checkpoint
         if not agent.trains and first_rows is not None and not last:
@@ -132,7 +112,7 @@ def run_cell(
         for c_index, (cond, env) in enumerate(zip(spec.test, test_envs, strict=True)):
             cond_rows, kept, rollout_s = evaluate(
                 env,
-                lambda o: agent.act(o, explore=False),
+                partial(agent.act, explore=False),
                 design,
                 cell.seed,
                 c_index,
@@ -167,13 +147,13 @@ def run_cell(
         "rollout_wall_s": rollout_wall,
         "train_steps": checkpoints[-1] if agent.trains else 0,
         "parameters": int(agent.parameter_count()),
-        "train_episodes": stats["episodes"],
-        "train_violation_steps": stats["violations"],
-        "train_plant_failures": stats["failures"],
-        "train_falls": stats["falls"],
+        "train_episodes": stats.episodes,
+        "train_violation_steps": stats.violations,
+        "train_plant_failures": stats.plant_failures,
+        "train_falls": stats.falls,
         # the agents' own counts of non-finite losses or model predictions (cumulative)
         "numerical_failures": int(
-            sum(v for k, v in stats["update"].items() if k.startswith("nonfinite"))
+            sum(v for k, v in stats.losses.items() if k.startswith("nonfinite"))
         ),
     }
     return CellResult(rows=rows, trajectories=trajectories, meta=meta, agent_state=agent_state)

@@ -10,6 +10,7 @@ off-screen (``MUJOCO_GL=egl``; 25 frames/s at the A1's 50 Hz). Pillow writes the
 from __future__ import annotations
 
 import io
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +31,7 @@ def render_run(
 
     from agents.registry import make_agent
     from benchmark.env.plant_env import PlantEnv
+    from benchmark.run.episode import run_episode
     from benchmark.run.evaluation import episode_seed
     from benchmark.run.runner import scenario_design
     from benchmark.run.scenario import load_scenario
@@ -68,15 +70,15 @@ def render_run(
     camera = mujoco.MjvCamera()
     camera.distance, camera.azimuth, camera.elevation = 1.4, 135.0, -20.0
     frames = []
-    steps = scenario.file.evaluation.episode_steps or scenario.plant.task.episode_steps
-    for k in range(steps):
-        obs, _, terminated, truncated, _ = env.step(agent.act(obs, explore=False))
-        if k % FRAME_EVERY == 0:
+
+    def render(t: int, action: np.ndarray) -> None:
+        if t % FRAME_EVERY == 0:
             camera.lookat[:] = plant.data.qpos[:3]
             renderer.update_scene(plant.data, camera=camera)
             frames.append(Image.fromarray(np.asarray(renderer.render())))
-        if terminated or truncated:
-            break
+
+    steps = scenario.file.evaluation.episode_steps or scenario.plant.task.episode_steps
+    run_episode(env, partial(agent.act, explore=False), obs, steps, on_step=render)
     renderer.close()
     env.close()
     target = out or store.root / "videos" / f"{key}_{cond_name}.gif"

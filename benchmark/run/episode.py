@@ -1,0 +1,151 @@
+"""The episode loop: a policy acting on a :class:`~benchmark.env.plant_env.PlantEnv`.
+
+Every place that steps an environment with an agent goes through
+:func:`run_episode`: training (:func:`train`, which learns from every transition and
+resets the environment when an episode ends), the evaluation rollouts
+(:mod:`benchmark.run.evaluation`, which record the true errors and actions), the video
+(:mod:`benchmark.run.video`, which renders frames) and the training-speed benchmark
+(:mod:`benchmark.perf.training`). One step is::
+
+    action = act(observation)
+    next_observation, _, terminated, truncated, info = env.step(action)
+    learner.observe(observation, action, next_observation, terminated)   # if learning
+    learner.update()
+    on_step(t, action)                                                   # if given
+
+The caller resets the environment (so that it can read the start, or build an agent
+from the reset environment) and passes the first observation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import partial
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from benchmark.env.plant_env import PlantEnv
+
+if TYPE_CHECKING:
+    from agents.api import Agent
+
+Policy = Callable[[np.ndarray], np.ndarray]
+"""Observation ``(n,)`` -> plant action ``(m,)``."""
+StepHook = Callable[[int, np.ndarray], None]
+"""Called after step ``t`` (0-based) of a segment with the action it applied."""
+
+PROGRESS_EVERY = 500
+"""Training steps between progress reports."""
+
+
+@dataclass(frozen=True)
+class EpisodePart:
+    """How a call of :func:`run_episode` ended.
+
+    Attributes:
+        observation: the last observation (after the last step).
+        steps: steps taken.
+        ended: whether the episode ended (terminated or truncated) in this call.
+        failure: at an end, ``None``, ``"fall"`` or the plant's failure reason.
+        violations: steps whose error left the safety box.
+        losses: what the learner's last ``update()`` returned (empty without learning).
+    """
+
+    observation: np.ndarray
+    steps: int
+    ended: bool
+    failure: str | None
+    violations: int
+    losses: dict[str, float]
+
+
+def run_episode(
+    env: PlantEnv,
+    act: Policy,
+    observation: np.ndarray,
+    max_steps: int,
+    *,
+    learner: Agent | None = None,
+    on_step: StepHook | None = None,
+) -> EpisodePart:
+    """Step ``env`` from ``observation`` until the episode ends or ``max_steps`` steps.
+
+    Args:
+        env: the environment, reset (or mid-episode, continuing from ``observation``).
+        act: the policy.
+        observation: the current observation, shape ``(n,)``.
+        max_steps: the most steps to take.
+        learner: an agent that observes every transition and updates after it.
+        on_step: called after every step with its index and action.
+    """
+    violations = 0
+    losses: dict[str, float] = {}
+    for t in range(max_steps):
+        action = act(observation)
+        next_observation, _, terminated, truncated, info = env.step(action)
+        if learner is not None:
+            learner.observe(observation, action, next_observation, terminated)
+            losses = learner.update()
+        violations += info["violation"]
+        if on_step is not None:
+            on_step(t, action)
+        observation = next_observation
+        if terminated or truncated:
+            return EpisodePart(observation, t + 1, True, info["failure"], violations, losses)
+    return EpisodePart(observation, max_steps, False, None, violations, losses)
+
+
+@dataclass
+class TrainingStats:
+    """Counts over a training run (all :func:`train` calls with this object).
+
+    Attributes:
+        episodes: episodes ended.
+        violations: steps whose error left the safety box.
+        plant_failures: episodes ended by a plant failure.
+        falls: episodes ended by a fall.
+        losses: the last update's losses.
+    """
+
+    episodes: int = 0
+    violations: int = 0
+    plant_failures: int = 0
+    falls: int = 0
+    losses: dict[str, float] = field(default_factory=dict)
+
+
+def train(
+    env: PlantEnv,
+    agent: Agent,
+    observation: np.ndarray,
+    steps: int,
+    stats: TrainingStats,
+    progress: Callable[[int], None] | None = None,
+) -> np.ndarray:
+    """Train ``agent`` for ``steps`` environment steps, exploring, from ``observation``;
+    an ended episode is followed by ``env.reset()``. Returns the observation to continue
+    from (an episode may go on in the next call).
+
+    Args:
+        stats: updated in place.
+        progress: called with the steps done, at least every :data:`PROGRESS_EVERY`.
+    """
+    act = partial(agent.act, explore=True)
+    left = steps
+    while left > 0:
+        part = run_episode(env, act, observation, min(left, PROGRESS_EVERY), learner=agent)
+        left -= part.steps
+        stats.violations += part.violations
+        if part.steps:
+            stats.losses = part.losses
+        observation = part.observation
+        if part.ended:
+            stats.episodes += 1
+            stats.plant_failures += part.failure not in (None, "fall")
+            stats.falls += part.failure == "fall"
+            observation, _ = env.reset()
+        if progress is not None:
+            progress(part.steps)
+    return observation
