@@ -56,7 +56,9 @@ class PlantEnv(gym.Env):
         self.definition = definition
         spec = definition.spec
         self.plant_spec = spec
-        self.episode_steps = episode_steps or definition.task.episode_steps
+        self.episode_steps = (
+            definition.task.episode_steps if episode_steps is None else episode_steps
+        )
         if isinstance(variations, Mapping):
             variations = VariationConfig.model_validate(dict(variations))
         if isinstance(variations, VariationConfig):

@@ -246,14 +246,7 @@ def build_variations(
     """The variations a condition asks for, checked against the plant's interface."""
     out: list[Variation] = []
     params: dict[str, float | Range] = dict(config.parameters)
-    for name in params:
-        if name not in spec.parameter_names:
-            raise UserInputError(
-                source,
-                field=f"variations.parameters.{name}",
-                found=name,
-                expected=f"a tunable parameter of {spec.name}: {', '.join(spec.parameter_names)}",
-            )
+    spec.check_parameter_names(params, source, "variations.parameters")
     if params:
         out.append(PlantParameters(params))
     if config.actuation_latency and config.actuation_latency.steps > 0:

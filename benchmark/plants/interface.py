@@ -12,12 +12,14 @@ Every array is ``float64``. ``state`` has shape ``(n,)`` in the order of
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+
+from benchmark.errors import UserInputError
 
 
 @dataclass(frozen=True)
@@ -73,6 +75,19 @@ class PlantSpec:
             return self.state_names.index(name)
         except ValueError:
             raise KeyError(f"{name!r} is not a state of {self.name}: {self.state_names}") from None
+
+    def check_parameter_names(self, names: Iterable[str], source: str | Path, field: str) -> None:
+        """Raise a :class:`~benchmark.errors.UserInputError` at ``<field>.<name>`` of
+        ``source`` for the first of ``names`` that is not a tunable parameter."""
+        for name in names:
+            if name not in self.parameter_names:
+                raise UserInputError(
+                    source,
+                    field=f"{field}.{name}",
+                    found=name,
+                    expected=f"a tunable parameter of {self.name}: "
+                    + (", ".join(self.parameter_names) or "(none)"),
+                )
 
 
 @runtime_checkable

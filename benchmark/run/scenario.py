@@ -130,6 +130,17 @@ class Scenario:
     def name(self) -> str:
         return self.file.name
 
+    @property
+    def train_episode_steps(self) -> int:
+        """Steps per training episode: ``train.episode_steps``, else the task's."""
+        return self.file.train.episode_steps or self.plant.task.episode_steps
+
+    @property
+    def eval_episode_steps(self) -> int:
+        """Steps per random-start evaluation episode: ``evaluation.episode_steps``, else
+        the task's."""
+        return self.file.evaluation.episode_steps or self.plant.task.episode_steps
+
     def checkpoints(self) -> list[int]:
         """Training steps at which each agent is evaluated (0 and the last included)."""
         steps = list(range(0, self.total_steps, self.eval_interval))
@@ -170,14 +181,7 @@ def _plant_with_design(
                     found=key,
                     expected=f"a state of {plant.spec.state_names}",
                 )
-    for key in override.model_parameters:
-        if key not in plant.spec.parameter_names:
-            raise UserInputError(
-                source,
-                field=f"design.model_parameters.{key}",
-                found=key,
-                expected=f"a parameter of {plant.name}: {', '.join(plant.spec.parameter_names)}",
-            )
+    plant.spec.check_parameter_names(override.model_parameters, source, "design.model_parameters")
     return replace(plant, design=replace(design, **changes)) if changes else plant
 
 
@@ -221,25 +225,9 @@ def load_scenario(name_or_path: str | Path, budget: str = "full") -> Scenario:
             expected="an existing .fmu file (run `make fmus` for the bundled plants)",
         )
     plant = _plant_with_design(plant, file.design, path)
-    episode_steps = file.train.episode_steps or plant.task.episode_steps
-    build_variations(file.train.variations, plant.spec, episode_steps, f"{path}: train")
-    for i, cond in enumerate(file.test):
-        build_variations(
-            cond.variations, plant.spec, episode_steps, f"{path}: test.{i} ({cond.name})"
-        )
     grid = file.evaluation.envelope_grid
-    if grid is not None:
-        for state in grid.states:
-            if state not in plant.spec.state_names:
-                raise UserInputError(
-                    path,
-                    field="evaluation.envelope_grid.states",
-                    found=state,
-                    expected=f"states of {plant.spec.state_names}",
-                )
-    _check_agents(file.agents, path)
     chosen: Budget = file.budget.smoke if budget == "smoke" else file.budget
-    return Scenario(
+    scenario = Scenario(
         file=file,
         source=path,
         plant=plant,
@@ -250,3 +238,24 @@ def load_scenario(name_or_path: str | Path, budget: str = "full") -> Scenario:
         eval_episodes=chosen.eval_episodes or file.evaluation.episodes,
         grid_size=(chosen.grid_size or grid.size) if grid is not None else None,
     )
+    build_variations(
+        file.train.variations, plant.spec, scenario.train_episode_steps, f"{path}: train"
+    )
+    for i, cond in enumerate(file.test):
+        build_variations(
+            cond.variations,
+            plant.spec,
+            scenario.eval_episode_steps,
+            f"{path}: test.{i} ({cond.name})",
+        )
+    if grid is not None:
+        for state in grid.states:
+            if state not in plant.spec.state_names:
+                raise UserInputError(
+                    path,
+                    field="evaluation.envelope_grid.states",
+                    found=state,
+                    expected=f"states of {plant.spec.state_names}",
+                )
+    _check_agents(file.agents, path)
+    return scenario

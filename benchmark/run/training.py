@@ -76,13 +76,12 @@ def run_cell(
     """Train ``cell.agent`` with ``cell.seed`` and evaluate it at every checkpoint."""
     started = time.perf_counter()
     plant, spec = scenario.plant, scenario.file
-    train_steps = spec.train.episode_steps or plant.task.episode_steps
-    eval_steps = spec.evaluation.episode_steps or plant.task.episode_steps
+    eval_steps = scenario.eval_episode_steps
     train_env = PlantEnv(
         plant,
         spec.train.variations,
         terminate_on_violation=spec.train.terminate_on_violation,
-        episode_steps=train_steps,
+        episode_steps=scenario.train_episode_steps,
     )
     test_envs = [PlantEnv(plant, c.variations, episode_steps=eval_steps) for c in spec.test]
     grid_cfg = spec.evaluation.envelope_grid
@@ -161,9 +160,8 @@ def run_cell(
 
 def cell_work(scenario: Scenario) -> int:
     """Environment steps one cell takes (training and evaluation), for progress bars."""
-    spec, plant = scenario.file, scenario.plant
-    eval_steps = spec.evaluation.episode_steps or plant.task.episode_steps
-    per_eval = len(spec.test) * scenario.eval_episodes * eval_steps
+    spec = scenario.file
+    per_eval = len(spec.test) * scenario.eval_episodes * scenario.eval_episode_steps
     grid = spec.evaluation.envelope_grid
     grid_work = len(spec.test) * (scenario.grid_size or 0) ** 2 * (grid.steps if grid else 0)
     n_grids = len(scenario.checkpoints()) if grid and grid.every_checkpoint else 1

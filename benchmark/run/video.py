@@ -59,7 +59,11 @@ def render_run(
     meta = next(m for m in store.cell_meta() if m["key"] == key)
     entry = next(a for a in scenario.file.agents if a.name == meta["agent"])
     index = names.index(cond_name)
-    env = PlantEnv(scenario.plant, scenario.file.test[index].variations)
+    env = PlantEnv(
+        scenario.plant,
+        scenario.file.test[index].variations,
+        episode_steps=scenario.eval_episode_steps,
+    )
     obs, _ = env.reset(seed=episode_seed(meta["seed"], index, 0))
     agent = make_agent(
         entry.agent, agent_context(env, scenario_design(scenario), entry, meta["seed"], 1)
@@ -77,8 +81,9 @@ def render_run(
             renderer.update_scene(plant.data, camera=camera)
             frames.append(Image.fromarray(np.asarray(renderer.render())))
 
-    steps = scenario.file.evaluation.episode_steps or scenario.plant.task.episode_steps
-    run_episode(env, partial(agent.act, explore=False), obs, steps, on_step=render)
+    run_episode(
+        env, partial(agent.act, explore=False), obs, scenario.eval_episode_steps, on_step=render
+    )
     renderer.close()
     env.close()
     target = out or store.root / "videos" / f"{key}_{cond_name}.gif"

@@ -270,22 +270,15 @@ def _diagnosis(
     )
 
 
-def _check_solution(
-    model: LinearModel,
-    d: np.ndarray,
-    q: np.ndarray,
-    f: np.ndarray,
-    p: np.ndarray,
-    alpha: float,
-    beta: float | None,
-    tolerance: float,
-) -> None:
-    """Raise DesignError unless ``P ≻ 0``, the decay, the box and the action bound hold.
+def _check_solution(design: SafetyDesign, d: np.ndarray, q: np.ndarray, tolerance: float) -> None:
+    """Raise DesignError unless ``P ≻ 0``, the decay, the box and the action bound hold
+    for ``design`` (``d``: the box rows, ``q = P⁻¹`` as solved).
 
     The decay and action conditions are measured as generalised eigenvalues relative to
     ``P`` (scale-free): ``max_s (Ās)ᵀP(Ās) / sᵀPs ≤ alpha + tol``,
     ``λmax(D Q Dᵀ) ≤ 1 + tol`` and ``λmax(β F Q Fᵀ) ≤ 1 + tol``.
     """
+    model, f, p, alpha, beta = design.model, design.F, design.P, design.alpha, design.beta
     if not (np.all(np.isfinite(p)) and np.all(np.isfinite(f))):
         raise DesignError(f"the LMI solution has non-finite entries; {RELAX_HINT}")
     p_eigenvalues = np.linalg.eigvalsh(p)
@@ -301,7 +294,7 @@ def _check_solution(
             f" > {MAX_ENVELOPE_CONDITION:.0e}): log det Q grows without limit along {widest}; "
             "bound those states in design.box"
         )
-    a_bar = model.A + model.B @ f
+    a_bar = design.A_bar
     achieved_decay = scipy.linalg.eigh(a_bar.T @ p @ a_bar, p, eigvals_only=True)[-1]
     if achieved_decay > alpha + tolerance:
         raise DesignError(
@@ -364,11 +357,9 @@ def design_safety(
     r = r_variable.value / action_scale
     p = np.linalg.inv(q)
     p = (p + p.T) / 2
-    f = r @ p
-    _check_solution(model, d, q, f, p, alpha, beta, tolerance)
-    return SafetyDesign(
+    design = SafetyDesign(
         model=model,
-        F=f,
+        F=r @ p,
         P=p,
         alpha=float(alpha),
         beta=None if beta is None else float(beta),
@@ -377,6 +368,8 @@ def design_safety(
         status=status,
         solve_time_s=solve_time_s,
     )
+    _check_solution(design, d, q, tolerance)
+    return design
 
 
 def design_for(definition: PlantDefinition, plant: Plant | None = None) -> SafetyDesign:
