@@ -45,7 +45,7 @@ def method_step(s0: np.ndarray, u: float) -> np.ndarray:
     return sol.y[:, -1]
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def env():
     e = PlantEnv("cartpole")
     yield e

@@ -172,10 +172,12 @@ def write_failure(store: RunStore, key: str, error: str) -> None:
         write_json(store.root / "failed" / f"{key}.json", {"key": key, "error": error})
 
 
-@pytest.fixture(scope="module")
-def run_store(tmp_path_factory) -> RunStore:
+# Function-scoped fixtures: each test recomputes everything it checks (cheap here), which
+# also lets `make mutate` see which test exercises which function.
+@pytest.fixture
+def run_store(tmp_path) -> RunStore:
     design = toy_design()
-    store = RunStore(tmp_path_factory.mktemp("oracle_run"))
+    store = RunStore(tmp_path / "oracle_run")
     resolved = {
         "name": "oracle",
         "description": "Hand-computed run",
@@ -195,7 +197,7 @@ def run_store(tmp_path_factory) -> RunStore:
     return store
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def published(run_store) -> pd.DataFrame:
     """``write_tables`` (plots left out: they are not numbers) and its table.csv."""
     with pytest.MonkeyPatch.context() as mp:

@@ -1,0 +1,230 @@
+"""Mutation testing (`make mutate`) of the modules that produce published numbers.
+
+For each module below, in a scratch copy of the last commit (``--working-tree``: of the
+working tree as it is), so that the checkout gets no ``mutants/`` folder and no
+half-mutated file, run mutmut over that module's functions
+with only the fast test files that concern it, then print the score and every surviving
+mutant with its diff. Not part of CI: it takes tens of minutes on two cores.
+
+Usage::
+
+    .venv/bin/python tests/mutation/mutate.py [MODULE ...]     # default: all modules
+    make mutate [MODULES="metrics tables"] [MUTATE_DIR=/tmp/phydrl-mutate]
+
+A module's name is a key of MODULES. The score is ``killed / (killed + survived + no
+tests + timeout + suspicious)``; the known equivalent mutants are listed in the README
+("Development"), and a run prints which survivors are not on that list.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+FAST_TESTS = {
+    "metrics": [
+        "tests/test_metrics.py",
+        "tests/test_metrics_oracle.py",
+        "tests/test_table_oracle.py",
+        "tests/test_properties.py",
+        "tests/test_task.py",
+    ],
+    "evaluation": ["tests/test_evaluation_oracle.py"],
+    "env": [
+        "tests/test_env.py",
+        "tests/test_env_oracle.py",
+        "tests/test_variations_oracle.py",
+        "tests/test_evaluation_oracle.py",
+        "tests/test_task.py",
+    ],
+    "rewards": [
+        "tests/test_rewards.py",
+        "tests/test_design_oracle.py",
+        "tests/test_table_oracle.py",
+        "tests/test_learner_oracle.py",
+    ],
+    "ddpg": ["tests/test_learner_oracle.py", "tests/test_ddpg.py"],
+}
+
+# name: (file, mutant-name patterns (None: every function of the file), test files)
+MODULES: dict[str, tuple[str, list[str] | None, list[str]]] = {
+    "metrics": ("benchmark/report/metrics.py", None, FAST_TESTS["metrics"]),
+    "tables": (
+        "benchmark/report/tables.py",
+        None,
+        ["tests/test_table_oracle.py", "tests/test_properties.py"],
+    ),
+    "evaluation": ("benchmark/run/evaluation.py", None, FAST_TESTS["evaluation"]),
+    "rewards": ("benchmark/safety/rewards.py", None, FAST_TESTS["rewards"]),
+    "task": ("benchmark/plants/task.py", None, FAST_TESTS["env"] + ["tests/test_table_oracle.py"]),
+    "env": ("benchmark/env/plant_env.py", None, FAST_TESTS["env"]),
+    "variations": (
+        "benchmark/env/variations.py",
+        None,
+        ["tests/test_variations_oracle.py", "tests/test_properties.py", "tests/test_env.py"],
+    ),
+    # the DDPG target and what feeds it: the buffer's not_done, the smoothing noise
+    "ddpg_target": (
+        "agents/ddpg.py",
+        [
+            "agents.ddpg.xǁDDPGǁtargets__mutmut_*",
+            "agents.ddpg.xǁDDPGǁ_smoothing_noise__mutmut_*",
+            "agents.ddpg.xǁReplayBufferǁadd__mutmut_*",
+            "agents.ddpg.xǁReplayBufferǁadd_one__mutmut_*",
+        ],
+        FAST_TESTS["ddpg"],
+    ),
+}
+
+COUNTED = ("killed", "survived", "no tests", "timeout", "suspicious", "segfault")
+
+
+def scratch_copy(target: Path, working_tree: bool) -> None:
+    """The committed tree (HEAD), or with ``working_tree`` the working tree as it is
+    (tracked and untracked files, not ignored ones), plus the built FMUs."""
+    if target.exists():
+        shutil.rmtree(target)
+    target.mkdir(parents=True)
+    if not working_tree:
+        archive = subprocess.run(
+            ["git", "-C", str(ROOT), "archive", "HEAD"], capture_output=True, check=True
+        ).stdout
+        subprocess.run(["tar", "-x", "-C", str(target)], input=archive, check=True)
+    else:
+        files = subprocess.run(
+            ["git", "-C", str(ROOT), "ls-files", "-co", "--exclude-standard"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.split("\n")
+        for name in filter(None, files):
+            source = ROOT / name
+            if source.is_file():
+                (target / name).parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(source, target / name)
+    shutil.copytree(ROOT / "fmus" / "build", target / "fmus" / "build")
+
+
+def write_config(target: Path, module: str, tests: list[str]) -> None:
+    package = module.split("/")[0]
+    lines = [
+        "[mutmut]",
+        "source_paths =",
+        f"    {package}",
+        "only_mutate =",
+        f"    {module}",
+        "also_copy =",
+        "    benchmark",
+        "    agents",
+        "    fmus/build",
+        "    scenarios",
+        "pytest_add_cli_args =",
+        "    -p",
+        "    no:cacheprovider",
+        "    -q",
+        "pytest_add_cli_args_test_selection =",
+        *[f"    {t}" for t in tests],
+        "timeout_multiplier = 10.0",
+        "process_isolation = forkserver",
+        "use_git_change_detection = false",
+    ]
+    (target / "setup.cfg").write_text("\n".join(lines) + "\n")
+
+
+def mutmut(target: Path, *args: str, capture: bool = False) -> str:
+    exe = Path(sys.executable).with_name("mutmut")
+    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1", "OMP_NUM_THREADS": "1"}
+    out = subprocess.run(
+        [str(exe), *args],
+        cwd=target,
+        env=env,
+        capture_output=capture,
+        text=True,
+        check=False,
+    )
+    return out.stdout if capture else ""
+
+
+def results(target: Path) -> dict[str, str]:
+    text = mutmut(target, "results", "--all", "true", capture=True)
+    pairs = re.findall(r"^\s+(\S+): (.+)$", text, flags=re.M)
+    return dict(pairs)
+
+
+def run_module(name: str, base: Path, jobs: int, working_tree: bool) -> tuple[Counter, list[str]]:
+    module, patterns, tests = MODULES[name]
+    target = base / name
+    scratch_copy(target, working_tree)
+    write_config(target, module, tests)
+    started = time.time()
+    print(f"== {name}: {module} (tests: {' '.join(tests)})", flush=True)
+    mutmut(target, "run", "--max-children", str(jobs), *(patterns or []))
+    status = results(target)
+    if patterns:
+        status = {k: v for k, v in status.items() if any(_match(k, p) for p in patterns)}
+    counts = Counter(status.values())
+    survivors = [k for k, v in status.items() if v != "killed" and v in COUNTED]
+    counted = sum(counts[c] for c in COUNTED)
+    score = counts["killed"] / counted if counted else float("nan")
+    print(
+        f"== {name}: {counts['killed']}/{counted} killed ({100 * score:.1f} %), "
+        f"{dict(counts)}, {time.time() - started:.0f} s",
+        flush=True,
+    )
+    for key in survivors:
+        print(mutmut(target, "show", key, capture=True), flush=True)
+    return counts, survivors
+
+
+def _match(key: str, pattern: str) -> bool:
+    import fnmatch
+
+    return fnmatch.fnmatch(key, pattern)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("modules", nargs="*", help=f"some of {', '.join(MODULES)} (default all)")
+    default_dir = Path(os.environ.get("MUTATE_DIR") or "/tmp/phydrl-mutate")
+    parser.add_argument("--dir", type=Path, default=default_dir, help="scratch folder")
+    parser.add_argument("--jobs", type=int, default=int(os.environ.get("MUTATE_JOBS") or 2))
+    parser.add_argument(
+        "--working-tree",
+        action="store_true",
+        help="mutate the working tree as it is (default: the last commit, HEAD)",
+    )
+    args = parser.parse_args()
+    unknown = sorted(set(args.modules) - set(MODULES))
+    if unknown:
+        parser.error(f"unknown module(s) {unknown}: choose from {', '.join(MODULES)}")
+    total: Counter = Counter()
+    summary = []
+    for name in args.modules or list(MODULES):
+        counts, survivors = run_module(name, args.dir, args.jobs, args.working_tree)
+        total += counts
+        summary.append((name, counts, survivors))
+    print("\n== summary")
+    for name, counts, survivors in summary:
+        counted = sum(counts[c] for c in COUNTED)
+        score = 100 * counts["killed"] / counted if counted else float("nan")
+        left = len(survivors)
+        print(f"{name:12s} {counts['killed']:4d}/{counted:<4d} {score:5.1f} %  ({left} left)")
+        for key in survivors:
+            print(f"    {key}")
+    counted = sum(total[c] for c in COUNTED)
+    if counted:
+        score = 100 * total["killed"] / counted
+        print(f"{'all':12s} {total['killed']:4d}/{counted:<4d} {score:5.1f} %")
+
+
+if __name__ == "__main__":
+    main()
