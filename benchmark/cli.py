@@ -60,8 +60,8 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from benchmark.run.runner import check_agent_options, scenario_design
-    from benchmark.run.scenario import load_scenario
+    from benchmark.run.checks import check_agent_options
+    from benchmark.run.scenario import load_scenario, scenario_design
 
     for name in args.files:
         scenario = load_scenario(name)
@@ -86,8 +86,7 @@ def _is_scenario(target: str) -> bool:
 
 def _design(args: argparse.Namespace) -> int:
     if _is_scenario(args.target):
-        from benchmark.run.runner import scenario_design
-        from benchmark.run.scenario import load_scenario
+        from benchmark.run.scenario import load_scenario, scenario_design
 
         design = scenario_design(load_scenario(args.target))
     else:

@@ -80,7 +80,7 @@ def test_terminate_on_violation():
 
 
 def test_plant_failure_ends_the_episode_without_crashing():
-    e = PlantEnv("cartpole", parameters={"solver_step": 1 / 300})
+    e = PlantEnv("cartpole", {"parameters": {"solver_step": 1 / 300}})
     e.reset(seed=0)
     e.plant.set_parameters({"mass_pole": 0.23})
     e.plant._fmu.setFloat64([e.plant._param_ref["solver_step"]], [-1.0])

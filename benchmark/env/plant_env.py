@@ -1,9 +1,11 @@
 """The Gymnasium environment over a plant: one concept, the control loop of one episode.
 
 Observation: the state error ``e = s − s*`` (shape ``(n,)``, float64), after the
-observation variations (latency, noise); bounds are the plant's declared state bounds
-shifted by the set point. Action: the plant's actuator command (shape ``(m,)``, in the
-plant's units, e.g. force in N), bounded by the actuator range.
+observation variations (latency, noise), clipped to the declared state bounds shifted by
+the episode's set point. The observation space is fixed at construction: the declared
+bounds shifted by every set point the variations allow (see
+:meth:`PlantEnv._set_point_range`). Action: the plant's actuator command (shape
+``(m,)``, in the plant's units, e.g. force in N), bounded by the actuator range.
 
 The reward is the *safe-step* reward: 1 for a step that ends inside the safety box, 0
 otherwise. Learning agents compute their own training rewards (METHOD §1.2, §4) from
@@ -29,15 +31,27 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from benchmark.env.variations import Variation, VariationConfig, build_variations, overrides
+from benchmark.env.variations import (
+    PlantParameters,
+    Variation,
+    VariationConfig,
+    build_variations,
+    overrides,
+)
 from benchmark.errors import PlantFailure
-from benchmark.plants.interface import Plant
 from benchmark.plants.plant_file import PlantDefinition, load_plant_definition, open_plant
 from benchmark.plants.task import TaskSpec
 
 
 class PlantEnv(gym.Env):
-    """A plant, its task and its variations as a Gymnasium environment."""
+    """A plant, its task and its variations as a Gymnasium environment.
+
+    Args:
+        definition: a plant definition, or the name or path of a plant file.
+        variations: the variations of the loop (objects, or their schema's mapping).
+        terminate_on_violation: end an episode at its first safety violation.
+        episode_steps: steps before truncation (default: the task's).
+    """
 
     metadata = {"render_modes": []}
 
@@ -46,10 +60,8 @@ class PlantEnv(gym.Env):
         definition: PlantDefinition | str = "cartpole",
         variations: Sequence[Variation] | VariationConfig | Mapping[str, Any] = (),
         *,
-        parameters: Mapping[str, float] | None = None,
         terminate_on_violation: bool = False,
         episode_steps: int | None = None,
-        plant: Plant | None = None,
     ) -> None:
         if isinstance(definition, str):
             definition = load_plant_definition(definition)
@@ -70,30 +82,55 @@ class PlantEnv(gym.Env):
         self._obs_hooks = [v.observation for v in self.variations if overrides(v, "observation")]
         self._dist_hooks = [v.disturbance for v in self.variations if overrides(v, "disturbance")]
         self.terminate_on_violation = terminate_on_violation
-        self.plant = plant if plant is not None else open_plant(spec)
-        self._own_plant = plant is None
-        self.base_parameters = dict(parameters or {})
+        self.plant = open_plant(spec)
         self._applied_parameters: dict[str, float] | None = None
-        self._set_task(definition.task_for(self._current_parameters(self.base_parameters)))
-
+        self._set_task(definition.task_for(self.plant.parameters()))
+        self._set_points = self._set_point_range()
+        lowest, highest = self._set_points
+        self.observation_space = gym.spaces.Box(
+            spec.state_low - highest, spec.state_high - lowest, dtype=np.float64
+        )
         self.action_space = gym.spaces.Box(spec.action_low, spec.action_high, dtype=np.float64)
         self._disturbance = np.zeros(len(spec.disturbance_names))
         self.error = np.zeros(spec.n_state)
         self.steps = 0
 
-    def _current_parameters(self, overrides_: Mapping[str, float]) -> dict[str, float]:
-        params = self.plant.parameters()
-        params.update(overrides_)
-        return params
+    def _set_point_range(self) -> tuple[np.ndarray, np.ndarray]:
+        """The lowest and the highest set point (each ``(n,)``) of any episode.
+
+        The spaces are fixed at construction (Gymnasium's contract), but a set point
+        may follow a plant parameter (the A1's ``vx`` follows ``velocity_command``). The
+        observation bounds are the declared state bounds shifted by every set point the
+        variations can give: ``[state_low − highest, state_high − lowest]``. So they
+        contain every observation, are the tightest bounds that do, and for a fixed
+        parameter are exactly the declared bounds shifted by its set point (what the
+        agents scale their inputs by). A parameter that no variation sets keeps the
+        plant's value; a variation other than ``parameters`` that sets parameters does
+        not say which values it gives, so it may move a set point anywhere in its
+        state's declared range.
+        """
+        spec, definition = self.plant_spec, self.definition
+        current = self.plant.parameters()
+        low, high = dict(current), dict(current)
+        for state, name in definition.set_point_parameters.items():
+            i = spec.state_index(state)
+            ranges = []
+            for variation in self.variations:
+                if isinstance(variation, PlantParameters):
+                    if name in variation.values:
+                        value = variation.values[name]
+                        ranges.append(value if isinstance(value, tuple) else (value, value))
+                elif overrides(variation, "parameters"):
+                    ranges.append((spec.state_low[i], spec.state_high[i]))
+            if ranges:
+                low[name] = float(min(r[0] for r in ranges))
+                high[name] = float(max(r[1] for r in ranges))
+        return definition.task_for(low).set_point, definition.task_for(high).set_point
 
     def _set_task(self, task: TaskSpec) -> None:
         self.task = task
-        spec, sp = self.plant_spec, task.set_point
-        self.set_point = sp
-        low, high = spec.state_low - sp, spec.state_high - sp
-        self.observation_space = gym.spaces.Box(low, high, dtype=np.float64)
+        self.set_point = task.set_point
         self._classify = task.classify_one
-        self._obs_low, self._obs_high = low, high
         self._reset_width = task.reset_high - task.reset_low
 
     def reset(
@@ -104,13 +141,19 @@ class PlantEnv(gym.Env):
         rng = self.np_random
         for hook in self._reset_hooks:
             hook(rng)
-        params = dict(self.base_parameters)
+        params: dict[str, float] = {}
         for hook in self._param_hooks:
             params.update(hook(rng))
         if params != self._applied_parameters:
             self.plant.set_parameters(params)
             self._applied_parameters = params
-            self._set_task(self.definition.task_for(self._current_parameters(params)))
+            self._set_task(self.definition.task_for(self.plant.parameters()))
+            lowest, highest = self._set_points
+            if not np.all((lowest <= self.set_point) & (self.set_point <= highest)):
+                raise ValueError(
+                    f"set point {self.set_point.tolist()} outside the range "
+                    f"[{lowest.tolist()}, {highest.tolist()}] the observation space was built for"
+                )
         task = self.task
         if options and "error" in options:
             e0 = np.asarray(options["error"], dtype=np.float64)
@@ -130,7 +173,7 @@ class PlantEnv(gym.Env):
         obs = self.error.copy()
         for hook in self._obs_hooks:
             obs = hook(obs)
-        return np.clip(obs, self._obs_low, self._obs_high)
+        return np.clip(obs, self.task.error_low, self.task.error_high)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         applied = action
@@ -161,8 +204,7 @@ class PlantEnv(gym.Env):
         return self._observe(), 0.0 if violation else 1.0, terminated, truncated, info
 
     def close(self) -> None:
-        if self._own_plant:
-            self.plant.close()
+        self.plant.close()
 
 
 def register_envs() -> None:

@@ -8,6 +8,7 @@ Layout of ``results/<scenario>/<run-id>/``::
     cells/<key>.npz        kept evaluation trajectories of that cell
     cells/<key>.agent      the trained agent, as its ``save`` wrote it (``load`` reads it)
     cells/<key>.json       the cell's summary; written last, it marks the cell finished
+    failed/<key>.json      a cell that failed: its key and error (removed once it finishes)
     table.md / .tex / .csv the tables (rebuilt from the cells by `make tables`)
     plots/*.png, *.pdf     the figures
 
@@ -32,6 +33,8 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+
+from benchmark.safety.design import SafetyDesign
 
 PACKAGES = ("numpy", "torch", "fmpy", "mujoco", "cvxpy", "clarabel", "gymnasium", "pandas", "ray")
 
@@ -106,6 +109,7 @@ class RunStore:
         self.root = Path(root)
         self.cells = self.root / "cells"
         self.plots = self.root / "plots"
+        self.failed = self.root / "failed"
 
     def write_manifest(
         self, resolved: dict, seeds: list[int], repo_root: Path, extra: dict
@@ -125,6 +129,27 @@ class RunStore:
 
     def manifest(self) -> dict:
         return json.loads((self.root / "manifest.json").read_text())
+
+    def write_design(self, design: SafetyDesign) -> None:
+        """Store the safety design every agent of the run shares (``design.json``)."""
+        write_json(self.root / "design.json", design.to_json())
+
+    def design(self) -> SafetyDesign:
+        """The run's safety design, as :meth:`write_design` stored it."""
+        return SafetyDesign.from_json(json.loads((self.root / "design.json").read_text()))
+
+    def write_failure(self, key: str, error: str) -> None:
+        """Record that cell ``key`` failed with ``error`` (``failed/<key>.json``)."""
+        write_json(self.failed / f"{key}.json", {"key": key, "error": error})
+
+    def clear_failure(self, key: str) -> None:
+        """Forget a recorded failure of cell ``key`` (it has since finished)."""
+        (self.failed / f"{key}.json").unlink(missing_ok=True)
+
+    def failures(self) -> dict[str, str]:
+        """The recorded failures, cell key -> error."""
+        records = [json.loads(p.read_text()) for p in sorted(self.failed.glob("*.json"))]
+        return {r["key"]: r["error"] for r in records}
 
     def remove_interrupted_writes(self) -> list[Path]:
         """Delete the temporary files (:func:`atomic_write`) a killed run left behind;

@@ -14,7 +14,6 @@ Aggregation, in three steps:
 
 from __future__ import annotations
 
-import json
 import math
 
 import pandas as pd
@@ -190,7 +189,7 @@ def write_tables(store: RunStore) -> pd.DataFrame | None:
     checkpoints = checkpoint_table(episodes)
     cells = cell_table(checkpoints, store.cell_meta())
     table = summary_table(cells, scenario["name"], agent_order)
-    failed = [json.loads(p.read_text())["key"] for p in (store.root / "failed").glob("*.json")]
+    failed = store.failures()
     table["failed_cells"] = [
         sum(k.startswith(f"{a}__seed") for k in failed) for a in table["agent"]
     ]

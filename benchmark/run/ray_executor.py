@@ -21,16 +21,15 @@ import os
 from collections.abc import Callable
 
 from benchmark.run.scenario import Scenario
-from benchmark.run.training import Cell, CellResult, cell_work
+from benchmark.run.training import Cell, CellOutcome, CellResult, cell_work, run_cell_or_error
 from benchmark.safety.design import SafetyDesign
 
 MAX_RETRIES = 2
 
 
-def _ray_cell(scenario: Scenario, design: SafetyDesign, cell: Cell) -> tuple:
-    from benchmark.run.runner import _run_one
-
-    return _run_one(scenario, design, cell, None)
+def _ray_cell(scenario: Scenario, design: SafetyDesign, cell: Cell) -> CellOutcome:
+    """The Ray task: one cell, without progress (a cell's work is counted as it lands)."""
+    return run_cell_or_error(scenario, design, cell, None)
 
 
 def run_ray(

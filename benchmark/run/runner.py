@@ -23,7 +23,6 @@ import multiprocessing as mp
 import os
 import queue
 import threading
-import traceback
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -33,13 +32,12 @@ from pathlib import Path
 from tqdm import tqdm
 
 from benchmark.catalog import REPO_ROOT, RESULTS_DIR
-from benchmark.env.plant_env import PlantEnv
 from benchmark.errors import UserInputError
-from benchmark.plants.plant_file import open_plant
-from benchmark.report.results import RunStore, write_json
-from benchmark.run.scenario import Scenario
-from benchmark.run.training import Cell, CellResult, agent_context, cell_work, run_cell
-from benchmark.safety.design import SafetyDesign, design_for
+from benchmark.report.results import RunStore
+from benchmark.run.checks import check_agent_options
+from benchmark.run.scenario import Scenario, scenario_design
+from benchmark.run.training import Cell, CellOutcome, CellResult, cell_work, run_cell_or_error
+from benchmark.safety.design import SafetyDesign
 
 
 @dataclass(frozen=True)
@@ -48,40 +46,6 @@ class RunSummary:
     ran: list[str]
     skipped: list[str]
     failed: dict[str, str]
-
-
-def scenario_design(scenario: Scenario) -> SafetyDesign:
-    """The scenario's safety design, from a plant with the model's assumed parameters."""
-    plant = open_plant(scenario.plant.spec)
-    try:
-        if scenario.file.design.model_parameters:
-            plant.set_parameters(scenario.file.design.model_parameters)
-        return design_for(scenario.plant, plant)
-    finally:
-        plant.close()
-
-
-def check_agent_options(scenario: Scenario, design: SafetyDesign) -> None:
-    """Check every agent's options against its schema before any work starts."""
-    from agents.registry import resolve_agent_class
-
-    env = PlantEnv(scenario.plant, scenario.file.train.variations)
-    try:
-        env.reset(seed=0)
-        for i, entry in enumerate(scenario.file.agents):
-            cls = resolve_agent_class(entry.agent)
-            context = agent_context(env, design, entry, 0, 1)
-            try:
-                cls.checked_options(context)
-            except UserInputError as exc:
-                raise UserInputError(
-                    scenario.source,
-                    field=f"agents.{i}.{exc.field}",
-                    found=exc.found,
-                    expected=exc.expected,
-                ) from None
-    finally:
-        env.close()
 
 
 def safety_box(scenario: Scenario) -> dict[str, float]:
@@ -108,14 +72,6 @@ def default_run_dir(scenario: Scenario) -> Path:
     return RESULTS_DIR / scenario.name / f"{scenario.budget_name}-{scenario.fingerprint()}"
 
 
-def _run_one(scenario: Scenario, design: SafetyDesign, cell: Cell, progress) -> tuple:
-    """Run one cell; an exception comes back as data (reported and counted, not lost)."""
-    try:
-        return cell.key, run_cell(scenario, design, cell, progress=progress, torch_threads=1), None
-    except Exception as exc:
-        return cell.key, None, f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"
-
-
 _worker_progress = None  # the progress queue of a local worker process
 
 
@@ -125,9 +81,9 @@ def _init_worker(progress_queue) -> None:
     _worker_progress = progress_queue
 
 
-def _cell_task(scenario: Scenario, design: SafetyDesign, cell: Cell) -> tuple:
+def _cell_task(scenario: Scenario, design: SafetyDesign, cell: Cell) -> CellOutcome:
     """Local worker entry point."""
-    return _run_one(scenario, design, cell, _worker_progress.put)
+    return run_cell_or_error(scenario, design, cell, _worker_progress.put)
 
 
 def run_local(
@@ -141,7 +97,7 @@ def run_local(
     """Run cells on a local process pool (``workers == 1`` runs in this process)."""
     if workers == 1:
         for cell in cells:
-            on_result(*_run_one(scenario, design, cell, progress))
+            on_result(*run_cell_or_error(scenario, design, cell, progress))
         return
     ctx = mp.get_context("spawn")
     progress_queue = ctx.Queue()
@@ -210,7 +166,7 @@ def run_scenario(
             "source": str(scenario.source),
         },
     )
-    write_json(store.root / "design.json", design.to_json())
+    store.write_design(design)
     finished = store.finished()
     cells = cells_of(scenario)
     todo = [c for c in cells if c.key not in finished]
@@ -228,10 +184,10 @@ def run_scenario(
     def on_result(key: str, result: CellResult | None, error: str | None) -> None:
         if result is not None:
             store.write_cell(key, result.rows, result.trajectories, result.meta, result.agent_state)
-            (store.root / "failed" / f"{key}.json").unlink(missing_ok=True)
+            store.clear_failure(key)
         else:
             failed[key] = error or "unknown error"
-            write_json(store.root / "failed" / f"{key}.json", {"key": key, "error": failed[key]})
+            store.write_failure(key, failed[key])
             tqdm.write(f"cell {key} failed: {failed[key].splitlines()[0]}")
 
     try:

@@ -6,9 +6,12 @@ sets of :mod:`variations <benchmark.env.variations>`), the agents with option ov
 the seeds, the budgets and the evaluation protocol. ``--budget smoke`` replaces the
 full budget by the scenario's ``budget.smoke`` one.
 
-:func:`load_scenario` checks everything a run needs before any work starts: the schema,
-the plant file, the FMU, the agent names and their options, and every variation against
-the plant's interface. A problem is a :class:`~benchmark.errors.UserInputError` (exit
+:func:`load_scenario` checks the file without solving anything: the schema, the plant
+file, the FMU, the design overrides, the agent names, the envelope grid's states and
+every variation against the plant's interface. :func:`scenario_design` solves the
+scenario's safety design; the agents' options are checked against it by
+:func:`benchmark.run.checks.check_agent_options` (the runner and ``validate`` do both
+before any work starts). A problem is a :class:`~benchmark.errors.UserInputError` (exit
 code 2) that names the file and the field.
 """
 
@@ -26,7 +29,8 @@ from benchmark.catalog import find_scenario_file
 from benchmark.config_file import Strict, read_yaml, validate
 from benchmark.env.variations import VariationConfig, build_variations
 from benchmark.errors import UserInputError
-from benchmark.plants.plant_file import PlantDefinition, load_plant_definition
+from benchmark.plants.plant_file import PlantDefinition, load_plant_definition, open_plant
+from benchmark.safety.design import SafetyDesign, design_for
 
 
 class AgentEntry(Strict):
@@ -163,6 +167,18 @@ class Scenario:
         """A short hash of the resolved scenario: the default run id's suffix."""
         text = json.dumps(self.resolved(), sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:10]
+
+
+def scenario_design(scenario: Scenario) -> SafetyDesign:
+    """The scenario's safety design: the plant file's design with the scenario's
+    overrides, on a plant with the model's assumed parameters (``design.model_parameters``)."""
+    plant = open_plant(scenario.plant.spec)
+    try:
+        if scenario.file.design.model_parameters:
+            plant.set_parameters(scenario.file.design.model_parameters)
+        return design_for(scenario.plant, plant)
+    finally:
+        plant.close()
 
 
 def _plant_with_design(

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import tempfile
 import time
+import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
@@ -156,6 +157,21 @@ def run_cell(
         ),
     }
     return CellResult(rows=rows, trajectories=trajectories, meta=meta, agent_state=agent_state)
+
+
+CellOutcome = tuple[str, CellResult | None, str | None]
+"""``(cell key, result, None)``, or ``(cell key, None, error with traceback)``."""
+
+
+def run_cell_or_error(
+    scenario: Scenario, design: SafetyDesign, cell: Cell, progress: Progress | None
+) -> CellOutcome:
+    """:func:`run_cell` with one torch thread, as every executor runs a cell: an
+    exception comes back as data (reported and counted, not lost)."""
+    try:
+        return cell.key, run_cell(scenario, design, cell, progress=progress, torch_threads=1), None
+    except Exception as exc:
+        return cell.key, None, f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"
 
 
 def cell_work(scenario: Scenario) -> int:

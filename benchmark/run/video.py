@@ -1,10 +1,11 @@
 """``make video RUN=...``: render one evaluation episode of a MuJoCo run to a GIF.
 
-The episode is replayed, not read back: the cell's trained agent (``cells/<key>.agent``)
-drives a fresh environment of the chosen test condition from the same start as the
-run's first random evaluation episode, and every other control step is rendered
-off-screen (``MUJOCO_GL=egl``; 25 frames/s at the A1's 50 Hz). Pillow writes the GIF
-(no ffmpeg needed) to ``<run>/videos/<cell>_<condition>.gif``.
+The episode is replayed, not read back: the cell's trained agent (``cells/<key>.agent``),
+built on the run's safety design (``design.json``), drives a fresh environment of the
+chosen test condition from the same start as the run's first random evaluation episode,
+and every other control step is rendered off-screen (``MUJOCO_GL=egl``; 25 frames/s at
+the A1's 50 Hz). Pillow writes the GIF (no ffmpeg needed) to
+``<run>/videos/<cell>_<condition>.gif``.
 """
 
 from __future__ import annotations
@@ -33,7 +34,6 @@ def render_run(
     from benchmark.env.plant_env import PlantEnv
     from benchmark.run.episode import run_episode
     from benchmark.run.evaluation import episode_seed
-    from benchmark.run.runner import scenario_design
     from benchmark.run.scenario import load_scenario
     from benchmark.run.training import agent_context
 
@@ -65,9 +65,7 @@ def render_run(
         episode_steps=scenario.eval_episode_steps,
     )
     obs, _ = env.reset(seed=episode_seed(meta["seed"], index, 0))
-    agent = make_agent(
-        entry.agent, agent_context(env, scenario_design(scenario), entry, meta["seed"], 1)
-    )
+    agent = make_agent(entry.agent, agent_context(env, store.design(), entry, meta["seed"], 1))
     agent.load(store.cells / f"{key}.agent")
     plant = env.plant
     renderer = mujoco.Renderer(plant.model, *SIZE)

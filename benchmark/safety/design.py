@@ -121,6 +121,29 @@ class SafetyDesign:
             "solve_time_s": self.solve_time_s,
         }
 
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> SafetyDesign:
+        """The design that :meth:`to_json` wrote (its ``half_widths`` are derived, so
+        not read back)."""
+        model = LinearModel(
+            A=np.array(data["A"], dtype=np.float64),
+            B=np.array(data["B"], dtype=np.float64),
+            dt=float(data["dt"]),
+            state_names=tuple(data["state_names"]),
+            action_names=tuple(data["action_names"]),
+        )
+        return cls(
+            model=model,
+            F=np.array(data["F"], dtype=np.float64),
+            P=np.array(data["P"], dtype=np.float64),
+            alpha=float(data["alpha"]),
+            beta=None if data["beta"] is None else float(data["beta"]),
+            box={name: float(width) for name, width in data["box"].items()},
+            solver=data["solver"],
+            status=data["status"],
+            solve_time_s=float(data["solve_time_s"]),
+        )
+
 
 def _box_rows(model: LinearModel, box: Mapping[str, float]) -> np.ndarray:
     """``D``: one row ``e_i / h_i`` per boxed state, in state order; shape ``(k, n)``."""
