@@ -156,7 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
     tab = sub.add_parser("tables", help="rebuild tables and plots of a run from its stored data")
     tab.add_argument("run_dir")
     tab.set_defaults(func=_tables)
-    vid = sub.add_parser("video", help="render an A1 episode of a run to MP4/GIF (MUJOCO_GL=egl)")
+    vid = sub.add_parser("video", help="render an A1 episode of a run to a GIF (MUJOCO_GL=egl)")
     vid.add_argument("run_dir")
     vid.add_argument("--out", default=None, help="GIF path (default: <run>/videos/...)")
     vid.add_argument("--cell", default=None, help="cell key, e.g. lmi__seed0 (default: the first)")

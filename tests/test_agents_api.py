@@ -23,7 +23,7 @@ from agents.registry import known_agents, make_agent, resolve_agent_class
 from benchmark.env.plant_env import PlantEnv
 from benchmark.errors import UserInputError
 from benchmark.safety.design import SafetyDesign, design_for
-from benchmark.safety.rewards import clf_reward, safety_embedded_reward
+from benchmark.safety.rewards import quadratic_reward, reward_forms, safety_embedded_reward
 
 PLUGIN = "tests.plugin_example.my_agent:ScaledGainAgent"
 SMALL = {"buffer_capacity": 5000}
@@ -246,6 +246,10 @@ def test_observe_keeps_the_drl_action_of_act_and_inverts_other_actions(
 
 def test_observe_stores_the_drl_action_and_the_agent_reward(cartpole) -> None:
     env, design = cartpole
+
+    def clf_reward(design, s, s_next):
+        return quadratic_reward(reward_forms(design, "clf"), s, s_next)
+
     for name, reward in (("phydrl", safety_embedded_reward), ("drl", clf_reward)):
         agent = make_agent(name, context(cartpole, SMALL))
         s, s_next = np.array([0.2, -0.1, 0.05, 0.3]), np.array([0.21, -0.05, 0.04, 0.2])

@@ -13,7 +13,12 @@ from scipy.optimize import minimize
 
 from benchmark.plants.linear_model import LinearModel
 from benchmark.safety.design import SafetyDesign
-from benchmark.safety.rewards import clf_reward, safety_embedded_reward, theorem53_holds
+from benchmark.safety.rewards import (
+    quadratic_reward,
+    reward_forms,
+    safety_embedded_reward,
+    theorem53_holds,
+)
 
 
 def design_with(p: np.ndarray, f: np.ndarray | None = None, a=None, b=None, alpha=0.5):
@@ -91,7 +96,8 @@ def test_rewards_on_a_written_out_design():
     s, s_next = np.array([1.0, -1.0]), np.array([0.5, 0.25])
     # s'ᵀ P s' = 0.25 + 0.125 = 0.375; sᵀ P s = 3
     assert safety_embedded_reward(design, s, s_next) == pytest.approx(0.5 - 0.375, abs=1e-15)
-    assert clf_reward(design, s, s_next) == pytest.approx(3.0 - 0.375, abs=1e-15)
+    clf = quadratic_reward(reward_forms(design, "clf"), s, s_next)
+    assert clf == pytest.approx(3.0 - 0.375, abs=1e-15)
     # Theorem 5.3's test: r ≥ α − 1 = −0.4
     assert theorem53_holds(design, s, s_next)
     worse = np.array([0.5, -0.5])  # s'ᵀPs' = 0.75: r = −0.25 ≥ −0.4

@@ -22,7 +22,7 @@ from agents.phyn import (
 from agents.registry import make_agent
 from benchmark.env.plant_env import PlantEnv
 from benchmark.safety.design import design_for
-from benchmark.safety.rewards import clf_reward, safety_embedded_reward
+from benchmark.safety.rewards import quadratic_reward, reward_forms
 
 
 def fit(net: PhyNetwork, flat: torch.nn.Parameter, inputs: torch.Tensor, steps: int) -> None:
@@ -247,7 +247,7 @@ def test_known_critic_part_is_the_reward_on_the_linear_model(residual: bool, rew
     s, a = rng.normal(size=(20, 4)) * [0.5, 1, 0.3, 1], rng.uniform(-1, 1, (20, 1))
     u = a * scale + (s @ design.F.T if residual else 0.0)
     s_next = s @ design.model.A.T + u @ design.model.B.T
-    expected = (safety_embedded_reward if reward == "safety" else clf_reward)(design, s, s_next)
+    expected = quadratic_reward(reward_forms(design, reward), s, s_next)
     z = np.concatenate([s, a], axis=1)
     np.testing.assert_allclose(np.einsum("bi,ij,bj->b", z, quadratic, z), expected, atol=1e-9)
     if residual and reward == "safety":  # the model-based action alone earns exactly zero

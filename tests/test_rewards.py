@@ -9,7 +9,12 @@ import pytest
 from benchmark.plants.cartpole.linear_model import cartpole_linear_model
 from benchmark.plants.linear_model import LinearModel
 from benchmark.safety.design import SafetyDesign, design_safety
-from benchmark.safety.rewards import clf_reward, safety_embedded_reward, theorem53_holds
+from benchmark.safety.rewards import (
+    quadratic_reward,
+    reward_forms,
+    safety_embedded_reward,
+    theorem53_holds,
+)
 
 
 def _hand_design() -> SafetyDesign:
@@ -49,7 +54,7 @@ def test_values_match_a_hand_computation():
     s, s_next = np.array([1.0, 2.0]), np.array([1.0, 1.0])
     # Ā s = [1.2, 1.5]: 2·1.44 + 2.25 = 5.13; s'ᵀPs' = 3; sᵀPs = 2 + 4 = 6.
     assert safety_embedded_reward(design, s, s_next) == pytest.approx(2.13, abs=1e-12)
-    assert clf_reward(design, s, s_next) == pytest.approx(3.0, abs=1e-12)
+    assert quadratic_reward(reward_forms(design, "clf"), s, s_next) == pytest.approx(3.0, abs=1e-12)
     assert theorem53_holds(design, s, s_next)
     # s' = [2, 2]: 5.13 - 12 = -6.87 < alpha - 1 = -0.2.
     assert not theorem53_holds(design, s, np.array([2.0, 2.0]))
@@ -58,6 +63,10 @@ def test_values_match_a_hand_computation():
 def test_rewards_batch_over_leading_axes(cartpole_design):
     rng = np.random.default_rng(0)
     s, s_next = rng.normal(size=(3, 7, 4)), rng.normal(size=(3, 7, 4))
+
+    def clf_reward(design, s, s_next):
+        return quadratic_reward(reward_forms(design, "clf"), s, s_next)
+
     for reward in (safety_embedded_reward, clf_reward, theorem53_holds):
         batched = reward(cartpole_design, s, s_next)
         assert batched.shape == (3, 7)
@@ -84,6 +93,7 @@ def test_theorem53_test_is_its_definition_and_keeps_the_envelope(cartpole_design
 def test_clf_reward_is_positive_when_the_energy_decreases(cartpole_design):
     rng = np.random.default_rng(2)
     s = rng.normal(size=(100, 4))
-    assert np.all(clf_reward(cartpole_design, s, 0.5 * s) > 0)
-    assert np.all(clf_reward(cartpole_design, s, 2.0 * s) < 0)
-    np.testing.assert_allclose(clf_reward(cartpole_design, s, s), 0.0, atol=1e-12)
+    forms = reward_forms(cartpole_design, "clf")
+    assert np.all(quadratic_reward(forms, s, 0.5 * s) > 0)
+    assert np.all(quadratic_reward(forms, s, 2.0 * s) < 0)
+    np.testing.assert_allclose(quadratic_reward(forms, s, s), 0.0, atol=1e-12)

@@ -2,7 +2,7 @@
 
 A scenario's ``variations`` mapping (schema :class:`VariationConfig`) is turned into a
 list of :class:`Variation` objects by :func:`build_variations`. Each variation may act
-at four points of the control loop, and the environment calls only the hooks a
+at five points of the control loop, and the environment calls only the hooks a
 variation overrides, so an unused variation costs nothing per step:
 
 * ``reset(rng)``: at every episode start, with the environment's seeded generator;

@@ -193,7 +193,9 @@ class RunStore:
         return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
     def trajectories(self) -> list[dict]:
-        """Kept trajectories: ``{"agent_key", "condition", "episode", "errors", "actions"}``."""
+        """Kept trajectories: ``{"cell", "condition", "episode", "errors", "actions"}``, with
+        ``cell`` the cell's key (``<agent>__seed<k>``), ``errors`` ``(T+1, n)`` and
+        ``actions`` ``(T, m)``."""
         out = []
         for key in sorted(self.finished()):
             path = self.cells / f"{key}.npz"

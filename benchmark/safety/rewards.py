@@ -1,8 +1,12 @@
 """Rewards built from a safety design (METHOD §1.2 and §4).
 
-All functions take error states ``s`` and ``s_next`` of shape ``(..., n)`` (state minus
-set point, in ``design.model.state_names`` order) and return arrays of shape ``(...)``,
-one value per transition; leading axes are batch axes.
+Both training rewards, safety-embedded and control-Lyapunov (CLF), are quadratic forms
+``sᵀ Z s − s'ᵀ P s'`` (:func:`reward_forms`), evaluated by :func:`quadratic_reward`; the
+agents keep the forms and evaluate them per batch. :func:`safety_embedded_reward` (the
+reward the metrics report) and :func:`theorem53_holds` take error states ``s`` and
+``s_next`` of shape ``(..., n)`` (state minus set point, in ``design.model.state_names``
+order) and return arrays of shape ``(...)``, one value per transition; leading axes are
+batch axes.
 """
 
 from __future__ import annotations
@@ -40,15 +44,6 @@ def safety_embedded_reward(design: SafetyDesign, s: np.ndarray, s_next: np.ndarr
     positive when the next state is lower in the envelope's energy than predicted.
     """
     forms = reward_forms(design, "safety")
-    return quadratic_reward(forms, np.asarray(s, np.float64), np.asarray(s_next, np.float64))
-
-
-def clf_reward(design: SafetyDesign, s: np.ndarray, s_next: np.ndarray) -> np.ndarray:
-    """Control-Lyapunov reward ``sᵀ P s − s'ᵀ P s'`` (pure DRL, METHOD §4).
-
-    Positive when the envelope's energy ``sᵀ P s`` decreases.
-    """
-    forms = reward_forms(design, "clf")
     return quadratic_reward(forms, np.asarray(s, np.float64), np.asarray(s_next, np.float64))
 
 
