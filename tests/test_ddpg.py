@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import copy
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
 
 import numpy as np
 import pytest
@@ -15,6 +18,7 @@ from agents.ddpg import (
     ReferenceDDPG,
     ReplayBuffer,
     flatten_parameters,
+    fused_adam_works,
 )
 from agents.phyn import PhyNetwork, mlp_network, monomial_parity, monomials, phyn_network
 
@@ -135,19 +139,93 @@ def test_flat_parameters_share_storage_and_gradients() -> None:
     assert all(torch.all(p == 0) for p in net.parameters())
 
 
-def test_flat_adam_equals_torch_adam() -> None:
+@contextmanager
+def fused_kernel(monkeypatch: pytest.MonkeyPatch, replacement: Any = None) -> Iterator[None]:
+    """torch without ``torch._fused_adam_`` (or with ``replacement`` for it), for the
+    :class:`FlatAdam` built inside."""
+    with monkeypatch.context() as patch:
+        if replacement is None:
+            patch.delattr(torch, "_fused_adam_")
+        else:
+            patch.setattr(torch, "_fused_adam_", replacement)
+        fused_adam_works.cache_clear()
+        try:
+            yield
+        finally:
+            fused_adam_works.cache_clear()
+
+
+def flat_adam(param: torch.nn.Parameter, fused: bool, monkeypatch) -> FlatAdam:
+    """A :class:`FlatAdam` on the fused kernel, or on its ``torch.optim.Adam`` fallback."""
+    if fused:
+        optimizer = FlatAdam(param, 1e-2)
+    else:
+        with fused_kernel(monkeypatch):
+            optimizer = FlatAdam(param, 1e-2)
+    assert (optimizer.optimizer is None) is fused
+    return optimizer
+
+
+@pytest.mark.parametrize("fused", [True, False], ids=["fused", "fallback"])
+def test_flat_adam_equals_torch_adam(fused: bool, monkeypatch) -> None:
     torch.manual_seed(0)
     ours = torch.nn.Parameter(torch.randn(50))
     ours.grad = torch.zeros(50)
     theirs = torch.nn.Parameter(ours.detach().clone())
-    flat_adam, torch_adam = FlatAdam(ours, 1e-2), torch.optim.Adam([theirs], lr=1e-2)
-    for _ in range(30):
+    optimizer, torch_adam = flat_adam(ours, fused, monkeypatch), torch.optim.Adam([theirs], lr=1e-2)
+    for k in range(30):
+        if k == 15:  # the state moves to a FlatAdam of the other kind (a checkpoint's path)
+            state = {name: value.clone() for name, value in optimizer.state_dict().items()}
+            assert state["step"] == 15
+            optimizer = flat_adam(ours, not fused, monkeypatch)
+            optimizer.load_state_dict(state)
         grad = torch.randn(50)
         ours.grad.copy_(grad)
         theirs.grad = grad.clone()
-        flat_adam.step()
+        optimizer.step()
         torch_adam.step()
     torch.testing.assert_close(ours.detach(), theirs.detach())
+    assert optimizer.state_dict()["step"] == 30
+
+
+def test_the_fused_kernel_is_used_only_where_it_works(monkeypatch) -> None:
+    assert fused_adam_works()  # the torch of constraints.txt has it
+
+    def changed_signature(*args: Any, **kwargs: Any) -> None:
+        raise TypeError("_fused_adam_() got an unexpected keyword argument 'beta1'")
+
+    def no_step(*args: Any, **kwargs: Any) -> None:
+        pass
+
+    for replacement in (None, changed_signature, no_step):
+        with fused_kernel(monkeypatch, replacement):
+            assert not fused_adam_works()
+            assert isinstance(
+                FlatAdam(torch.nn.Parameter(torch.ones(3)), 0.1).optimizer, torch.optim.Adam
+            )
+    assert fused_adam_works()
+
+
+def test_training_on_the_torch_adam_fallback_is_the_same(monkeypatch) -> None:
+    config = DDPGConfig(buffer_capacity=2000, twin_critics=True)
+    fused = bandit(config, seed=4)
+    with fused_kernel(monkeypatch):
+        fallback = bandit(config, seed=4)
+    initial = bandit(config, seed=4)
+    assert fused.actor_optimizer.optimizer is None
+    assert isinstance(fallback.critic_optimizer.optimizer, torch.optim.Adam)
+    for _ in range(50):
+        fused.update()
+        fallback.update()
+    for flat in ("actor_flat", "critic_flat", "actor_target_flat", "critic_target_flat"):
+        a, b = getattr(fused, flat), getattr(fallback, flat)
+        assert (a - getattr(initial, flat)).abs().max() > 1e-3  # training moved them
+        torch.testing.assert_close(a, b, rtol=1e-6, atol=1e-7)
+    for name in ("actor_optimizer", "critic_optimizer"):
+        ours, theirs = getattr(fused, name).state_dict(), getattr(fallback, name).state_dict()
+        assert ours["step"] == theirs["step"] == 50
+        torch.testing.assert_close(ours["exp_avg"], theirs["exp_avg"], rtol=1e-4, atol=1e-7)
+        torch.testing.assert_close(ours["exp_avg_sq"], theirs["exp_avg_sq"], rtol=1e-4, atol=1e-9)
 
 
 def test_replay_buffer_is_a_ring() -> None:
