@@ -246,9 +246,9 @@ class DDPGAgentBase(Agent):
     def load(self, path: Path) -> None:
         """Read a checkpoint that :meth:`save` wrote for this agent with these options.
 
-        Its ``settings`` may hold more than the options: ``drl`` checkpoints written
-        before ``drl`` had its own class also recorded ``residual``, ``reward`` and
-        ``network``, which it fixes.
+        Its ``settings`` may hold more than the options: checkpoints of ``drl`` (and of
+        ``mbdrl`` over it) written before ``drl`` had its own class also recorded
+        ``residual``, ``reward`` and ``network``, which ``drl`` fixes.
 
         Raises:
             UserInputError: the checkpoint is of another agent or other options.
