@@ -74,9 +74,9 @@ class AgentContext:
         options: dict[str, Any] | None = None,
         torch_threads: int = 1,
     ) -> AgentContext:
-        """The context of an agent on a :class:`benchmark.env.plant_env.PlantEnv`: its plant spec,
-        task and spaces (as they are now: reset it first if its set point follows a
-        parameter)."""
+        """The context of an agent on a :class:`benchmark.env.plant_env.PlantEnv`: its plant
+        spec, task and (fixed) spaces; reset the env first so that its task's set point is
+        the one its parameters give."""
         return cls(
             spec=env.plant_spec,
             task=env.task,

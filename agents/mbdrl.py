@@ -240,7 +240,7 @@ class MBDRLAgent(DDPGAgentBase):
             finite = np.all(np.isfinite(s_next), axis=1)
             self.nonfinite_predictions += int(np.sum(~finite))
             s, drl, features, s_next = states[finite], drl[finite], features[finite], s_next[finite]
-            failed = np.any((s_next < task.failure_low) | (s_next > task.failure_high), axis=1)
+            failed = task.classify(s_next).fallen
             self.model_buffer.add(
                 features,
                 drl,
