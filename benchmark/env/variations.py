@@ -16,10 +16,11 @@ Every random draw comes from the generator handed to ``reset``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from benchmark.config_file import Strict, vector_by_name
 from benchmark.errors import UserInputError
@@ -202,17 +203,44 @@ class Push(Variation):
 Range = tuple[float, float]
 
 
+def _non_negative(value: float | dict[str, float], finite: bool) -> float | dict[str, float]:
+    """``value`` (one number, or numbers by name) if every number is ≥ 0 (and finite if
+    ``finite``), else a ValueError naming the first that is not."""
+    items = value.items() if isinstance(value, dict) else [("", value)]
+    for name, number in items:
+        if not (number >= 0 and (math.isfinite(number) or not finite)):
+            where = f" for {name!r}" if name else ""
+            kind = "a finite number >= 0" if finite else "a number >= 0"
+            raise ValueError(f"{kind}{where} (found {number})")
+    return value
+
+
 class LatencyConfig(Strict):
     steps: int = Field(ge=0, description="control periods of delay (the maximum if random)")
     random: bool = Field(False, description="draw the delay from 0..steps at every step")
 
 
 class NoiseConfig(Strict):
-    std: float | dict[str, float] = Field(description="std, one number or by variable name")
+    std: float | dict[str, float] = Field(
+        description="std (>= 0), one number or by variable name (0 for the names left out)"
+    )
+
+    @field_validator("std")
+    @classmethod
+    def _check(cls, std: float | dict[str, float]) -> float | dict[str, float]:
+        return _non_negative(std, finite=True)
 
 
 class SaturationConfig(Strict):
-    limit: float | dict[str, float]
+    limit: float | dict[str, float] = Field(
+        description="|action| limit (>= 0), one number or by action name (the actions left "
+        "out are not limited)"
+    )
+
+    @field_validator("limit")
+    @classmethod
+    def _check(cls, limit: float | dict[str, float]) -> float | dict[str, float]:
+        return _non_negative(limit, finite=False)
 
 
 class BetaConfig(Strict):
@@ -230,7 +258,11 @@ class PushConfig(Strict):
 class VariationConfig(Strict):
     """The ``variations`` mapping of a scenario condition."""
 
-    parameters: dict[str, float | Range] = {}
+    parameters: dict[str, float | Range] = Field(
+        {},
+        description="plant parameters: a value, or [low, high] drawn uniformly per episode; "
+        "checked against the ranges of the plant file",
+    )
     actuation_latency: LatencyConfig | None = None
     observation_latency: LatencyConfig | None = None
     observation_noise: NoiseConfig | None = None
@@ -239,6 +271,17 @@ class VariationConfig(Strict):
     beta_disturbance: BetaConfig | None = None
     push: PushConfig | None = None
 
+    @field_validator("parameters")
+    @classmethod
+    def _check_parameters(cls, parameters: dict[str, float | Range]) -> dict[str, float | Range]:
+        for name, value in parameters.items():
+            bounds = value if isinstance(value, tuple) else (value,)
+            if not all(math.isfinite(v) for v in bounds):
+                raise ValueError(f"finite numbers for parameter {name!r} (found {value})")
+            if isinstance(value, tuple) and not value[0] <= value[1]:
+                raise ValueError(f"[low, high] with low <= high for parameter {name!r}")
+        return parameters
+
 
 def build_variations(
     config: VariationConfig, spec: PlantSpec, episode_steps: int, source: str = "scenario"
@@ -246,7 +289,7 @@ def build_variations(
     """The variations a condition asks for, checked against the plant's interface."""
     out: list[Variation] = []
     params: dict[str, float | Range] = dict(config.parameters)
-    spec.check_parameter_names(params, source, "variations.parameters")
+    spec.check_parameters(params, source, "variations.parameters")
     if params:
         out.append(PlantParameters(params))
     if config.actuation_latency and config.actuation_latency.steps > 0:
@@ -260,7 +303,7 @@ def build_variations(
         limit = vector_by_name(
             config.actuator_saturation.limit,
             spec.action_names,
-            0.0,
+            math.inf,
             source,
             "variations.actuator_saturation.limit",
         )

@@ -50,7 +50,7 @@ from fmpy.fmi3 import FMU3Slave
 from fmpy.logging import addLoggerProxy
 
 from benchmark.errors import PlantFailure, UserInputError
-from benchmark.plants.interface import PlantSpec
+from benchmark.plants.interface import PlantSpec, plant_source
 
 _FAILED = 2  # FMI status codes >= Discard mean the call did not do its work
 _STATUS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
@@ -88,11 +88,6 @@ def _fmi2_callbacks() -> fmi2CallbackFunctions:
     callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     addLoggerProxy(ctypes.byref(callbacks))
     return callbacks
-
-
-def plant_source(spec: PlantSpec) -> str:
-    """How messages name a plant: its plant file, or ``plant <name>`` without one."""
-    return str(spec.plant_file) if spec.plant_file is not None else f"plant {spec.name}"
 
 
 _CAUSALITY = {

@@ -12,7 +12,7 @@ Every array is ``float64``. ``state`` has shape ``(n,)`` in the order of
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol, runtime_checkable
@@ -40,6 +40,9 @@ class PlantSpec:
         initial_state_names: parameters that set the initial value of each state
             (aligned with ``state_names``); empty if the plant sets its own start.
         parameter_names: tunable parameters (set between episodes).
+        parameter_ranges: the closed range ``(low, high)`` of each tunable parameter that
+            declares one (plant file ``plant.parameters``, in the parameter's units);
+            scenarios are checked against it (:meth:`check_parameters`).
         fmu_path: the FMU file for ``kind == "fmu"``.
         options: adapter-specific settings (e.g. the A1's gait), passed through.
         plant_file: the plant file this spec was read from (for messages), or None.
@@ -57,6 +60,7 @@ class PlantSpec:
     disturbance_names: tuple[str, ...] = ()
     initial_state_names: tuple[str, ...] = ()
     parameter_names: tuple[str, ...] = ()
+    parameter_ranges: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     fmu_path: Path | None = None
     options: Mapping[str, object] = field(default_factory=dict)
     plant_file: Path | None = None
@@ -76,10 +80,14 @@ class PlantSpec:
         except ValueError:
             raise KeyError(f"{name!r} is not a state of {self.name}: {self.state_names}") from None
 
-    def check_parameter_names(self, names: Iterable[str], source: str | Path, field: str) -> None:
+    def check_parameters(
+        self, values: Mapping[str, float | tuple[float, float]], source: str | Path, field: str
+    ) -> None:
         """Raise a :class:`~benchmark.errors.UserInputError` at ``<field>.<name>`` of
-        ``source`` for the first of ``names`` that is not a tunable parameter."""
-        for name in names:
+        ``source`` for the first of ``values`` that is not a tunable parameter, or whose
+        value (a number, or both bounds of a range ``(low, high)`` drawn from) lies
+        outside the parameter's declared range."""
+        for name, value in values.items():
             if name not in self.parameter_names:
                 raise UserInputError(
                     source,
@@ -88,6 +96,24 @@ class PlantSpec:
                     expected=f"a tunable parameter of {self.name}: "
                     + (", ".join(self.parameter_names) or "(none)"),
                 )
+            if name not in self.parameter_ranges:
+                continue
+            low, high = self.parameter_ranges[name]
+            bounds = value if isinstance(value, tuple) else (value,)
+            if not all(low <= float(v) <= high for v in bounds):
+                raise UserInputError(
+                    source,
+                    field=f"{field}.{name}",
+                    found=list(value) if isinstance(value, tuple) else value,
+                    expected=f"{'a range inside' if isinstance(value, tuple) else 'a value in'} "
+                    f"[{low:g}, {high:g}], the range of {name} "
+                    f"declared in {plant_source(self)} (plant.parameters)",
+                )
+
+
+def plant_source(spec: PlantSpec) -> str:
+    """How messages name a plant: its plant file, or ``plant <name>`` without one."""
+    return str(spec.plant_file) if spec.plant_file is not None else f"plant {spec.name}"
 
 
 @runtime_checkable

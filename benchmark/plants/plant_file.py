@@ -6,7 +6,8 @@ file a user writes) has three sections:
 * ``plant``: the simulator and its interface (:class:`~benchmark.plants.interface.PlantSpec`):
   for an FMU, its path (relative to the plant file) and which variables are the state,
   the action, the disturbance inputs, the initial-state parameters and the tunable
-  parameters; for a bundled simulator adapter (``type: a1``), the adapter's options.
+  parameters with their ranges; for a bundled simulator adapter (``type: a1``), the
+  adapter's options.
 * ``task``: set point, safety box, failure limits, reset range, episode length
   (:class:`~benchmark.plants.task.TaskSpec`).
 * ``design``: the inputs of the LMI safety design (:class:`~benchmark.plants.task.DesignSpec`).
@@ -42,7 +43,11 @@ class PlantSection(Strict):
     action: dict[str, Bounds] = Field(min_length=1, description="action name -> [low, high]")
     disturbance: list[str] = []
     initial_state: list[str] = []
-    parameters: list[str] = []
+    parameters: list[str] | dict[str, Bounds] = Field(
+        [],
+        description="tunable parameters: name -> [low, high], the values a scenario may set "
+        "(or a list of names, without ranges)",
+    )
     options: dict[str, float | int | str | bool] = {}
 
     @model_validator(mode="after")
@@ -56,6 +61,10 @@ class PlantSection(Strict):
             for name, (low, high) in getattr(self, group).items():
                 if not (math.isfinite(low) and math.isfinite(high) and low < high):
                     raise ValueError(f"{group} bound of {name!r} must be finite with low < high")
+        if isinstance(self.parameters, dict):
+            for name, (low, high) in self.parameters.items():
+                if not low <= high:
+                    raise ValueError(f"parameter {name!r}: a range [low, high] with low <= high")
         if self.initial_state and len(self.initial_state) != len(self.state):
             raise ValueError("initial_state must name one parameter per state, in state order")
         return self
@@ -131,6 +140,7 @@ def _resolve(data: PlantFile, source: Path) -> PlantDefinition:
         disturbance_names=tuple(p.disturbance),
         initial_state_names=tuple(p.initial_state),
         parameter_names=tuple(p.parameters),
+        parameter_ranges=dict(p.parameters) if isinstance(p.parameters, dict) else {},
         fmu_path=fmu_path,
         options=dict(p.options),
         plant_file=source,

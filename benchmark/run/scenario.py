@@ -197,7 +197,7 @@ def _plant_with_design(
                     found=key,
                     expected=f"a state of {plant.spec.state_names}",
                 )
-    plant.spec.check_parameter_names(override.model_parameters, source, "design.model_parameters")
+    plant.spec.check_parameters(override.model_parameters, source, "design.model_parameters")
     return replace(plant, design=replace(design, **changes)) if changes else plant
 
 

@@ -12,12 +12,13 @@ multiple of the 2 ms controller tick; 0.02 s by default = 10 ticks of the 500 Hz
   the trunk in the world frame (m/s^2, rad/s^2), applied for the whole period as an
   external wrench on the trunk (``xfrc_applied``): force = nominal total mass x linear
   part (N), torque = standing composite inertia x angular part (N m).
-* Parameters (take effect at the next :meth:`reset`): ``friction`` (sliding friction
-  written into the floor and all four feet, so MuJoCo's max-of-the-pair rule yields
-  exactly it), ``payload_mass`` (kg added to the trunk, its inertia scaled alike; the
-  controller is not told), ``motor_strength`` (scale of every motor's gear: torque =
-  strength x command, command limited to +-33.5 N m), ``velocity_command`` (the v_x in
-  m/s that the controller tracks).
+* Parameters (take effect at the next :meth:`reset`; their ranges are in
+  ``plant.yaml``): ``friction`` (sliding friction written into the floor and all four
+  feet, so MuJoCo's max-of-the-pair rule yields exactly it), ``payload_mass`` (kg
+  added to the trunk, its inertia scaled alike; the controller is not told),
+  ``motor_strength`` (scale of every motor's gear: torque = strength x command, command
+  limited to +-33.5 N m), ``velocity_command`` (the v_x in m/s that the controller
+  tracks).
 * Reset: the robot stands with its feet on the floor under the thigh joints. Without a
   state it is the standing pose (thigh 0.9, calf -1.8, trunk 0.269 m high), perturbed
   by draws from the plant's generator if it has one (height +-5 mm, roll/pitch/yaw
@@ -49,7 +50,7 @@ from benchmark.plants.a1.controller import (
 from benchmark.plants.a1.kinematics import LEG_NAMES, leg_forward_kinematics, leg_inverse_kinematics
 from benchmark.plants.a1.stance_qp import QP_SOLVERS
 from benchmark.plants.a1.swing import SwingSettings
-from benchmark.plants.interface import PlantSpec
+from benchmark.plants.interface import PlantSpec, plant_source
 
 MODEL_PATH = Path(__file__).with_name("a1.xml")
 ACTION_NAMES = ("ax", "ay", "az", "droll", "dpitch", "dyaw")
@@ -59,12 +60,6 @@ DEFAULT_PARAMETERS = {
     "payload_mass": 0.0,
     "motor_strength": 1.0,
     "velocity_command": 0.5,
-}
-PARAMETER_RANGES = {
-    "friction": (0.01, 5.0),
-    "payload_mass": (0.0, 20.0),
-    "motor_strength": (0.05, 2.0),
-    "velocity_command": (-3.0, 3.0),
 }
 OPTION_NAMES = (
     "desired_height",
@@ -89,7 +84,7 @@ INSTABILITY_WARNINGS = (
 
 def controller_settings(spec: PlantSpec) -> ControllerSettings:
     """Controller settings from ``spec.options`` (names in :data:`OPTION_NAMES`)."""
-    source = f"plant '{spec.name}'"
+    source = plant_source(spec)
     for key in spec.options:
         if key not in OPTION_NAMES:
             raise UserInputError(source, f"options.{key}", key, f"one of {OPTION_NAMES}")
@@ -174,7 +169,7 @@ class A1Plant:
 
     @staticmethod
     def _check_spec(spec: PlantSpec) -> None:
-        source = f"plant '{spec.name}'"
+        source = plant_source(spec)
         checks = [
             ("kind", spec.kind, "a1", spec.kind == "a1"),
             ("state_names", spec.state_names, str(STATE_NAMES), spec.state_names == STATE_NAMES),
@@ -197,6 +192,12 @@ class A1Plant:
                 set(spec.parameter_names) <= set(DEFAULT_PARAMETERS),
             ),
             (
+                "parameter_ranges",
+                dict(spec.parameter_ranges),
+                "a range [low, high] for every parameter (plant.parameters as a mapping)",
+                set(spec.parameter_ranges) == set(spec.parameter_names),
+            ),
+            (
                 "control_period",
                 spec.control_period,
                 f"a positive multiple of the {CONTROL_DT} s controller tick",
@@ -215,16 +216,10 @@ class A1Plant:
         return dict(self._parameters)
 
     def set_parameters(self, values: Mapping[str, float]) -> None:
-        """Set parameters (effective from the next :meth:`reset`); each must lie in
-        :data:`PARAMETER_RANGES`."""
-        source = f"plant '{self.spec.name}'"
-        for name, value in values.items():
-            if name not in PARAMETER_RANGES:
-                raise UserInputError(source, "parameter", name, f"one of {tuple(PARAMETER_RANGES)}")
-            low, high = PARAMETER_RANGES[name]
-            if not low <= float(value) <= high:
-                raise UserInputError(source, name, value, f"a number in [{low}, {high}]")
-            self._parameters[name] = float(value)
+        """Set parameters (effective from the next :meth:`reset`); each must lie in its
+        range of the plant file (``spec.parameter_ranges``)."""
+        self.spec.check_parameters(values, plant_source(self.spec), "parameters")
+        self._parameters.update({name: float(value) for name, value in values.items()})
 
     def _apply_parameters(self) -> None:
         model, p = self.model, self._parameters
@@ -246,9 +241,7 @@ class A1Plant:
             return initial
         initial = np.array(state, dtype=np.float64)
         if initial.shape != (12,) or not np.all(np.isfinite(initial)):
-            raise UserInputError(
-                f"plant '{self.spec.name}'", "reset state", state, "12 finite numbers"
-            )
+            raise UserInputError(plant_source(self.spec), "reset state", state, "12 finite numbers")
         return initial
 
     def reset(self, state: np.ndarray | None = None) -> np.ndarray:
@@ -286,7 +279,7 @@ class A1Plant:
                 and np.all(joints <= geometry.joint_high[leg])
             ):
                 raise UserInputError(
-                    f"plant '{self.spec.name}'",
+                    plant_source(self.spec),
                     "reset state",
                     initial[:6].round(4).tolist(),
                     f"a trunk pose from which {LEG_NAMES[leg]}'s foot reaches the floor",
@@ -319,7 +312,7 @@ class A1Plant:
             raise PlantFailure("A1 stepped after a failure or before reset()")
         action = np.asarray(action, dtype=np.float64)
         if action.shape != (6,):
-            raise UserInputError(f"plant '{self.spec.name}'", "action", action.shape, "shape (6,)")
+            raise UserInputError(plant_source(self.spec), "action", action.shape, "shape (6,)")
         if not np.all(np.isfinite(action)):
             self._failed = True
             raise PlantFailure(f"non-finite action {action.tolist()}")
@@ -356,7 +349,7 @@ class A1Plant:
         disturbance = np.asarray(disturbance, dtype=np.float64)
         if disturbance.shape != (6,) or not np.all(np.isfinite(disturbance)):
             raise UserInputError(
-                f"plant '{self.spec.name}'", "disturbance", disturbance, "6 finite numbers"
+                plant_source(self.spec), "disturbance", disturbance, "6 finite numbers"
             )
         wrench[0:3] = self.controller.mass * disturbance[0:3]
         wrench[3:6] = self._nominal_inertia @ disturbance[3:6]

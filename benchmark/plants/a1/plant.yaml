@@ -29,7 +29,11 @@ plant:
     dyaw: [-36.0, 36.0]
   disturbance: [disturbance_ax, disturbance_ay, disturbance_az, disturbance_droll,
                 disturbance_dpitch, disturbance_dyaw]
-  parameters: [friction, payload_mass, motor_strength, velocity_command]
+  parameters:                  # name: [low, high], the values a scenario may set
+    friction: [0.01, 5.0]        # sliding friction of floor and feet
+    payload_mass: [0.0, 20.0]    # kg added to the trunk
+    motor_strength: [0.05, 2.0]  # scale of the motors' gear
+    velocity_command: [-3.0, 3.0]  # m/s, the tracked v_x
 task:
   set_point: {z: 0.24, vx: velocity_command}   # vx follows the velocity command
   safety_box: {z: 0.13, vx: 0.6, yaw: 0.17}     # METHOD §5

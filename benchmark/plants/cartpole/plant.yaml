@@ -17,7 +17,14 @@ plant:
     force: [-15.0, 15.0]      # N
   disturbance: [dist_x_acc, dist_theta_acc]   # added to x_ddot [m/s2] and theta_ddot [rad/s2]
   initial_state: [x0, x_dot0, theta0, theta_dot0]
-  parameters: [mass_cart, mass_pole, length_pole, friction_cart, friction_pole, gravity, solver_step]
+  parameters:                 # name: [low, high], the values a scenario may set
+    mass_cart: [0.01, 100.0]      # kg
+    mass_pole: [0.01, 100.0]      # kg
+    length_pole: [0.05, 10.0]     # m, full length
+    friction_cart: [0.0, 100.0]   # N s/m
+    friction_pole: [0.0, 10.0]    # N m s
+    gravity: [0.0, 100.0]         # m/s2
+    solver_step: [1.0e-5, 1.0]    # s, largest RK4 substep
 task:
   safety_box: {x: 0.9, theta: 0.8}          # |x| <= 0.9 m, |theta| <= 0.8 rad
   failure_box: {x: 2.4, theta: 1.5708}      # off the track, or the pole below horizontal
