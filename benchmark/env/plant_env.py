@@ -15,8 +15,11 @@ otherwise. Learning agents compute their own training rewards (METHOD §1.2, §4
 An episode terminates on a fall (the error leaves the task's failure box), a plant
 failure (FMI error, NaN, a state outside its declared bounds), or, if asked, on the
 first safety violation; it is truncated after ``episode_steps``. ``info`` carries
-``violation`` (bool) and ``failure`` (None, ``"fall"`` or the plant's reason). The
-failure box and the declared bounds are assumed to contain the safety box.
+``violation`` (bool) and ``failure`` (None, ``"fall"`` or the plant's reason). A plant
+failure at the start of an episode (the plant's reset) ends it at once: :meth:`PlantEnv.reset`
+says so in its ``info`` (``failure`` = ``"reset: <reason>"``), and the episode counts as
+ended by a plant failure. The failure box and the declared bounds are assumed to contain
+the safety box.
 
 Registered ids: ``phydrl_bench/CartPole-v0``, with keyword arguments passed to
 :class:`PlantEnv`: ``gymnasium.make("benchmark.env:phydrl_bench/CartPole-v0")``, or
@@ -136,7 +139,13 @@ class PlantEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Start an episode. ``options={"error": e0}`` starts from a given error (n,)."""
+        """Start an episode. ``options={"error": e0}`` starts from a given error (n,).
+
+        ``info`` carries ``violation`` and ``failure``: None, or the reason of a plant
+        failure at the plant's reset (module docstring), which ends the episode before
+        its first step; the observation is then the requested start error ``e0``,
+        :attr:`error` too, and the next call is a reset, not a step.
+        """
         super().reset(seed=seed)
         rng = self.np_random
         for hook in self._reset_hooks:
@@ -160,10 +169,14 @@ class PlantEnv(gym.Env):
         else:
             # low + width · U[0, 1): the same law as rng.uniform, at a tenth of its cost
             e0 = task.reset_low + self._reset_width * rng.random(len(task.reset_low))
-        state = self.plant.reset(self.set_point + e0)
-        self.error = state - self.set_point
         self.steps = 0
-        return self._observe(), {"violation": self._classify(self.error)[0]}
+        try:
+            state = self.plant.reset(self.set_point + e0)
+        except PlantFailure as failure:
+            self.error = e0.copy()
+            return e0.copy(), {"violation": True, "failure": f"reset: {failure.reason}"}
+        self.error = state - self.set_point
+        return self._observe(), {"violation": self._classify(self.error)[0], "failure": None}
 
     def _observe(self) -> np.ndarray:
         """The observation: the true error itself when no variation changes it (a fresh

@@ -14,7 +14,10 @@ resets the environment when an episode ends), the evaluation rollouts
     on_step(t, action)                                                   # if given
 
 The caller resets the environment (so that it can read the start, or build an agent
-from the reset environment) and passes the first observation.
+from the reset environment) and passes the first observation. A reset that fails with a
+plant failure (``info["failure"]`` set) is an episode that ended by a plant failure
+before its first step: the caller counts it and does not call :func:`run_episode`
+(:func:`start_episode` for training, :func:`benchmark.run.evaluation.rollout`).
 """
 
 from __future__ import annotations
@@ -38,6 +41,8 @@ StepHook = Callable[[int, np.ndarray], None]
 
 PROGRESS_EVERY = 500
 """Training steps between progress reports."""
+MAX_FAILED_RESETS = 100
+"""Failed resets in a row after which training gives up (:func:`start_episode`)."""
 
 
 @dataclass(frozen=True)
@@ -116,6 +121,28 @@ class TrainingStats:
     losses: dict[str, float] = field(default_factory=dict)
 
 
+def start_episode(env: PlantEnv, stats: TrainingStats, seed: int | None = None) -> np.ndarray:
+    """Reset ``env`` (with ``seed``, if given) for a training episode; return its first
+    observation ``(n,)``.
+
+    A reset that fails with a plant failure is an episode that ended by a plant failure
+    (counted in ``stats``), and the next one starts. After
+    :data:`MAX_FAILED_RESETS` failed resets in a row no episode can start: a
+    RuntimeError, which fails the cell.
+    """
+    for _ in range(MAX_FAILED_RESETS):
+        observation, info = env.reset(seed=seed)
+        if info["failure"] is None:
+            return observation
+        stats.episodes += 1
+        stats.plant_failures += 1
+        seed = None  # the next reset continues the seeded generator
+    raise RuntimeError(
+        f"{env.plant_spec.name}: {MAX_FAILED_RESETS} resets failed in a row, the last "
+        f"with {info['failure']}"
+    )
+
+
 def train(
     env: PlantEnv,
     agent: Agent,
@@ -125,8 +152,8 @@ def train(
     progress: Callable[[int], None] | None = None,
 ) -> np.ndarray:
     """Train ``agent`` for ``steps`` environment steps, exploring, from ``observation``;
-    an ended episode is followed by ``env.reset()``. Returns the observation to continue
-    from (an episode may go on in the next call).
+    an ended episode is followed by :func:`start_episode`. Returns the observation to
+    continue from (an episode may go on in the next call).
 
     Args:
         stats: updated in place.
@@ -145,7 +172,7 @@ def train(
             stats.episodes += 1
             stats.plant_failures += part.failure not in (None, "fall")
             stats.falls += part.failure == "fall"
-            observation, _ = env.reset()
+            observation = start_episode(env, stats)
         if progress is not None:
             progress(part.steps)
     return observation

@@ -37,11 +37,14 @@ def rollout(
 
     Returns:
         errors ``(T+1, n)`` (true errors, start included), actions ``(T, m)`` and the
-        failure (None, ``"fall"`` or the plant's reason).
+        failure (None, ``"fall"`` or the plant's reason). A plant failure at the reset
+        is an episode of no step (``T = 0``, the requested start) with that failure.
     """
     options = None if start_error is None else {"error": start_error}
-    obs, _ = env.reset(seed=seed, options=options)
+    obs, info = env.reset(seed=seed, options=options)
     n, m = env.plant_spec.n_state, env.plant_spec.n_action
+    if info["failure"] is not None:
+        return env.error.copy()[None, :], np.empty((0, m)), info["failure"]
     errors = np.empty((steps + 1, n))
     actions = np.empty((steps, m))
     errors[0] = env.error

@@ -24,7 +24,7 @@ import numpy as np
 from agents.api import AgentContext
 from agents.registry import make_agent
 from benchmark.env.plant_env import PlantEnv
-from benchmark.run.episode import TrainingStats, train
+from benchmark.run.episode import TrainingStats, start_episode, train
 from benchmark.run.evaluation import evaluate
 from benchmark.run.scenario import AgentEntry, Scenario
 from benchmark.safety.design import SafetyDesign
@@ -92,7 +92,7 @@ def run_cell(
     trajectories: list[dict] = []
     train_wall = 0.0
     rollout_wall = 0.0
-    obs, _ = train_env.reset(seed=cell.seed)
+    obs = start_episode(train_env, stats, seed=cell.seed)
     context = agent_context(train_env, design, cell.agent, cell.seed, torch_threads)
     agent = make_agent(cell.agent.agent, context)
     done = 0
