@@ -87,8 +87,12 @@ class PlantEnv(gym.Env):
         self.terminate_on_violation = terminate_on_violation
         self.plant = open_plant(spec)
         self._applied_parameters: dict[str, float] | None = None
-        self._set_task(definition.task_for(self.plant.parameters()))
-        self._set_points = self._set_point_range()
+        try:
+            self._set_task(definition.task_for(self.plant.parameters()))
+            self._set_points = self._set_point_range()
+        except BaseException:
+            self.plant.close()  # an environment that fails to open leaves no plant open
+            raise
         lowest, highest = self._set_points
         self.observation_space = gym.spaces.Box(
             spec.state_low - highest, spec.state_high - lowest, dtype=np.float64

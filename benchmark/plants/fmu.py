@@ -1,11 +1,14 @@
 """The FMU plant adapter: any FMI 2.0 or 3.0 co-simulation FMU behind :class:`Plant`.
 
-The FMU is extracted and instantiated once per worker. Names in the plant spec are
-resolved to value references once, at construction; :meth:`FMUPlant.step` then costs
-three calls into the FMU's shared library (set inputs, do step, get outputs) on
-preallocated ctypes buffers, plus a finiteness check. ``doStep`` is told that the state
-may be restored to an earlier point (``noSetFMUStatePriorToCurrentPoint = false``),
-since episodes may restart from a snapshot.
+The FMU is extracted and instantiated once per worker; the extracted folder,
+``<temp dir>/phydrl-bench-fmu-<pid>-<random>``, is removed by :meth:`FMUPlant.close`, or
+by the next plant opened after its process was killed (:func:`remove_stale_extractions`).
+Names in the plant spec are resolved to value references once, at construction;
+:meth:`FMUPlant.step` then costs three calls into the FMU's shared library (set inputs,
+do step, get outputs) on preallocated ctypes buffers, plus a finiteness check.
+``doStep`` is told that the state may be restored to an earlier point
+(``noSetFMUStatePriorToCurrentPoint = false``), since episodes may restart from a
+snapshot.
 
 Episodes start by an FMI reset and re-initialisation with the requested initial state
 (the ``initial_state`` parameters of the plant spec) and the current parameter values.
@@ -30,7 +33,9 @@ from __future__ import annotations
 import ctypes
 import logging
 import math
+import os
 import shutil
+import stat
 import tempfile
 import warnings
 import zipfile
@@ -55,6 +60,9 @@ from benchmark.plants.interface import PlantSpec, plant_source
 _FAILED = 2  # FMI status codes >= Discard mean the call did not do its work
 _STATUS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
 _LEVEL = (logging.DEBUG, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL)
+
+EXTRACT_PREFIX = "phydrl-bench-fmu-"
+"""Name prefix of the temporary folders of extracted FMUs (:func:`remove_stale_extractions`)."""
 
 INITIAL_STATE_RTOL = 1e-6
 """Relative tolerance (with an absolute floor of the same size) of the state read back
@@ -135,6 +143,46 @@ def _check_fmu_file(path: Path | None, source: str):
     return md
 
 
+def _alive(pid: int) -> bool:
+    """Whether a process ``pid`` exists (this user's or another's; a zombie counts)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (OSError, OverflowError):  # e.g. another user's process: it exists
+        return True
+    return True
+
+
+def remove_stale_extractions() -> list[Path]:
+    """Remove the FMUs extracted by processes that ended without closing their plants
+    (killed, e.g. by ``kill -9`` or the out-of-memory killer); return the folders removed.
+
+    Each :class:`FMUPlant` extracts into ``<temp dir>/phydrl-bench-fmu-<pid>-<random>``.
+    A folder is removed only if it is a directory (not a link) owned by this user and
+    no process ``pid`` exists. A live process keeps its folders, also one that reuses a
+    dead process's pid: that only delays the removal until it ends as well.
+    """
+    removed: list[Path] = []
+    uid = os.getuid()
+    try:
+        entries = list(os.scandir(tempfile.gettempdir()))
+    except OSError:
+        return removed
+    for entry in entries:
+        pid = entry.name[len(EXTRACT_PREFIX) :].split("-", 1)[0]
+        if not (entry.name.startswith(EXTRACT_PREFIX) and pid.isdigit()):
+            continue
+        try:
+            info = entry.stat(follow_symlinks=False)
+        except OSError:
+            continue
+        if stat.S_ISDIR(info.st_mode) and info.st_uid == uid and not _alive(int(pid)):
+            shutil.rmtree(entry.path, ignore_errors=True)
+            removed.append(Path(entry.path))
+    return removed
+
+
 class FMUPlant:
     """A co-simulation FMU stepped at ``spec.control_period``."""
 
@@ -204,8 +252,13 @@ class FMUPlant:
         self._h = float(spec.control_period)
         self._k = 0
 
-        self._unzip_dir = Path(tempfile.mkdtemp(prefix=f"fmu-{spec.name}-"))
-        extract(str(spec.fmu_path), str(self._unzip_dir))
+        remove_stale_extractions()
+        self._unzip_dir = Path(tempfile.mkdtemp(prefix=f"{EXTRACT_PREFIX}{os.getpid()}-"))
+        try:
+            extract(str(spec.fmu_path), str(self._unzip_dir))
+        except BaseException:
+            shutil.rmtree(self._unzip_dir, ignore_errors=True)
+            raise
         self._slave_kwargs = dict(
             guid=md.guid,
             unzipDirectory=str(self._unzip_dir),

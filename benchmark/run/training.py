@@ -3,7 +3,8 @@
 :func:`run_cell` reads top to bottom: build the training environment (training
 condition) and one environment per test condition, build the agent, then alternate
 training segments and evaluations until the budget is spent. It is a pure function of
-its inputs (scenario, design, cell), so the same seeds give the same rows.
+its inputs (scenario, design, cell), so the same seeds give the same rows. Its
+environments are closed when it ends, by an exception too.
 
 An agent that does not train (``agent.trains`` is False, e.g. ``lmi``) is evaluated
 once; its rows are repeated for every checkpoint, since its policy does not change.
@@ -15,6 +16,7 @@ import tempfile
 import time
 import traceback
 from collections.abc import Callable
+from contextlib import ExitStack, closing
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -67,6 +69,31 @@ def agent_context(
     return AgentContext.for_env(env, design, rng, dict(entry.options), torch_threads)
 
 
+def _environments(scenario: Scenario, opened: ExitStack) -> tuple[PlantEnv, list[PlantEnv]]:
+    """The training environment and one per test condition, each closed by ``opened``
+    (also those opened before one that fails to open)."""
+    spec = scenario.file
+    train_env = opened.enter_context(
+        closing(
+            PlantEnv(
+                scenario.plant,
+                spec.train.variations,
+                terminate_on_violation=spec.train.terminate_on_violation,
+                episode_steps=scenario.train_episode_steps,
+            )
+        )
+    )
+    test_envs = [
+        opened.enter_context(
+            closing(
+                PlantEnv(scenario.plant, c.variations, episode_steps=scenario.eval_episode_steps)
+            )
+        )
+        for c in spec.test
+    ]
+    return train_env, test_envs
+
+
 def run_cell(
     scenario: Scenario,
     design: SafetyDesign,
@@ -76,61 +103,55 @@ def run_cell(
 ) -> CellResult:
     """Train ``cell.agent`` with ``cell.seed`` and evaluate it at every checkpoint."""
     started = time.perf_counter()
-    plant, spec = scenario.plant, scenario.file
+    spec = scenario.file
     eval_steps = scenario.eval_episode_steps
-    train_env = PlantEnv(
-        plant,
-        spec.train.variations,
-        terminate_on_violation=spec.train.terminate_on_violation,
-        episode_steps=scenario.train_episode_steps,
-    )
-    test_envs = [PlantEnv(plant, c.variations, episode_steps=eval_steps) for c in spec.test]
-    grid_cfg = spec.evaluation.envelope_grid
-    checkpoints = scenario.checkpoints()
-    stats = TrainingStats()
-    rows: list[dict] = []
-    trajectories: list[dict] = []
-    train_wall = 0.0
-    rollout_wall = 0.0
-    obs = start_episode(train_env, stats, seed=cell.seed)
-    context = agent_context(train_env, design, cell.agent, cell.seed, torch_threads)
-    agent = make_agent(cell.agent.agent, context)
-    done = 0
-    first_rows: list[dict] | None = None
-    for index, checkpoint in enumerate(checkpoints):
-        last = index == len(checkpoints) - 1
-        if agent.trains and checkpoint > done:
-            t0 = time.perf_counter()
-            obs = train(train_env, agent, obs, checkpoint - done, stats, progress)
-            train_wall += time.perf_counter() - t0
-        done = checkpoint
-        if not agent.trains and first_rows is not None and not last:
-            rows.extend({**r, "step": checkpoint} for r in first_rows)
-            continue
-        with_grid = grid_cfg is not None and (last or grid_cfg.every_checkpoint)
-        grid = (grid_cfg.states, scenario.grid_size, grid_cfg.steps) if with_grid else None
-        for c_index, (cond, env) in enumerate(zip(spec.test, test_envs, strict=True)):
-            cond_rows, kept, rollout_s = evaluate(
-                env,
-                partial(agent.act, explore=False),
-                design,
-                cell.seed,
-                c_index,
-                scenario.eval_episodes,
-                eval_steps,
-                grid=grid,
-                keep_trajectories=spec.evaluation.trajectories if last else 0,
-                progress=progress,
-            )
-            for r in cond_rows:
-                r.update(condition=cond.name, step=checkpoint)
-            rollout_wall += rollout_s
-            rows.extend(cond_rows)
-            trajectories.extend({**t, "condition": cond.name} for t in kept)
-        if not agent.trains and first_rows is None:
-            first_rows = [r for r in rows if r["kind"] == "random"]
-    for env in (train_env, *test_envs):
-        env.close()
+    # every environment opened is closed, also when the cell fails (FMU folders, instances)
+    with ExitStack() as opened:
+        train_env, test_envs = _environments(scenario, opened)
+        grid_cfg = spec.evaluation.envelope_grid
+        checkpoints = scenario.checkpoints()
+        stats = TrainingStats()
+        rows: list[dict] = []
+        trajectories: list[dict] = []
+        train_wall = 0.0
+        rollout_wall = 0.0
+        obs = start_episode(train_env, stats, seed=cell.seed)
+        context = agent_context(train_env, design, cell.agent, cell.seed, torch_threads)
+        agent = make_agent(cell.agent.agent, context)
+        done = 0
+        first_rows: list[dict] | None = None
+        for index, checkpoint in enumerate(checkpoints):
+            last = index == len(checkpoints) - 1
+            if agent.trains and checkpoint > done:
+                t0 = time.perf_counter()
+                obs = train(train_env, agent, obs, checkpoint - done, stats, progress)
+                train_wall += time.perf_counter() - t0
+            done = checkpoint
+            if not agent.trains and first_rows is not None and not last:
+                rows.extend({**r, "step": checkpoint} for r in first_rows)
+                continue
+            with_grid = grid_cfg is not None and (last or grid_cfg.every_checkpoint)
+            grid = (grid_cfg.states, scenario.grid_size, grid_cfg.steps) if with_grid else None
+            for c_index, (cond, env) in enumerate(zip(spec.test, test_envs, strict=True)):
+                cond_rows, kept, rollout_s = evaluate(
+                    env,
+                    partial(agent.act, explore=False),
+                    design,
+                    cell.seed,
+                    c_index,
+                    scenario.eval_episodes,
+                    eval_steps,
+                    grid=grid,
+                    keep_trajectories=spec.evaluation.trajectories if last else 0,
+                    progress=progress,
+                )
+                for r in cond_rows:
+                    r.update(condition=cond.name, step=checkpoint)
+                rollout_wall += rollout_s
+                rows.extend(cond_rows)
+                trajectories.extend({**t, "condition": cond.name} for t in kept)
+            if not agent.trains and first_rows is None:
+                first_rows = [r for r in rows if r["kind"] == "random"]
     with tempfile.TemporaryDirectory() as tmp:
         agent.save(Path(tmp) / "agent")
         agent_state = (Path(tmp) / "agent").read_bytes()
