@@ -128,7 +128,12 @@ class RunStore:
         )
 
     def manifest(self) -> dict:
+        """The run's ``manifest.json``."""
         return json.loads((self.root / "manifest.json").read_text())
+
+    def existing_manifest(self) -> dict | None:
+        """The manifest of the run this folder already holds, or None for a new run."""
+        return self.manifest() if (self.root / "manifest.json").is_file() else None
 
     def write_design(self, design: SafetyDesign) -> None:
         """Store the safety design every agent of the run shares (``design.json``)."""

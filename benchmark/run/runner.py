@@ -35,6 +35,7 @@ from benchmark.catalog import REPO_ROOT, RESULTS_DIR
 from benchmark.errors import UserInputError
 from benchmark.report.results import RunStore
 from benchmark.run.checks import check_agent_options
+from benchmark.run.fingerprint import Fingerprint, fingerprint_of
 from benchmark.run.scenario import Scenario, scenario_design
 from benchmark.run.training import Cell, CellOutcome, CellResult, cell_work, run_cell_or_error
 from benchmark.safety.design import SafetyDesign
@@ -66,10 +67,30 @@ def cells_of(scenario: Scenario) -> list[Cell]:
     ]
 
 
-def default_run_dir(scenario: Scenario) -> Path:
-    """``results/<scenario>/<budget>-<fingerprint>``: the same command maps to the same
-    folder, which is what lets a restarted run resume."""
-    return RESULTS_DIR / scenario.name / f"{scenario.budget_name}-{scenario.fingerprint()}"
+def default_run_dir(scenario: Scenario, fingerprint: Fingerprint) -> Path:
+    """``results/<scenario>/<budget>-<fingerprint>``: the same command on the same files
+    maps to the same folder, which is what lets a restarted run resume."""
+    return RESULTS_DIR / scenario.name / f"{scenario.budget_name}-{fingerprint.short}"
+
+
+def check_resumable(store: RunStore, fingerprint: Fingerprint) -> None:
+    """Refuse a run folder made with another fingerprint (its cells are of other inputs).
+
+    Raises:
+        UserInputError: at the folder's ``manifest.json``, naming what changed.
+    """
+    manifest = store.existing_manifest()
+    if manifest is None:
+        return
+    changes = fingerprint.changes_from(manifest)
+    if changes:
+        raise UserInputError(
+            store.root / "manifest.json",
+            field="fingerprint",
+            found="changed since the run was made: " + "; ".join(changes),
+            expected="the scenario, plant file, FMU, harness and agents the run was made "
+            "with (give another --run-dir, or delete the folder to start over)",
+        )
 
 
 _worker_progress = None  # the progress queue of a local worker process
@@ -149,9 +170,11 @@ def run_scenario(
     workers = workers or os.cpu_count() or 1
     if workers < 1:
         raise UserInputError("--workers", found=workers, expected="a positive integer")
+    fingerprint = fingerprint_of(scenario)
+    store = RunStore(run_dir or default_run_dir(scenario, fingerprint))
+    check_resumable(store, fingerprint)
     design = scenario_design(scenario)
     check_agent_options(scenario, design)
-    store = RunStore(run_dir or default_run_dir(scenario))
     store.root.mkdir(parents=True, exist_ok=True)
     store.remove_interrupted_writes()
     store.write_manifest(
@@ -161,7 +184,7 @@ def run_scenario(
         {
             "executor": executor,
             "workers": workers,
-            "fingerprint": scenario.fingerprint(),
+            "fingerprint": fingerprint.to_json(),
             "safety_box": safety_box(scenario),
             "source": str(scenario.source),
         },

@@ -17,8 +17,6 @@ code 2) that names the file and the field.
 
 from __future__ import annotations
 
-import hashlib
-import json
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
@@ -162,11 +160,6 @@ class Scenario:
             "grid_size": self.grid_size,
         }
         return data
-
-    def fingerprint(self) -> str:
-        """A short hash of the resolved scenario: the default run id's suffix."""
-        text = json.dumps(self.resolved(), sort_keys=True)
-        return hashlib.sha256(text.encode()).hexdigest()[:10]
 
 
 def scenario_design(scenario: Scenario) -> SafetyDesign:

@@ -1,0 +1,239 @@
+"""A run's fingerprint: a hash of everything that decides its results, part by part.
+
+A run folder holds the cells of one fingerprint. Its parts:
+
+* ``scenario``: the resolved scenario (the file's content with the chosen budget
+  applied), without its ``description``, which decides nothing;
+* ``plant_file``: the plant file's content, as parsed (comments do not count);
+* ``fmu``: the FMU's bytes (an FMU plant; ``None`` for another simulator);
+* ``harness_version``: ``benchmark.__version__``;
+* ``harness_sources``: the harness's files that decide numbers: every ``.py`` and ``.xml``
+  file of the ``benchmark`` package (plant files are the part above) except those that
+  only find files, check inputs, orchestrate, store, present or measure
+  (:data:`NOT_NUMERIC`). Not the git commit: it changes with every unrelated commit, and
+  misses uncommitted edits;
+* ``agents``: by label, each agent's ``version`` class attribute (a str or int) where
+  its class declares one, else its source: the file of the module that defines the class
+  and the files of the ``agents`` package it imports, directly or through each other.
+
+The default run folder's name ends in the short hash of all parts, so the same command
+on the same files maps to the same folder; a run into a folder made with other parts is
+refused, naming what changed (:meth:`Fingerprint.changes_from`).
+"""
+
+from __future__ import annotations
+
+import ast
+import hashlib
+import inspect
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import agents
+import benchmark
+from agents.registry import resolve_agent_class
+from benchmark.config_file import read_yaml
+from benchmark.errors import UserInputError
+from benchmark.run.scenario import Scenario
+
+BENCHMARK_DIR = Path(benchmark.__file__).resolve().parent
+AGENTS_DIR = Path(agents.__file__).resolve().parent
+SOURCE_SUFFIXES = (".py", ".xml")
+NOT_NUMERIC = (
+    "__main__.py",
+    "cli.py",
+    "catalog.py",
+    "errors.py",
+    "perf",
+    "report/results.py",
+    "report/tables.py",
+    "report/plots.py",
+    "run/checks.py",
+    "run/fingerprint.py",
+    "run/ray_executor.py",
+    "run/runner.py",
+    "run/video.py",
+)
+"""Files and folders of ``benchmark/`` left out of ``harness_sources``: a change to them
+cannot change a cell's numbers (tables and plots are rebuilt from the stored cells)."""
+
+
+PART_NAMES = {"plant_file": "plant file", "fmu": "FMU", "harness_sources": "harness sources"}
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _hash_json(value: Any) -> str:
+    return _sha256(json.dumps(value, sort_keys=True).encode())
+
+
+def _hash_files(files: list[Path]) -> str:
+    """The hash of the files' contents, each named by its path below the repository (or
+    by its name, outside it), so that a moved checkout keeps its fingerprints."""
+    root = BENCHMARK_DIR.parent
+    return _hash_json(
+        {
+            (p.relative_to(root) if p.is_relative_to(root) else Path(p.name)).as_posix(): (
+                _sha256(p.read_bytes())
+            )
+            for p in files
+        }
+    )
+
+
+def harness_source_files() -> list[Path]:
+    """The files of ``harness_sources``, sorted."""
+    files = []
+    for path in sorted(BENCHMARK_DIR.rglob("*")):
+        relative = path.relative_to(BENCHMARK_DIR).as_posix()
+        left_out = any(relative == n or relative.startswith(n + "/") for n in NOT_NUMERIC)
+        if path.is_file() and path.suffix in SOURCE_SUFFIXES and not left_out:
+            files.append(path)
+    return files
+
+
+def _agents_modules_imported(path: Path) -> list[Path]:
+    """The files of ``agents`` modules that the Python file ``path`` imports by name."""
+    names: list[str] = []
+    for node in ast.walk(ast.parse(path.read_bytes(), filename=str(path))):
+        if isinstance(node, ast.Import):
+            names += [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names += [node.module, *(f"{node.module}.{alias.name}" for alias in node.names)]
+    found = []
+    for name in names:
+        package, *parts = name.split(".")
+        if package == "agents" and parts:
+            base = AGENTS_DIR.joinpath(*parts)
+            found += [p for p in (base.with_suffix(".py"), base / "__init__.py") if p.is_file()]
+    return found
+
+
+def agent_source_files(cls: type) -> list[Path]:
+    """The file defining ``cls`` and the ``agents`` files it imports, transitively, sorted.
+
+    Raises:
+        TypeError: ``cls`` is not defined in a Python file.
+    """
+    start = inspect.getsourcefile(cls)
+    if start is None:
+        raise TypeError(f"{cls.__qualname__} is not defined in a Python file")
+    seen: set[Path] = set()
+    todo = [Path(start).resolve()]
+    while todo:
+        path = todo.pop()
+        if path not in seen:
+            seen.add(path)
+            todo += _agents_modules_imported(path)
+    return sorted(seen)
+
+
+def _agent_part(cls: type, scenario: Scenario, index: int) -> str:
+    version = getattr(cls, "version", None)
+    if isinstance(version, str | int) and not isinstance(version, bool):
+        return f"version {version}"
+    try:
+        files = agent_source_files(cls)
+    except (TypeError, OSError) as exc:
+        raise UserInputError(
+            scenario.source,
+            field=f"agents.{index}.agent",
+            found=scenario.file.agents[index].agent,
+            expected="a class defined in a Python file, or with a `version` class attribute",
+            detail=str(exc),
+        ) from None
+    return _hash_files(files)
+
+
+def _flatten(value: Any, prefix: str = "") -> dict[str, Any]:
+    """``{"a.b.0": leaf}`` for the leaves of nested dicts and lists."""
+    if isinstance(value, dict):
+        items = value.items()
+    elif isinstance(value, list):
+        items = enumerate(value)
+    else:
+        return {prefix: value}
+    out: dict[str, Any] = {}
+    for key, item in items:
+        out |= _flatten(item, f"{prefix}.{key}" if prefix else str(key))
+    return out or {prefix: value}
+
+
+def scenario_part(scenario: Scenario) -> dict[str, Any]:
+    """The resolved scenario as the ``scenario`` part hashes it (no ``description``)."""
+    return {k: v for k, v in scenario.resolved().items() if k != "description"}
+
+
+@dataclass(frozen=True)
+class Fingerprint:
+    """The hashed parts of a run (see the module docstring) and the scenario they hash."""
+
+    parts: dict[str, Any]
+    scenario: dict[str, Any]
+
+    @property
+    def digest(self) -> str:
+        """The hash of all parts (hex)."""
+        return _hash_json(self.parts)
+
+    @property
+    def short(self) -> str:
+        """The first 10 hex digits of :attr:`digest`: the default run folder's suffix."""
+        return self.digest[:10]
+
+    def to_json(self) -> dict[str, Any]:
+        """What the manifest stores under ``fingerprint``."""
+        return {"digest": self.digest, "parts": self.parts}
+
+    def changes_from(self, manifest: dict[str, Any]) -> list[str]:
+        """What differs between this fingerprint and the one in a stored ``manifest``
+        (empty if none): the parts, and for the scenario its changed fields."""
+        stored = manifest.get("fingerprint")
+        if not isinstance(stored, dict) or "parts" not in stored:
+            return ["the run was made by an older harness whose fingerprint does not say what"]
+        old, new = _flatten(stored["parts"]), _flatten(self.parts)
+        changed = sorted(k for k in old.keys() | new.keys() if old.get(k) != new.get(k))
+        out = []
+        for key in changed:
+            if key == "scenario":
+                before = _flatten(manifest.get("scenario", {}))
+                after = _flatten(self.scenario)
+                fields = [
+                    f"{f} ({before.get(f, 'absent')!r} -> {after.get(f, 'absent')!r})"
+                    for f in sorted(before.keys() | after.keys())
+                    if before.get(f) != after.get(f) and f != "description"
+                ]
+                more = [f"and {len(fields) - 8} more"] if len(fields) > 8 else []
+                out.append("scenario fields " + ", ".join(fields[:8] + more or ["(not stored)"]))
+            elif key.startswith("agents."):
+                if key in old and key in new:  # an added or removed agent is a scenario field
+                    out.append(f"agent {key.removeprefix('agents.')!r} source")
+            elif key == "harness_version":
+                out.append(f"harness version ({old.get(key)} -> {new.get(key)})")
+            else:
+                out.append(PART_NAMES.get(key, key))
+        return out
+
+
+def fingerprint_of(scenario: Scenario) -> Fingerprint:
+    """The fingerprint of a run of ``scenario`` with the files as they are now."""
+    plant = scenario.plant
+    fmu = plant.spec.fmu_path
+    agents = {
+        entry.name: _agent_part(resolve_agent_class(entry.agent), scenario, i)
+        for i, entry in enumerate(scenario.file.agents)
+    }
+    resolved = scenario_part(scenario)
+    parts = {
+        "scenario": _hash_json(resolved),
+        "plant_file": _hash_json(read_yaml(plant.source)),
+        "fmu": _sha256(fmu.read_bytes()) if fmu is not None else None,
+        "harness_version": benchmark.__version__,
+        "harness_sources": _hash_files(harness_source_files()),
+        "agents": agents,
+    }
+    return Fingerprint(parts=parts, scenario=resolved)
