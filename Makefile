@@ -18,8 +18,9 @@ EXECUTOR  ?= local
 WORKERS   ?=
 RUN       ?=
 PYTEST_ARGS ?=
+MODULES   ?=
 
-.PHONY: setup fmus test bench tables perf lint format list clean video
+.PHONY: setup fmus test bench tables perf lint format list clean video mutate
 
 setup: $(STAMP) $(FMUS)
 
@@ -48,6 +49,11 @@ tables: setup
 video: setup
 	@test -n "$(RUN)" || { echo "usage: make video RUN=results/<scenario>/<run-id>"; exit 2; }
 	MUJOCO_GL=egl $(PY) -m benchmark video $(RUN)
+
+# Mutation testing of the modules behind published numbers (not part of CI; tens of
+# minutes): MODULES="metrics tables ..." picks some, MUTATE_DIR the scratch folder.
+mutate: setup
+	$(PY) tests/mutation/mutate.py $(MODULES)
 
 perf: setup
 	$(PY) -m benchmark.perf

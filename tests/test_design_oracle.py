@@ -108,3 +108,24 @@ def test_rewards_on_a_written_out_design():
     assert not theorem53_holds(design, s, beyond)
     exactly = np.array([0.0, math.sqrt(0.45)])  # s'ᵀPs' = 0.9: r = −0.4 = α − 1: holds
     assert theorem53_holds(design, s, exactly * (1 - 1e-12))
+
+
+def test_theorem53_test_holds_at_equality():
+    # α = 0.5, P = diag(1, 2), Ā s = [0, −0.5] (as above): (Ā s)ᵀ P (Ā s) = 0.5; with
+    # s' = [1, 0], s'ᵀ P s' = 1 and r = −0.5 = α − 1 exactly: the condition holds (≥)
+    design = design_with(
+        np.diag([1.0, 2.0]),
+        f=np.array([[-0.5, -1.0]]),
+        a=np.array([[1.0, 1.0], [0.0, 1.0]]),
+        b=np.array([[0.0], [1.0]]),
+        alpha=0.5,
+    )
+    s, s_next = np.array([1.0, -1.0]), np.array([1.0, 0.0])
+    assert safety_embedded_reward(design, s, s_next) == -0.5
+    assert theorem53_holds(design, s, s_next)
+    assert not theorem53_holds(design, s, np.array([1.0, 0.01]))
+
+
+def test_an_unknown_reward_is_named_in_the_error():
+    with pytest.raises(ValueError, match=r"reward 'cost' is not one of \('safety', 'clf'\)"):
+        reward_forms(design_with(np.eye(2)), "cost")

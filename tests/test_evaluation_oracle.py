@@ -9,6 +9,7 @@ episode, independent of the agent and the checkpoint), not from the code under t
 from __future__ import annotations
 
 import itertools
+import time
 
 import numpy as np
 import pytest
@@ -187,3 +188,68 @@ def test_random_starts_cover_the_reset_box(env, design, monkeypatch):
         # 1 − 0.9^60 ≈ 0.998 each (and the draw is fixed by the seeds)
         assert starts[:, i].max() > 0.8 * RESET[name] and starts[:, i].min() < -0.8 * RESET[name]
         assert np.all(np.abs(starts[:, i]) <= RESET[name])
+
+
+def hand_rollout(env, policy, seed, steps):
+    """The episode that evaluation promises, by a loop written here: reset with ``seed``,
+    act on the observation, stop at the end or when the episode ends."""
+    obs, _ = env.reset(seed=seed)
+    errors, actions, failure = [env.error.copy()], [], None
+    for _ in range(steps):
+        action = policy(obs)
+        obs, _, terminated, truncated, info = env.step(action)
+        errors.append(env.error.copy())
+        actions.append(np.array(action, dtype=float))
+        if terminated or truncated:
+            failure = info["failure"]
+            break
+    return np.array(errors), np.array(actions).reshape(-1, 1), failure
+
+
+def test_evaluation_rows_and_trajectories_by_hand(design):
+    env = fresh_env({})
+    f = design.F[0]
+    a_bar = design.model.A + design.model.B @ design.F
+
+    def push(obs):  # a poor controller: the pole falls within the episode from some starts
+        time.sleep(0.002)
+        return np.clip(np.array([0.3 * (f @ obs) + 4.0]), -15, 15)
+
+    steps, progress = 25, []
+    started = time.perf_counter()
+    rows, kept, rollout_s = evaluate(
+        env, push, design, 5, 0, 3, steps, keep_trajectories=2, progress=progress.append
+    )
+    wall = time.perf_counter() - started
+    assert [r["kind"] for r in rows] == ["random"] * 3
+    assert [r["episode"] for r in rows] == [0, 1, 2]
+    assert [k["episode"] for k in kept] == [0, 1]
+    lengths = []
+    for k, row in enumerate(rows):
+        errors, actions, failure = hand_rollout(fresh_env({}), push, episode_seed(5, 0, k), steps)
+        lengths.append(len(actions))
+        if k < 2:
+            np.testing.assert_array_equal(kept[k]["errors"], errors)
+            np.testing.assert_array_equal(kept[k]["actions"], actions)
+        assert row["length"] == len(actions) and row["failure"] == failure
+        assert row["fell"] == (failure == "fall")
+        # the published per-episode numbers, from the hand rollout and the design's matrices
+        after = errors[1:]
+        margins = 1 - np.maximum(np.abs(after[:, 0]) / 0.9, np.abs(after[:, 2]) / 0.8)
+        assert row["worst_margin"] == pytest.approx(margins.min(), abs=1e-12)
+        assert row["violating_steps"] == int(np.sum(margins < 0))
+        predicted = errors[:-1] @ a_bar.T
+        rewards = np.einsum("ki,ij,kj->k", predicted, design.P, predicted) - np.einsum(
+            "ki,ij,kj->k", after, design.P, after
+        )
+        assert row["return"] == pytest.approx(rewards.sum(), rel=1e-9, abs=1e-9)
+        assert row["theorem53_share"] == pytest.approx(np.mean(rewards >= design.alpha - 1))
+        assert row["tracking_rms"] == pytest.approx(np.sqrt(np.mean(after[:, 0] ** 2)), rel=1e-12)
+    assert any(r["fell"] for r in rows) and not all(r["fell"] for r in rows)
+    assert progress == lengths  # one call per episode, with its steps
+    # the rollout clock sums every episode's rollouts: ≥ 2 ms per step, ≤ the call
+    assert 0.002 * sum(lengths) <= rollout_s <= wall
+    # by default no trajectory is kept
+    _, none_kept, _ = evaluate(fresh_env({}), push, design, 5, 0, 2, 3)
+    assert none_kept == []
+    env.close()

@@ -88,6 +88,20 @@ MODULES: dict[str, tuple[str, list[str] | None, list[str]]] = {
 COUNTED = ("killed", "survived", "no tests", "timeout", "suspicious", "segfault")
 
 
+def known_equivalents() -> set[str]:
+    """Mutant names the README's "Development" section lists as equivalent (lines
+    ``- `name`: reason`` or ``- `name`, `name`: reason``). Mutant numbers follow the
+    code: after an edit of a module, its list needs a fresh look."""
+    text = (ROOT / "README.md").read_text()
+    section = text.partition("\n## Development")[2].partition("\n## ")[0]
+    names = set()
+    for line in section.splitlines():
+        if line.lstrip().startswith("- `"):
+            head = line.split("`: ", 1)[0] + "`"
+            names |= set(re.findall(r"`([^`\s]+__mutmut_\d+)`", head))
+    return names
+
+
 def scratch_copy(target: Path, working_tree: bool) -> None:
     """The committed tree (HEAD), or with ``working_tree`` the working tree as it is
     (tracked and untracked files, not ignored ones), plus the built FMUs."""
@@ -175,13 +189,17 @@ def run_module(name: str, base: Path, jobs: int, working_tree: bool) -> tuple[Co
     survivors = [k for k, v in status.items() if v != "killed" and v in COUNTED]
     counted = sum(counts[c] for c in COUNTED)
     score = counts["killed"] / counted if counted else float("nan")
+    equivalent = known_equivalents()
+    listed = [k for k in survivors if k in equivalent]
     print(
         f"== {name}: {counts['killed']}/{counted} killed ({100 * score:.1f} %), "
-        f"{dict(counts)}, {time.time() - started:.0f} s",
+        f"{dict(counts)}; {len(listed)} of the {len(survivors)} survivors listed as "
+        f"equivalent in the README, {time.time() - started:.0f} s",
         flush=True,
     )
     for key in survivors:
-        print(mutmut(target, "show", key, capture=True), flush=True)
+        tag = "equivalent (README)" if key in equivalent else "NOT LISTED"
+        print(f"[{tag}]", mutmut(target, "show", key, capture=True), flush=True)
     return counts, survivors
 
 
@@ -213,12 +231,16 @@ def main() -> None:
         total += counts
         summary.append((name, counts, survivors))
     print("\n== summary")
+    equivalent = known_equivalents()
     for name, counts, survivors in summary:
         counted = sum(counts[c] for c in COUNTED)
         score = 100 * counts["killed"] / counted if counted else float("nan")
-        left = len(survivors)
-        print(f"{name:12s} {counts['killed']:4d}/{counted:<4d} {score:5.1f} %  ({left} left)")
-        for key in survivors:
+        new = [k for k in survivors if k not in equivalent]
+        print(
+            f"{name:12s} {counts['killed']:4d}/{counted:<4d} {score:5.1f} %  "
+            f"({len(survivors) - len(new)} listed equivalent, {len(new)} not listed)"
+        )
+        for key in new:
             print(f"    {key}")
     counted = sum(total[c] for c in COUNTED)
     if counted:
