@@ -34,9 +34,19 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from benchmark.errors import UserInputError
 from benchmark.safety.design import SafetyDesign
 
 PACKAGES = ("numpy", "torch", "fmpy", "mujoco", "cvxpy", "clarabel", "gymnasium", "pandas", "ray")
+
+
+STORE_FOLDERS = ("cells", "failed", "plots", "videos")
+"""The subfolders of a run folder that its files are written to (``videos``: the GIFs)."""
+
+
+def _is_temporary(path: Path) -> bool:
+    """Whether ``path`` is a file named as :func:`atomic_write` names its temporaries."""
+    return path.name.startswith(".") and path.name.endswith(".tmp") and path.is_file()
 
 
 def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
@@ -131,9 +141,32 @@ class RunStore:
         """The run's ``manifest.json``."""
         return json.loads((self.root / "manifest.json").read_text())
 
-    def existing_manifest(self) -> dict | None:
-        """The manifest of the run this folder already holds, or None for a new run."""
-        return self.manifest() if (self.root / "manifest.json").is_file() else None
+    def existing_manifest(self, source: str) -> dict | None:
+        """The manifest of the run this folder already holds, or None for a new run (no
+        folder yet, or an empty one but for the store's temporary files).
+
+        Raises:
+            UserInputError: at ``source`` (the option that named the folder) if the folder
+                holds other files without being a run folder, or at the manifest if that
+                does not read as one.
+        """
+        path = self.root / "manifest.json"
+        if not self.root.is_dir():
+            return None
+        if path.is_file():
+            try:
+                return json.loads(path.read_text())
+            except (OSError, ValueError) as exc:
+                raise UserInputError(path, found=str(exc), expected="a run's manifest") from None
+        others = sorted(p.name for p in self.root.iterdir() if not _is_temporary(p))
+        if others:
+            raise UserInputError(
+                source,
+                found=f"{self.root}: a folder of other files ({', '.join(others[:3])}"
+                f"{', ...' if len(others) > 3 else ''}) without manifest.json",
+                expected="a new or empty folder, or a run folder of this scenario",
+            )
+        return None
 
     def write_design(self, design: SafetyDesign) -> None:
         """Store the safety design every agent of the run shares (``design.json``)."""
@@ -157,9 +190,11 @@ class RunStore:
         return {r["key"]: r["error"] for r in records}
 
     def remove_interrupted_writes(self) -> list[Path]:
-        """Delete the temporary files (:func:`atomic_write`) a killed run left behind;
-        returns them. Only one run may use a run folder at a time."""
-        stale = [p for p in self.root.rglob(".*.tmp") if p.is_file()] if self.root.is_dir() else []
+        """Delete the temporary files (:func:`atomic_write`) a killed run left behind, in
+        the folders the store writes to (not below them); returns them. Only one run may
+        use a run folder at a time."""
+        folders = [self.root, *(self.root / name for name in STORE_FOLDERS)]
+        stale = [p for f in folders if f.is_dir() for p in f.iterdir() if _is_temporary(p)]
         for path in stale:
             path.unlink(missing_ok=True)
         return stale

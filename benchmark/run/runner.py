@@ -73,13 +73,15 @@ def default_run_dir(scenario: Scenario, fingerprint: Fingerprint) -> Path:
     return RESULTS_DIR / scenario.name / f"{scenario.budget_name}-{fingerprint.short}"
 
 
-def check_resumable(store: RunStore, fingerprint: Fingerprint) -> None:
-    """Refuse a run folder made with another fingerprint (its cells are of other inputs).
+def check_resumable(store: RunStore, fingerprint: Fingerprint, source: str) -> None:
+    """Refuse a folder that is not a run folder, or one made with another fingerprint
+    (its cells are of other inputs); ``source`` is the option that named the folder.
 
     Raises:
-        UserInputError: at the folder's ``manifest.json``, naming what changed.
+        UserInputError: at ``source``, or at the folder's ``manifest.json`` naming what
+            changed.
     """
-    manifest = store.existing_manifest()
+    manifest = store.existing_manifest(source)
     if manifest is None:
         return
     changes = fingerprint.changes_from(manifest)
@@ -172,7 +174,7 @@ def run_scenario(
         raise UserInputError("--workers", found=workers, expected="a positive integer")
     fingerprint = fingerprint_of(scenario)
     store = RunStore(run_dir or default_run_dir(scenario, fingerprint))
-    check_resumable(store, fingerprint)
+    check_resumable(store, fingerprint, "--run-dir" if run_dir else "results folder")
     design = scenario_design(scenario)
     check_agent_options(scenario, design)
     store.root.mkdir(parents=True, exist_ok=True)
