@@ -100,3 +100,40 @@ def test_remove_interrupted_writes_lists_what_it_removed(tmp_path):
     assert store.remove_interrupted_writes() == [tmp_path / "cells" / ".x.json.1.tmp"]
     assert RunStore(tmp_path / "absent").remove_interrupted_writes() == []
     assert os.listdir(tmp_path / "cells") == []
+
+
+def unwritable_run_dirs(tmp_path: Path) -> dict[str, Path]:
+    """Run folders that cannot be written, by the reason: an existing file, a path below
+    a file, a read-only folder (for a user whom permissions bind: not root), a folder of
+    a file system that makes no folders."""
+    (tmp_path / "a_file").write_text("not a folder")
+    cases = {"is a file": tmp_path / "a_file", "below the file": tmp_path / "a_file" / "run"}
+    if os.geteuid() != 0:
+        (tmp_path / "read_only").mkdir(mode=0o500)
+        cases["Permission denied"] = tmp_path / "read_only" / "run"
+    if Path("/sys/kernel").is_dir():
+        cases["/sys"] = Path("/sys/kernel/phydrl-bench-run")
+    return cases
+
+
+def test_an_unwritable_run_dir_is_a_user_error_before_the_design(
+    lmi_scenario, tmp_path, monkeypatch, capsys
+):
+    import benchmark.run.runner as runner
+    from benchmark.cli import main
+
+    def no_design(scenario):
+        raise AssertionError("the design was solved before the run folder was checked")
+
+    monkeypatch.setattr(runner, "scenario_design", no_design)
+    for reason, run_dir in unwritable_run_dirs(tmp_path).items():
+        rc = main(["run", str(lmi_scenario), "--budget", "smoke", "--run-dir", str(run_dir)])
+        err = capsys.readouterr().err
+        assert rc == 2, (reason, err)
+        assert err.startswith(f"error: --run-dir: found '{run_dir} (") and reason in err, err
+        assert "expected a folder this user can create or write" in err
+    assert (tmp_path / "a_file").read_text() == "not a folder"
+    assert sorted(p.name for p in tmp_path.iterdir()) in (
+        ["a_file", "folder_lmi.yaml"],
+        ["a_file", "folder_lmi.yaml", "read_only"],
+    )

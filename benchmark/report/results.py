@@ -141,6 +141,24 @@ class RunStore:
         """The run's ``manifest.json``."""
         return json.loads((self.root / "manifest.json").read_text())
 
+    def check_writable(self, source: str) -> None:
+        """Raise a :class:`UserInputError` at ``source`` (the option that named the folder)
+        unless this user can create the folder, or write into it where it exists. Nothing
+        is left behind: the check makes and removes an empty folder."""
+        existing = self.root
+        while not os.path.lexists(existing) and existing != existing.parent:
+            existing = existing.parent
+        expected = "a folder this user can create or write"
+        if not existing.is_dir():
+            where = "is a file" if existing == self.root else f"is below the file {existing}"
+            raise UserInputError(source, found=f"{self.root} ({where})", expected=expected)
+        try:
+            os.rmdir(tempfile.mkdtemp(prefix=".write-check-", dir=existing))
+        except OSError as exc:
+            raise UserInputError(
+                source, found=f"{self.root} ({exc.strerror}: {existing})", expected=expected
+            ) from None
+
     def existing_manifest(self, source: str) -> dict | None:
         """The manifest of the run this folder already holds, or None for a new run (no
         folder yet, or an empty one but for the store's temporary files).
