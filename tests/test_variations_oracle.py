@@ -5,6 +5,8 @@ bound."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -13,11 +15,15 @@ from benchmark.env.variations import (
     ActuationLatency,
     ActuatorNoise,
     ActuatorSaturation,
+    BetaDisturbance,
     ObservationLatency,
     ObservationNoise,
+    Push,
     VariationConfig,
     build_variations,
 )
+from benchmark.errors import UserInputError
+from benchmark.plants.plant_file import load_plant_definition
 
 
 def feed(variation, hook: str, values, seed: int = 0) -> list[float]:
@@ -171,3 +177,191 @@ def test_saturation_clips_to_the_limit():
     sat.reset(np.random.default_rng(0))
     np.testing.assert_array_equal(sat.action(np.array([3.0, -7.0])), [2.0, -5.0])
     np.testing.assert_array_equal(sat.action(np.array([-1.5, 4.0])), [-1.5, 4.0])
+
+
+# ---------------------------------------------------------------------------------------
+# the Beta disturbance and push impulses, against their laws
+
+
+def beta_variance(a: float, b: float) -> float:
+    return a * b / ((a + b) ** 2 * (a + b + 1))
+
+
+@pytest.mark.parametrize("ab", [(2.0, 5.0), (0.5, 0.5), (5.0, 1.5)])
+def test_beta_disturbance_has_the_law_of_a_difference_of_two_betas(ab):
+    # 20,000 steps × 2 inputs: each entry scale (B1 − B2), B1, B2 ~ Beta(a, b) independent,
+    # so mean 0 and variance 2 scale² Var(Beta(a, b)). The sample variance's relative sd
+    # is below 1 % here (n = 40,000, light tails): 5 % is a > 5-sd bound, and the
+    # mean's sd is sqrt(var / n) (5 sd again).
+    beta = BetaDisturbance(2.0, (0.0, 11.0), False, 2, 20_000)
+    beta.ab = ab  # drawn once per run; fixed here
+    beta.reset(np.random.default_rng(0))
+    table = beta.table
+    assert table.shape == (20_000, 2) and np.all(np.abs(table) <= 2.0)
+    expected = 2 * 2.0**2 * beta_variance(*ab)
+    assert table.var() == pytest.approx(expected, rel=0.05)
+    assert abs(table.mean()) < 5 * np.sqrt(expected / table.size)
+    # every row its own draw, both inputs independent
+    assert len(np.unique(table[:, 0])) == 20_000
+    assert abs(np.corrcoef(table.T)[0, 1]) < 5 / np.sqrt(20_000)
+    out = np.array([1.0, -1.0])
+    beta.disturbance(3, out)  # adds this step's row to what is there
+    np.testing.assert_array_equal(out, [1.0 + table[3, 0], -1.0 + table[3, 1]])
+
+
+def test_beta_parameters_are_drawn_over_their_whole_range_once_or_per_episode():
+    firsts = []
+    for seed in range(40):
+        beta = BetaDisturbance(2.0, (0.0, 11.0), False, 2, 10)
+        beta.reset(np.random.default_rng(seed))
+        a, b = beta.ab
+        assert 0.0 <= a <= 11.0 and 0.0 <= b <= 11.0 and a != b
+        firsts.append(beta.ab)
+        before = beta.ab
+        beta.reset(np.random.default_rng(seed + 100))
+        assert beta.ab == before  # per run
+    values = np.array(firsts)
+    assert values.max(axis=0).min() > 8.0 and values.min(axis=0).max() < 3.0
+    beta = BetaDisturbance(2.0, (0.0, 11.0), True, 2, 10)
+    beta.reset(np.random.default_rng(0))
+    before = beta.ab
+    beta.reset(np.random.default_rng(1))
+    assert beta.ab != before  # per episode
+
+
+def test_push_starts_at_the_poisson_rate_with_either_sign():
+    # duration 1: a row is ± magnitude where a push starts; p = 1 − exp(−3 Hz / 30 Hz)
+    steps = 30_000
+    push = Push(np.array([1.0, 2.0]), 1, 3.0, 1 / 30, steps)
+    push.reset(np.random.default_rng(0))
+    table = push.table
+    p = 1 - np.exp(-0.1)
+    started = np.any(table != 0, axis=1)
+    # binomial share: sd sqrt(p (1 − p) / n) = 0.0017; 5 sd
+    assert abs(started.mean() - p) < 5 * np.sqrt(p * (1 - p) / steps)
+    rows = table[started]
+    assert set(map(tuple, rows)) == {(1.0, 2.0), (-1.0, -2.0)}
+    assert abs((rows[:, 0] > 0).mean() - 0.5) < 5 * 0.5 / np.sqrt(len(rows))
+    out = np.array([0.5, 0.5])
+    k = int(np.flatnonzero(started)[0])
+    push.disturbance(k + steps, out)  # the table repeats after an episode's steps
+    np.testing.assert_array_equal(out, 0.5 + table[k])
+
+
+def test_push_lasts_its_duration_and_overlapping_pushes_add():
+    steps = 30_000
+    rare = Push(np.array([1.0]), 3, 0.3, 1 / 30, steps)  # p = 1 − e^−0.01 ≈ 0.00995
+    rare.reset(np.random.default_rng(1))
+    p = 1 - np.exp(-0.01)
+    share = np.mean(rare.table[:, 0] != 0)
+    # a row is pushed if a push started in the last 3 steps: 1 − (1 − p)³ ≈ 0.0296;
+    # rows come in runs of 3, so the share's sd is at most sqrt(3 · 0.03 / n) ≈ 0.0017
+    assert abs(share - (1 - (1 - p) ** 3)) < 0.009
+    frequent = Push(np.array([1.0]), 3, 30.0, 1 / 30, 3000)  # p = 1 − e^−1 ≈ 0.63
+    frequent.reset(np.random.default_rng(2))
+    values = set(np.unique(frequent.table[:, 0]).tolist())
+    assert values <= {-3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0} and {3.0, -3.0} <= values
+
+
+# ---------------------------------------------------------------------------------------
+# a scenario's variations mapping, object by object
+
+
+def spec_of(name: str):
+    return load_plant_definition(name).spec
+
+
+def build(mapping: dict, plant: str = "cartpole", steps: int = 100):
+    return build_variations(VariationConfig.model_validate(mapping), spec_of(plant), steps)
+
+
+def test_latency_from_a_mapping():
+    assert build({"actuation_latency": {"steps": 0}, "observation_latency": {"steps": 0}}) == []
+    (obs,) = build({"observation_latency": {"steps": 1}})
+    assert isinstance(obs, ObservationLatency)
+    assert feed(obs, "observation", VALUES[:3]) == [10, 10, 11]
+    (act,) = build({"actuation_latency": {"steps": 2, "random": True}})
+    assert isinstance(act, ActuationLatency)
+    out = np.array(feed(act, "action", np.arange(200.0), seed=1))
+    assert set((np.arange(200.0) - out)[2:].tolist()) == {0.0, 1.0, 2.0}  # random
+
+
+def test_saturation_and_noise_by_name_on_a_plant_with_six_actions():
+    limit, act_noise, obs_noise = build(
+        {
+            "actuator_saturation": {"limit": {"ay": 5.0}},
+            "actuator_noise": {"std": {"az": 0.5}},
+            "observation_noise": {"std": {"vx": 0.1}},
+        },
+        plant="a1",
+    )
+    assert isinstance(limit, ActuatorSaturation) and isinstance(act_noise, ActuatorNoise)
+    # names left out: no limit, no noise (the A1's actions: ax, ay, az, droll, dpitch, dyaw)
+    np.testing.assert_array_equal(limit.limit, [np.inf, 5.0, np.inf, np.inf, np.inf, np.inf])
+    np.testing.assert_array_equal(act_noise.std, [0, 0, 0.5, 0, 0, 0])
+    expected = np.zeros(12)
+    expected[6] = 0.1  # vx
+    np.testing.assert_array_equal(obs_noise.std, expected)
+    limit.reset(np.random.default_rng(0))
+    np.testing.assert_array_equal(
+        limit.action(np.array([100.0, -9.0, 3.0, 0.0, 0.0, -50.0])),
+        [100.0, -5.0, 3.0, 0.0, 0.0, -50.0],
+    )
+    (one,) = build({"actuator_saturation": {"limit": 4.0}})
+    np.testing.assert_array_equal(one.limit, [4.0])
+
+
+@pytest.mark.parametrize(
+    ("mapping", "field"),
+    [
+        ({"actuator_saturation": {"limit": {"thrust": 1.0}}}, "variations.actuator_saturation"),
+        ({"actuator_noise": {"std": {"thrust": 1.0}}}, "variations.actuator_noise.std.thrust"),
+        ({"observation_noise": {"std": {"phi": 1.0}}}, "variations.observation_noise.std.phi"),
+        ({"push": {"magnitude": {"wind": 1.0}, "rate_hz": 1.0}}, "variations.push.magnitude"),
+        ({"parameters": {"mass_kart": 1.0}}, "variations.parameters"),
+    ],
+)
+def test_an_unknown_name_is_a_user_error_naming_the_field(mapping, field):
+    with pytest.raises(UserInputError) as error:
+        build(mapping)
+    assert error.value.source == "scenario" and error.value.field.startswith(field)
+
+
+def test_a_disturbance_needs_a_plant_with_disturbance_inputs():
+    spec = dataclasses.replace(spec_of("cartpole"), disturbance_names=())
+    for mapping in ({"beta_disturbance": {}}, {"push": {"magnitude": 1.0, "rate_hz": 1.0}}):
+        with pytest.raises(UserInputError) as error:
+            build_variations(VariationConfig.model_validate(mapping), spec, 10)
+        e = error.value
+        assert (e.source, e.field, e.found) == ("scenario", "variations", "a disturbance")
+        assert e.expected == "a plant with disturbance inputs (cartpole has none)"
+
+
+def test_beta_and_push_from_a_mapping():
+    beta, push = build(
+        {
+            "beta_disturbance": {"scale": 3.0, "ab_range": [1.0, 2.0], "per_episode": True},
+            "push": {"magnitude": {"dist_theta_acc": 4.0}, "duration_steps": 2, "rate_hz": 6.0},
+        },
+        steps=50,
+    )
+    assert isinstance(beta, BetaDisturbance) and isinstance(push, Push)
+    assert (beta.scale, beta.ab_range, beta.per_episode, beta.shape) == (
+        3.0,
+        (1.0, 2.0),
+        True,
+        (50, 2),
+    )
+    np.testing.assert_array_equal(push.magnitude, [0.0, 4.0])
+    assert push.duration == 2 and push.steps == 50
+    assert push.p == pytest.approx(1 - np.exp(-6.0 / 30.0), rel=1e-12)
+    push.reset(np.random.default_rng(0))
+    assert push.table.shape == (50, 2) and np.all(push.table[:, 0] == 0)
+
+
+def test_a_delay_line_keeps_floats_when_the_first_value_is_an_integer():
+    line = ActuationLatency(1, random=False)
+    line.reset(np.random.default_rng(0))
+    line.action(np.array([1]))
+    line.action(np.array([2.5]))
+    assert line.action(np.array([3.5]))[0] == 2.5

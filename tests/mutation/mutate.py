@@ -70,7 +70,12 @@ MODULES: dict[str, tuple[str, list[str] | None, list[str]]] = {
     "variations": (
         "benchmark/env/variations.py",
         None,
-        ["tests/test_variations_oracle.py", "tests/test_properties.py", "tests/test_env.py"],
+        [
+            "tests/test_variations_oracle.py",
+            "tests/test_properties.py",
+            "tests/test_env.py",
+            "tests/test_env_oracle.py",
+        ],
     ),
     # the DDPG target and what feeds it: the buffer's not_done, the smoothing noise
     "ddpg_target": (
