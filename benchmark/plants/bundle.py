@@ -128,6 +128,7 @@ def linear_model_for(
     params: Mapping[str, float] | None,
     dt: float,
     set_point: np.ndarray | None,
+    source: str = "design",
 ) -> LinearModel:
     """The linear model named by ``DesignSpec.linear_model``.
 
@@ -140,6 +141,7 @@ def linear_model_for(
         dt: seconds per step of the analytic models; the finite-difference model always
             steps one control period of the plant.
         set_point: operating state of the finite-difference model, shape ``(n,)``.
+        source: the file whose ``design.linear_model`` names the model, for messages.
     """
     if name == FINITE_DIFFERENCE:
         if plant is None or set_point is None:
@@ -148,11 +150,16 @@ def linear_model_for(
     analytic = analytic_linear_models()
     if name not in analytic:
         raise UserInputError(
-            "design",
+            source,
             field="design.linear_model",
             found=name,
             expected=f"one of {(*sorted(analytic), FINITE_DIFFERENCE)}",
         )
     if params is None:
         params = plant.parameters() if plant is not None else {}
-    return analytic[name](params, dt)
+    try:
+        return analytic[name](params, dt)
+    except UserInputError as exc:
+        raise UserInputError(
+            source, field="design.linear_model", found=name, expected=exc.message()
+        ) from None

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from benchmark.errors import UserInputError
-from benchmark.plants.interface import Plant, PlantSpec
+from benchmark.plants.interface import Plant, PlantSpec, plant_source
 
 DEGENERATE = 1e-12
 """Entries below this magnitude count as zero in :func:`finite_difference_model`'s check."""
@@ -98,7 +98,7 @@ def finite_difference_model(
         action0 + action_step > spec.action_high
     ):
         raise UserInputError(
-            spec.name,
+            plant_source(spec),
             field="action0",
             found=action0.tolist(),
             expected=f"an operating action inside [{spec.action_low}, {spec.action_high}]",
@@ -132,7 +132,7 @@ def _refuse_degenerate(spec: PlantSpec, a: np.ndarray, b: np.ndarray) -> None:
     """A zero ``A`` (the plant ignores its state, e.g. an FMU that ignores the initial
     state it is reset to) or an input with no effect (a zero column of ``B``) is no model
     to design against: the LMI would come out "optimal" for a plant that is not there."""
-    source = str(spec.plant_file) if spec.plant_file is not None else f"plant {spec.name}"
+    source = plant_source(spec)
     if np.all(np.abs(a) < DEGENERATE):
         raise UserInputError(
             source,

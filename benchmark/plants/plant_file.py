@@ -29,7 +29,7 @@ from benchmark.catalog import find_plant_file
 from benchmark.config_file import Strict, read_yaml, validate, vector_by_name
 from benchmark.errors import UserInputError
 from benchmark.plants.bundle import adapters
-from benchmark.plants.interface import Plant, PlantSpec
+from benchmark.plants.interface import Plant, PlantSpec, plant_source
 from benchmark.plants.task import DesignSpec, TaskSpec
 
 Bounds = tuple[float, float]
@@ -229,6 +229,9 @@ def open_plant(spec: PlantSpec, rng: np.random.Generator | None = None) -> Plant
     kinds = adapters()
     if spec.kind not in kinds:
         raise UserInputError(
-            spec.name, field="plant.type", found=spec.kind, expected=f"one of {('fmu', *kinds)}"
+            plant_source(spec),
+            field="plant.type",
+            found=spec.kind,
+            expected=f"one of {('fmu', *kinds)}",
         )
     return kinds[spec.kind](spec, rng)

@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from benchmark.catalog import find_scenario_file
 from benchmark.config_file import Strict, read_yaml, validate
@@ -69,6 +69,13 @@ class EnvelopeGrid(Strict):
     size: int = Field(80, gt=1, description="starts per axis")
     steps: int = Field(150, gt=0, description="rollout length per start")
     every_checkpoint: bool = Field(False, description="grid at every checkpoint, not only the last")
+
+    @field_validator("states", mode="before")
+    @classmethod
+    def _two_states(cls, states: Any) -> Any:
+        if isinstance(states, list | tuple) and (len(states) != 2 or states[0] == states[1]):
+            raise ValueError("two different states: the grid spans the plane of two states")
+        return states
 
 
 class Evaluation(Strict):
@@ -164,12 +171,14 @@ class Scenario:
 
 def scenario_design(scenario: Scenario) -> SafetyDesign:
     """The scenario's safety design: the plant file's design with the scenario's
-    overrides, on a plant with the model's assumed parameters (``design.model_parameters``)."""
+    overrides, on a plant with the model's assumed parameters (``design.model_parameters``).
+    Its errors name the scenario file and the plant file, where the design's fields are."""
     plant = open_plant(scenario.plant.spec)
+    source = f"{scenario.source} (design fields it does not set: {scenario.plant.source})"
     try:
         if scenario.file.design.model_parameters:
             plant.set_parameters(scenario.file.design.model_parameters)
-        return design_for(scenario.plant, plant)
+        return design_for(scenario.plant, plant, source)
     finally:
         plant.close()
 

@@ -35,11 +35,12 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg
 
-from benchmark.errors import DesignError, UserInputError
+from benchmark.errors import DesignError, PlantFailure, UserInputError
 from benchmark.plants.bundle import linear_model_for
 from benchmark.plants.interface import Plant
 from benchmark.plants.linear_model import LinearModel
 from benchmark.plants.plant_file import PlantDefinition
+from benchmark.plants.task import DesignSpec
 
 SOLVERS = ("CLARABEL", "SCS")
 SOLVER_OPTIONS: dict[str, dict[str, Any]] = {
@@ -51,8 +52,9 @@ MAX_ENVELOPE_CONDITION = 1e12
 """Largest accepted ``cond(P)``: beyond it the envelope is unbounded along some state."""
 
 RELAX_HINT = (
-    "relax: alpha closer to 1, a looser design.box, a smaller beta (larger action bound) "
-    "or none, or a linear model that matches the plant better"
+    "relax: alpha closer to 1 (design.alpha), a looser design.box, a smaller beta "
+    "(design.beta: a larger action bound) or none, or a linear model that matches the "
+    "plant better (design.linear_model, design.model_parameters)"
 )
 
 
@@ -145,20 +147,20 @@ class SafetyDesign:
         )
 
 
-def _box_rows(model: LinearModel, box: Mapping[str, float]) -> np.ndarray:
+def _box_rows(model: LinearModel, box: Mapping[str, float], source: str) -> np.ndarray:
     """``D``: one row ``e_i / h_i`` per boxed state, in state order; shape ``(k, n)``."""
     rows = []
     for name, half_width in box.items():
         if name not in model.state_names:
             raise UserInputError(
-                "design",
+                source,
                 field=f"design.box.{name}",
                 found=name,
                 expected=f"a state of {model.state_names}",
             )
         if not (np.isfinite(half_width) and half_width > 0):
             raise UserInputError(
-                "design",
+                source,
                 field=f"design.box.{name}",
                 found=half_width,
                 expected="a finite half-width > 0",
@@ -170,18 +172,20 @@ def _box_rows(model: LinearModel, box: Mapping[str, float]) -> np.ndarray:
     return d
 
 
-def _check_inputs(alpha: float, beta: float | None, solver: str, tolerance: float) -> None:
+def _check_inputs(
+    alpha: float, beta: float | None, solver: str, tolerance: float, source: str
+) -> None:
     if not 0.0 < alpha < 1.0:
-        raise UserInputError("design", field="design.alpha", found=alpha, expected="0 < alpha < 1")
+        raise UserInputError(source, field="design.alpha", found=alpha, expected="0 < alpha < 1")
     if beta is not None and not beta > 0.0:
-        raise UserInputError("design", field="design.beta", found=beta, expected="beta > 0 or none")
+        raise UserInputError(source, field="design.beta", found=beta, expected="beta > 0 or none")
     if solver not in SOLVERS:
         raise UserInputError(
-            "design", field="design.solver", found=solver, expected=f"one of {SOLVERS}"
+            source, field="design.solver", found=solver, expected=f"one of {SOLVERS}"
         )
     if not 0.0 < tolerance < alpha:
         raise UserInputError(
-            "design", field="design.tolerance", found=tolerance, expected="0 < tolerance < alpha"
+            source, field="design.tolerance", found=tolerance, expected="0 < tolerance < alpha"
         )
 
 
@@ -268,16 +272,16 @@ def _diagnosis(
         return (
             f"{failure}; the decay condition ĀᵀPĀ ≼ alpha·P has no solution: the modes "
             f"{slow_modes} of A cannot be moved by the input and have |λ|² ≥ alpha; relax: "
-            "alpha above their |λ|², or a linear model whose input reaches them (model "
-            "mismatch)"
+            "alpha above their |λ|² (design.alpha), or a linear model whose input reaches "
+            "them (design.linear_model, design.model_parameters: model mismatch)"
         )
     if beta is not None and _solve(
         _envelope_problem(model, d, alpha - tolerance, None)[0], solver
     ) == (cp.OPTIMAL):
         return (
             f"{failure}; it solves without the action bound, so ‖F s‖² ≤ 1/beta is too "
-            "tight for decay at alpha; relax: a smaller beta (larger action bound) or none, "
-            "or alpha closer to 1"
+            "tight for decay at alpha; relax: a smaller beta (design.beta: a larger action "
+            "bound) or none, or alpha closer to 1 (design.alpha)"
         )
     free = [name for name in model.state_names if name not in box]
     unbounded = (
@@ -288,8 +292,9 @@ def _diagnosis(
     )
     return (
         f"{failure}; decay at alpha inside the design box {dict(box)} needs an envelope "
-        f"too thin or too fast for the solver; relax: alpha closer to 1, a looser "
-        f"design.box{unbounded}, or a linear model that matches the plant better"
+        f"too thin or too fast for the solver; relax: alpha closer to 1 (design.alpha), a "
+        f"looser design.box{unbounded}, or a linear model that matches the plant better "
+        "(design.linear_model, design.model_parameters)"
     )
 
 
@@ -346,6 +351,7 @@ def design_safety(
     beta: float | None = None,
     solver: str = "CLARABEL",
     tolerance: float = 1e-6,
+    source: str = "design",
 ) -> SafetyDesign:
     """Solve and check the LMI of METHOD §2 on ``model``.
 
@@ -360,14 +366,32 @@ def design_safety(
         beta: action bound (``‖F s‖² ≤ 1/beta`` on the envelope), or None.
         solver: ``"CLARABEL"`` or ``"SCS"``.
         tolerance: slack of the post-solve checks (dimensionless, see the checks).
+        source: where the design's inputs are written (a scenario or plant file), the
+            first words of every error.
 
     Raises:
         UserInputError: a box name that is not a state, or an out-of-range input.
         DesignError: the LMI is infeasible, unbounded, inaccurately solved, or its
-            solution fails a check.
+            solution fails a check; the message names the design fields to relax.
     """
-    _check_inputs(alpha, beta, solver, tolerance)
-    d = _box_rows(model, box)
+    _check_inputs(alpha, beta, solver, tolerance, source)
+    d = _box_rows(model, box, source)
+    try:
+        return _solve_and_check(model, d, box, alpha, beta, solver, tolerance)
+    except DesignError as exc:
+        raise DesignError(f"{source}: {exc}") from None
+
+
+def _solve_and_check(
+    model: LinearModel,
+    d: np.ndarray,
+    box: Mapping[str, float],
+    alpha: float,
+    beta: float | None,
+    solver: str,
+    tolerance: float,
+) -> SafetyDesign:
+    """The solved and checked design of :func:`design_safety` (``d``: the box rows)."""
     started = time.perf_counter()
     problem, q_variable, r_variable, action_scale = _envelope_problem(
         model, d, alpha - tolerance, beta
@@ -395,30 +419,44 @@ def design_safety(
     return design
 
 
-def design_for(definition: PlantDefinition, plant: Plant | None = None) -> SafetyDesign:
+def design_for(
+    definition: PlantDefinition, plant: Plant | None = None, source: str | None = None
+) -> SafetyDesign:
     """The design that a plant definition's ``design`` section asks for.
 
     The model steps one control period of the plant. The analytic ``cartpole`` model
-    reads the plant's current parameters, so it needs ``plant``.
+    reads the plant's current parameters, so it needs ``plant``. ``source`` names where
+    the design's inputs are written in every error (default: the plant file); a plant
+    failure while the model is measured is a DesignError.
     """
     spec = definition.design
+    source = str(definition.source) if source is None else source
     params = None if plant is None else plant.parameters()
     task = definition.task if params is None else definition.task_for(params)
     dt = definition.spec.control_period
-    model = linear_model_for(spec.linear_model, plant, params, dt, task.set_point)
+    try:
+        model = linear_model_for(spec.linear_model, plant, params, dt, task.set_point, source)
+    except PlantFailure as failure:
+        raise DesignError(
+            f"{source}: the plant failed while its linear model was measured "
+            f"({failure.reason}); check the plant parameters it has (design.model_parameters, "
+            "and the plant's own)"
+        ) from None
     if model.state_names != definition.spec.state_names:
         raise UserInputError(
-            definition.source,
+            source,
             field="design.linear_model",
             found=f"{spec.linear_model} over {model.state_names}",
             expected=f"a model over the plant's states {definition.spec.state_names}",
         )
     if spec.states is None:
-        return design_safety(model, spec.box, spec.alpha, spec.beta, spec.solver, spec.tolerance)
-    return _design_on_states(definition, model, spec)
+        return design_safety(
+            model, spec.box, spec.alpha, spec.beta, spec.solver, spec.tolerance, source
+        )
+    return _design_on_states(model, spec, source)
 
 
-def _design_on_states(definition: PlantDefinition, model: LinearModel, spec) -> SafetyDesign:
+def _design_on_states(model: LinearModel, spec: DesignSpec, source: str) -> SafetyDesign:
     """Design on the states ``spec.states`` and embed the result in the full state:
     zero gain on, and no envelope along, the states left out."""
     names = model.state_names
@@ -426,7 +464,7 @@ def _design_on_states(definition: PlantDefinition, model: LinearModel, spec) -> 
     others = np.setdiff1d(np.arange(len(names)), chosen)
     if np.any(model.A[np.ix_(chosen, others)] != 0.0):
         raise UserInputError(
-            definition.source,
+            source,
             field="design.states",
             found=list(spec.states),
             expected="states whose linear dynamics do not depend on the states left out",
@@ -438,7 +476,7 @@ def _design_on_states(definition: PlantDefinition, model: LinearModel, spec) -> 
         state_names=tuple(spec.states),
         action_names=model.action_names,
     )
-    part = design_safety(sub, spec.box, spec.alpha, spec.beta, spec.solver, spec.tolerance)
+    part = design_safety(sub, spec.box, spec.alpha, spec.beta, spec.solver, spec.tolerance, source)
     f = np.zeros((model.n_action, len(names)))
     f[:, chosen] = part.F
     p = np.zeros((len(names), len(names)))
