@@ -1,9 +1,10 @@
 """Scenario files: what a benchmark run trains, tests and reports (schema version 1).
 
-A scenario (``scenarios/<name>.yaml``) names a plant (a plant file, see
-:mod:`benchmark.plants.plant_file`), the training condition and the test conditions (separate
-sets of :mod:`variations <benchmark.env.variations>`), the agents with option overrides,
-the seeds, the budgets and the evaluation protocol. ``--budget smoke`` replaces the
+A scenario (``scenarios/<name>.yaml``) names a plant (a plant's name, or a plant file
+by a path relative to the scenario file, see :mod:`benchmark.plants.plant_file`), the
+training condition and the test conditions (separate sets of :mod:`variations
+<benchmark.env.variations>`), the agents with option overrides, the seeds, the budgets
+and the evaluation protocol. ``--budget smoke`` replaces the
 full budget by the scenario's ``budget.smoke`` one.
 
 :func:`load_scenario` checks the file without solving anything: the schema, the plant
@@ -101,7 +102,7 @@ class ScenarioFile(Strict):
     version: Literal[1]
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
     description: str
-    plant: str
+    plant: str = Field(description="a plant's name, or a plant file's path relative to this file")
     design: DesignOverride = DesignOverride()
     agents: list[AgentEntry] = Field(min_length=1)
     seeds: list[int] = Field(min_length=1)
@@ -219,14 +220,34 @@ def _check_agents(entries: list[AgentEntry], source: Path) -> None:
             ) from None
 
 
+def plant_reference(plant: str, scenario_file: Path) -> str | Path:
+    """What a scenario's ``plant`` names: a path (with a ``/``, or ending in ``.yaml`` or
+    ``.yml``) is relative to the scenario file's folder, as ``plant.fmu`` is relative to
+    the plant file (an absolute path stays as it is); a bare name is a plant's name
+    (bundled, or under ``PHYDRL_BENCH_SCENARIOS``)."""
+    as_path = Path(plant).expanduser()
+    if as_path.suffix in (".yaml", ".yml") or len(as_path.parts) > 1:
+        return (scenario_file.parent / as_path).resolve()
+    return plant
+
+
 def load_scenario(name_or_path: str | Path, budget: str = "full") -> Scenario:
     """Load and check a scenario; ``budget`` is ``"full"`` or ``"smoke"``."""
     if budget not in ("full", "smoke"):
         raise UserInputError("--budget", found=budget, expected="'full' or 'smoke'")
     path = find_scenario_file(name_or_path)
     file = validate(read_yaml(path), ScenarioFile, path)
+    reference = plant_reference(file.plant, path)
+    if isinstance(reference, Path) and not reference.is_file():
+        raise UserInputError(
+            path,
+            field="plant",
+            found=file.plant,
+            expected=f"a plant name, or a plant file by a path relative to the scenario "
+            f"file ({reference} does not exist)",
+        )
     try:
-        plant = load_plant_definition(file.plant)
+        plant = load_plant_definition(reference)
     except UserInputError as exc:
         if exc.source in ("plant",):
             raise UserInputError(
