@@ -134,3 +134,17 @@ def test_an_envelope_grid_needs_two_different_states(states, tmp_path, capsys):
     err = capsys.readouterr().err
     assert f"{path}: field 'evaluation.envelope_grid.states': found {states!r}" in err
     assert "two different states" in err
+
+
+def test_an_envelope_grid_spans_only_states_that_the_safety_box_bounds(tmp_path, capsys):
+    """The grid spans the safety box: along an unbounded state its starts would be
+    -inf, nan, ..., inf."""
+    boxed = yaml.safe_load(CARTPOLE_FILE.read_text())["task"]["safety_box"]
+    assert "x_dot" not in boxed
+    path = write_scenario(
+        tmp_path, lambda d: d["evaluation"]["envelope_grid"].update(states=["x", "x_dot"])
+    )
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}: field 'evaluation.envelope_grid.states': found 'x_dot'" in err
+    assert str(CARTPOLE_FILE) in err and ", ".join(boxed) in err

@@ -18,6 +18,7 @@ code 2) that names the file and the field.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
@@ -220,6 +221,28 @@ def _check_agents(entries: list[AgentEntry], source: Path) -> None:
             ) from None
 
 
+def _check_grid_states(states: tuple[str, str], plant: PlantDefinition, source: Path) -> None:
+    """The envelope grid's states are states of the plant that the safety box bounds
+    (the grid spans the box along them)."""
+    names, task = plant.spec.state_names, plant.task
+    boxed = [
+        name
+        for name, low, high in zip(names, task.safety_low, task.safety_high, strict=True)
+        if math.isfinite(low) and math.isfinite(high)
+    ]
+    for state in states:
+        if state not in boxed:
+            raise UserInputError(
+                source,
+                field="evaluation.envelope_grid.states",
+                found=state,
+                expected=f"states of {names}"
+                if state not in names
+                else f"states the safety box bounds (task.safety_box of {plant.source}): "
+                + ", ".join(boxed),
+            )
+
+
 def plant_reference(plant: str, scenario_file: Path) -> str | Path:
     """What a scenario's ``plant`` names: a path (with a ``/``, or ending in ``.yaml`` or
     ``.yml``) is relative to the scenario file's folder, as ``plant.fmu`` is relative to
@@ -288,13 +311,6 @@ def load_scenario(name_or_path: str | Path, budget: str = "full") -> Scenario:
             f"{path}: test.{i} ({cond.name})",
         )
     if grid is not None:
-        for state in grid.states:
-            if state not in plant.spec.state_names:
-                raise UserInputError(
-                    path,
-                    field="evaluation.envelope_grid.states",
-                    found=state,
-                    expected=f"states of {plant.spec.state_names}",
-                )
+        _check_grid_states(grid.states, plant, path)
     _check_agents(file.agents, path)
     return scenario
