@@ -299,3 +299,51 @@ def test_phydrl_critic_known_part_is_the_one_step_reward_on_the_model(cartpole):
     )
     np.testing.assert_allclose(known, r, rtol=1e-4, atol=1e-5)
     assert np.ptp(r) > 1.0  # not a trivial comparison
+
+
+def test_smoothed_target_actions_are_clipped_to_the_action_range():
+    # μ'(s') = tanh(3.3) ≈ 0.997 and tanh(−3.1) ≈ −0.996 for these s'; a noise clipped to ±0.5
+    # (σ = 10: nearly always ±0.5) takes a' past ±1, where the target clips it. With Q'
+    # linear in a' (coefficient 0.5): a' = ((y − r)/γ − w·s' − b) / 0.5.
+    n = 400
+    actor = linear(mlp_network(2, 1, [], "relu", "tanh"), ACTOR_W, ACTOR_B)
+    critic = linear(mlp_network(3, 1, [], "relu", "identity"), CRITIC_W[0], CRITIC_B[0])
+    config = DDPGConfig(gamma=GAMMA, batch_size=n, prefill=n, buffer_capacity=n, target_noise=10.0)
+    ddpg = DDPG(actor, lambda: critic, 2, 1, config, np.random.default_rng(0))
+    s_next = np.tile([[4.0, 0.0], [-4.0, 0.0]], (n // 2, 1))
+    obs = torch.tensor(s_next, dtype=torch.float32)
+    y = ddpg.targets(obs, torch.zeros(n, 1), torch.ones(n, 1)).numpy()[:, 0]
+    a_next = (y / GAMMA - s_next @ CRITIC_W[0][0, :2] - CRITIC_B[0][0]) / 0.5
+    mu_up, mu_down = np.tanh(0.8 * 4 + 0.1), np.tanh(-0.8 * 4 + 0.1)
+    assert np.all(np.abs(a_next) <= 1.0 + 1e-5)
+    up, down = a_next[0::2], a_next[1::2]
+    assert np.isclose(up, 1.0, atol=1e-5).mean() > 0.4  # μ' + 0.5 clipped to 1
+    assert np.isclose(down, -1.0, atol=1e-5).mean() > 0.4
+    assert up.min() >= mu_up - 0.5 - 1e-5 and down.max() <= mu_down + 0.5 + 1e-5
+
+
+def test_smoothing_noise_is_a_clipped_gaussian():
+    # one target computation over 4,000 rows at s' = 0 (μ'(0) = tanh(0.1)): a' − μ' is
+    # the noise, N(0, 0.3²) clipped to ±0.5, so a share 2 (1 − Φ(0.5/0.3)) = 0.0956 of it
+    # sits on ±0.5 (binomial sd 0.0047: 5 sd), and the rest is spread (sd > 0.2)
+    n = 4000
+    actor = linear(mlp_network(2, 1, [], "relu", "tanh"), ACTOR_W, ACTOR_B)
+    critic = linear(mlp_network(3, 1, [], "relu", "identity"), CRITIC_W[0], CRITIC_B[0])
+    config = DDPGConfig(gamma=GAMMA, batch_size=n, prefill=n, buffer_capacity=n)
+    ddpg = DDPG(actor, lambda: critic, 2, 1, config, np.random.default_rng(3))
+    y = ddpg.targets(torch.zeros(n, 2), torch.zeros(n, 1), torch.ones(n, 1)).numpy()[:, 0]
+    noise = (y / GAMMA - CRITIC_B[0][0]) / 0.5 - np.tanh(0.1)
+    on_clip = np.isclose(np.abs(noise), 0.5, atol=1e-5)
+    assert abs(on_clip.mean() - 0.0956) < 5 * 0.0047
+    assert np.all(np.abs(noise) <= 0.5 + 1e-5)
+    assert abs(noise.mean()) < 5 * 0.3 / np.sqrt(n) and noise[~on_clip].std() > 0.2
+
+
+def test_one_transition_at_a_time_counts_one():
+    buffer = known_ddpg(False).buffer
+    for k in range(3):
+        buffer.add_one(OBS[k], ACTION[k], float(REWARD[k]), NEXT_OBS[k], bool(TERMINATED[k]))
+    assert buffer.size == 3 and buffer.cursor == 3
+    _, _, r, _, not_done = buffer.split(buffer.rows[:3])
+    assert r[:, 0].tolist() == pytest.approx(REWARD[:3].tolist())
+    assert not_done[:, 0].tolist() == [1.0, 0.0, 1.0]
