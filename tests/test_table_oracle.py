@@ -182,6 +182,7 @@ def run_store(tmp_path) -> RunStore:
         "name": "oracle",
         "description": "Hand-computed run",
         "agents": [{"agent": "phydrl"}, {"agent": "drl", "label": None}],
+        "test": [{"name": "nominal"}],
     }
     store.write_manifest(resolved, [0, 1], store.root, {})
     for (agent, seed), meta in META.items():
@@ -384,9 +385,22 @@ SUMMARY = {
         "numerical_failures": (0.0, NAN),
     },
 }
+# ``seeds`` = ``seeds_finished``; both seeds asked for; drl's seed 1 failed
 SCALARS = {
-    "phydrl": {"seeds": 2, "steps_to_safe_reached": "1/2", "failed_cells": 0},
-    "drl": {"seeds": 1, "steps_to_safe_reached": "0/1", "failed_cells": 1},
+    "phydrl": {
+        "seeds": 2,
+        "seeds_finished": 2,
+        "seeds_asked": 2,
+        "failed_cells": 0,
+        "steps_to_safe_reached": "1/2",
+    },
+    "drl": {
+        "seeds": 1,
+        "seeds_finished": 1,
+        "seeds_asked": 2,
+        "failed_cells": 1,
+        "steps_to_safe_reached": "0/1",
+    },
 }
 
 
@@ -395,7 +409,7 @@ def test_published_table_every_column(published):
     assert (published["scenario"] == "oracle").all()
     assert (published["condition"] == "nominal").all()
     expected_columns = {"scenario", "condition", "agent", "seeds", "steps_to_safe_reached"}
-    expected_columns |= {"failed_cells"}
+    expected_columns |= {"seeds_finished", "seeds_asked", "failed_cells"}
     for col in tables.SUMMARY_COLUMNS:
         expected_columns |= {f"{col}_mean", f"{col}_std"}
     ci = [c for c in published.columns if "ci" in c.split("_")]
@@ -420,7 +434,7 @@ def test_std_over_seeds_has_n_minus_one_degrees_of_freedom():
             **{col: [1.0, 2.0, 6.0] for col in tables.SUMMARY_COLUMNS},
         }
     )
-    table = tables.summary_table(cells, "s", ["a"])
+    table = tables.summary_table(cells, "s", tables.Plan(("a",), ("c",), (0, 1, 2)), [])
     # mean 3; squared deviations 4 + 1 + 9 = 14; 14 / (3 − 1) = 7
     assert table.loc[0, "violation_rate_mean"] == 3.0
     assert table.loc[0, "violation_rate_std"] == pytest.approx(SQ(7.0), rel=1e-14)

@@ -5,11 +5,17 @@
 * ``envelope_<agent>_<condition>``: the authors' envelope figure (METHOD §6): grid
   starts coloured by outcome, with the ellipse of Ω's slice and the safety box;
 * ``trajectories_<condition>``: kept evaluation trajectories against the safety box.
+
+Every agent the run asked for appears in each figure: its legend entry (or, for its own
+envelope figure, the title) says "no finished seed" where it has none, and ``(n/N
+seeds)`` where fewer seeds than asked for finished. An agent keeps one colour in every
+figure. PDFs carry no creation date, so a rebuild from the same data gives the same files.
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 
 import matplotlib
 
@@ -17,34 +23,68 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 
 from benchmark.report.metrics import OUTCOMES  # noqa: E402
 from benchmark.report.results import RunStore, atomic_write  # noqa: E402
 
 COLOURS = {OUTCOMES[0]: "tab:green", OUTCOMES[1]: "tab:orange", OUTCOMES[2]: "tab:red"}
+METADATA = {"png": None, "pdf": {"CreationDate": None}}  # no date: rebuilds are identical
 
 
-def _save(fig, store: RunStore, name: str) -> None:
-    for ext in ("png", "pdf"):
+def _save(fig: Figure, store: RunStore, name: str) -> None:
+    """Write ``plots/<name>.png`` and ``.pdf`` and close the figure."""
+    for ext, metadata in METADATA.items():
         atomic_write(
-            store.plots / f"{name}.{ext}", lambda tmp, e=ext: fig.savefig(tmp, format=e, dpi=120)
+            store.plots / f"{name}.{ext}",
+            lambda tmp, e=ext, m=metadata: fig.savefig(tmp, format=e, dpi=120, metadata=m),
         )
     plt.close(fig)
 
 
-def _curves(store: RunStore, checkpoints: pd.DataFrame, agent_order: list[str]) -> None:
-    for condition, group in checkpoints.groupby("condition"):
+def _colours(agents: Sequence[str]) -> dict[str, str]:
+    """One colour per agent of the run, the same in every figure."""
+    return {agent: f"C{i % 10}" for i, agent in enumerate(agents)}
+
+
+def legend_label(agent: str, finished: int, asked: int) -> str:
+    """An agent's legend entry: its name, and on how many of the seeds asked for it stands."""
+    if finished == 0:
+        return f"{agent}: no finished seed"
+    return agent if finished == asked else f"{agent} ({finished}/{asked} seeds)"
+
+
+def _missing(ax: Axes, label: str, colour: str) -> None:
+    """A legend entry, with nothing drawn, for an agent that has no data in a figure."""
+    ax.plot([], [], ls="none", marker="x", color=colour, label=label)
+
+
+def _curves(
+    store: RunStore,
+    checkpoints: pd.DataFrame,
+    agents: Sequence[str],
+    conditions: Sequence[str],
+    asked: int,
+) -> None:
+    """Violation rate and return against training steps, one figure per condition."""
+    colours = _colours(agents)
+    for condition in conditions:
+        group = checkpoints[checkpoints["condition"] == condition]
         fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), constrained_layout=True)
-        for agent in [a for a in agent_order if a in set(group["agent"])]:
+        for agent in agents:
             data = group[group["agent"] == agent]
-            stats = (
-                data.groupby("step")[["violation_rate", "return"]].agg(["mean", "std"]).fillna(0)
-            )
+            label = legend_label(agent, data["seed"].nunique(), asked)
+            if data.empty:
+                _missing(axes[0], label, colours[agent])
+                continue
+            stats = data.groupby("step")[["violation_rate", "return"]].agg(["mean", "std"])
             steps = stats.index.to_numpy()
             for ax, col in zip(axes, ("violation_rate", "return"), strict=True):
-                mean, std = stats[(col, "mean")].to_numpy(), stats[(col, "std")].to_numpy()
-                ax.plot(steps, mean, label=agent, marker="o", ms=3)
-                ax.fill_between(steps, mean - std, mean + std, alpha=0.2)
+                mean = stats[(col, "mean")].to_numpy()
+                std = stats[(col, "std")].fillna(0).to_numpy()  # one seed: no band
+                ax.plot(steps, mean, label=label, marker="o", ms=3, color=colours[agent])
+                ax.fill_between(steps, mean - std, mean + std, alpha=0.2, color=colours[agent])
         axes[0].set(xlabel="training steps", ylabel="violation rate", ylim=(-0.02, 1.02))
         axes[1].set(xlabel="training steps", ylabel="return (safety-embedded)")
         axes[0].legend(fontsize=8)
@@ -52,7 +92,16 @@ def _curves(store: RunStore, checkpoints: pd.DataFrame, agent_order: list[str]) 
         _save(fig, store, f"curves_{condition}")
 
 
-def _envelope(store: RunStore, episodes: pd.DataFrame, design: dict, manifest: dict) -> None:
+def _envelope(
+    store: RunStore,
+    episodes: pd.DataFrame,
+    design: dict,
+    manifest: dict,
+    agents: Sequence[str],
+    conditions: Sequence[str],
+) -> None:
+    """One figure per agent and condition: the final grid of the agent's lowest finished
+    seed; an agent without a finished seed gets the empty frame, titled so."""
     grid_cfg = manifest["scenario"]["evaluation"].get("envelope_grid")
     grid = episodes[episodes["kind"] == "grid"]
     if grid_cfg is None or grid.empty:
@@ -67,27 +116,49 @@ def _envelope(store: RunStore, episodes: pd.DataFrame, design: dict, manifest: d
     ellipse = vecs @ (np.stack([np.cos(t), np.sin(t)]) / np.sqrt(vals)[:, None])
     box = manifest["safety_box"]
     last = grid[grid["step"] == grid["step"].max()]
-    for (agent, condition), data in last.groupby(["agent", "condition"]):
-        data = data[data["seed"] == data["seed"].min()]
-        fig, ax = plt.subplots(figsize=(4.2, 4), constrained_layout=True)
-        for outcome, colour in COLOURS.items():
-            sel = data[data["outcome"] == outcome]
-            ax.scatter(
-                sel[f"start_{sx}"], sel[f"start_{sy}"], s=6, c=colour, label=outcome, marker="s"
-            )
-        ax.plot(ellipse[0], ellipse[1], "k-", lw=1.2, label="Ω slice")
-        if sx in box and sy in box:
-            bx, by = box[sx], box[sy]
-            ax.plot(
-                [-bx, bx, bx, -bx, -bx], [-by, -by, by, by, -by], "b--", lw=1, label="safety box"
-            )
-        ax.set(xlabel=sx, ylabel=sy, title=f"{agent}, {condition}")
-        ax.legend(fontsize=6, loc="upper right")
-        _save(fig, store, f"envelope_{agent}_{condition}")
+    for agent in agents:
+        for condition in conditions:
+            data = last[(last["agent"] == agent) & (last["condition"] == condition)]
+            if data.empty:
+                title = f"{agent}, {condition}: no finished seed"
+            else:
+                seed = int(data["seed"].min())
+                data = data[data["seed"] == seed]
+                title = f"{agent}, {condition} (seed {seed})"
+            fig, ax = plt.subplots(figsize=(4.2, 4), constrained_layout=True)
+            for outcome, colour in COLOURS.items():
+                sel = data[data["outcome"] == outcome]
+                ax.scatter(
+                    sel[f"start_{sx}"], sel[f"start_{sy}"], s=6, c=colour, label=outcome, marker="s"
+                )
+            ax.plot(ellipse[0], ellipse[1], "k-", lw=1.2, label="Ω slice")
+            if sx in box and sy in box:
+                bx, by = box[sx], box[sy]
+                ax.plot(
+                    [-bx, bx, bx, -bx, -bx],
+                    [-by, -by, by, by, -by],
+                    "b--",
+                    lw=1,
+                    label="safety box",
+                )
+            ax.set(xlabel=sx, ylabel=sy, title=title)
+            ax.legend(fontsize=6, loc="upper right")
+            _save(fig, store, f"envelope_{agent}_{condition}")
 
 
-def _trajectories(store: RunStore, design: dict, manifest: dict) -> None:
-    trajectories = store.trajectories()
+def _trajectories(
+    store: RunStore,
+    design: dict,
+    manifest: dict,
+    agents: Sequence[str],
+    conditions: Sequence[str],
+    seeds: Sequence[int],
+    finished: pd.Series,
+) -> None:
+    """Kept trajectories of the planned cells, one figure per condition; ``finished`` is
+    the number of finished seeds by agent and condition."""
+    planned = {f"{a}__seed{s}" for a in agents for s in seeds}  # run.training.Cell.key
+    trajectories = [t for t in store.trajectories() if t["cell"] in planned]
     if not trajectories:
         return
     names = design["state_names"]
@@ -95,19 +166,22 @@ def _trajectories(store: RunStore, design: dict, manifest: dict) -> None:
     grid_cfg = manifest["scenario"]["evaluation"].get("envelope_grid")
     sx, sy = grid_cfg["states"] if grid_cfg else (names[0], names[min(1, len(names) - 1)])
     i, j = names.index(sx), names.index(sy)
-    by_condition: dict[str, list[dict]] = {}
-    for t in trajectories:
-        by_condition.setdefault(t["condition"], []).append(t)
-    for condition, items in by_condition.items():
+    colours = _colours(agents)
+    for condition in conditions:
         fig, ax = plt.subplots(figsize=(4.6, 4), constrained_layout=True)
-        agents = sorted({t["cell"].split("__seed")[0] for t in items})
-        colours = dict(zip(agents, plt.rcParams["axes.prop_cycle"].by_key()["color"], strict=False))
-        for t in items:
-            agent = t["cell"].split("__seed")[0]
-            ax.plot(t["errors"][:, i], t["errors"][:, j], lw=0.8, color=colours[agent], alpha=0.8)
-            ax.plot(t["errors"][0, i], t["errors"][0, j], "o", ms=3, color=colours[agent])
-        for agent, colour in colours.items():
-            ax.plot([], [], color=colour, label=agent)
+        for t in trajectories:
+            if t["condition"] != condition:
+                continue
+            colour = colours[t["cell"].split("__seed")[0]]
+            ax.plot(t["errors"][:, i], t["errors"][:, j], lw=0.8, color=colour, alpha=0.8)
+            ax.plot(t["errors"][0, i], t["errors"][0, j], "o", ms=3, color=colour)
+        for agent in agents:
+            count = int(finished.get((agent, condition), 0))
+            label = legend_label(agent, count, len(seeds))
+            if count:
+                ax.plot([], [], color=colours[agent], label=label)
+            else:
+                _missing(ax, label, colours[agent])
         if sx in box and sy in box:
             bx, by = box[sx], box[sy]
             ax.plot(
@@ -118,10 +192,19 @@ def _trajectories(store: RunStore, design: dict, manifest: dict) -> None:
         _save(fig, store, f"trajectories_{condition}")
 
 
-def write_plots(store: RunStore, episodes: pd.DataFrame, checkpoints: pd.DataFrame) -> None:
+def write_plots(
+    store: RunStore,
+    episodes: pd.DataFrame,
+    checkpoints: pd.DataFrame,
+    agents: Sequence[str],
+    conditions: Sequence[str],
+    seeds: Sequence[int],
+) -> None:
+    """Every figure of a run from its planned data: the episodes and checkpoints of the
+    ``agents`` × ``seeds`` × ``conditions`` the manifest asks for (agents in its order)."""
     design = json.loads((store.root / "design.json").read_text())
     manifest = store.manifest()
-    agents = [a.get("label") or a["agent"] for a in manifest["scenario"]["agents"]]
-    _curves(store, checkpoints, agents)
-    _envelope(store, episodes, design, manifest)
-    _trajectories(store, design, manifest)
+    finished = checkpoints.groupby(["agent", "condition"])["seed"].nunique()
+    _curves(store, checkpoints, agents, conditions, len(seeds))
+    _envelope(store, episodes, design, manifest, agents, conditions)
+    _trajectories(store, design, manifest, agents, conditions, seeds, finished)
