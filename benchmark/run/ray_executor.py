@@ -37,7 +37,7 @@ def run_ray(
     design: SafetyDesign,
     cells: list[Cell],
     on_result: Callable[[str, CellResult | None, str | None], None],
-    progress: Callable[[int], None],
+    progress: Callable[[str, int], None],
     max_retries: int = MAX_RETRIES,
     num_cpus: int | None = None,
 ) -> None:
@@ -78,7 +78,7 @@ def run_ray(
                     key, result = cell.key, None
                     error = f"worker lost after {max_retries} retries: {type(exc).__name__}: {exc}"
                 on_result(key, result, error)
-                progress(work)
+                progress(cell.key, work)
     finally:
         if started_here:
             ray.shutdown()

@@ -7,8 +7,10 @@ finally builds the tables and plots.
 
 Executors:
 
-* ``local`` (default): a process pool, one worker per core (or ``workers``), each with
-  one torch thread, so workers do not fight over the cores;
+* ``local`` (default): worker processes, one per core (or ``workers``), each running one
+  cell at a time with one torch thread, so workers do not fight over the cores; a worker
+  that dies fails its own cell only, and is replaced (``workers == 1`` runs the cells in
+  this process);
 * ``ray``: each cell is one Ray task declaring ``num_cpus=1``
   (:mod:`benchmark.run.ray_executor`).
 
@@ -21,12 +23,13 @@ from __future__ import annotations
 import math
 import multiprocessing as mp
 import os
-import queue
-import threading
+import signal
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
+from contextlib import suppress
 from dataclasses import dataclass
+from functools import partial
+from multiprocessing.connection import Connection, wait
+from multiprocessing.process import BaseProcess
 from pathlib import Path
 
 from tqdm import tqdm
@@ -37,7 +40,7 @@ from benchmark.report.results import RunStore
 from benchmark.run.checks import check_agent_options
 from benchmark.run.fingerprint import Fingerprint, fingerprint_of
 from benchmark.run.scenario import Scenario, scenario_design
-from benchmark.run.training import Cell, CellOutcome, CellResult, cell_work, run_cell_or_error
+from benchmark.run.training import Cell, CellResult, cell_work, run_cell_or_error
 from benchmark.safety.design import SafetyDesign
 
 
@@ -97,18 +100,50 @@ def check_resumable(store: RunStore, fingerprint: Fingerprint, source: str) -> N
         )
 
 
-_worker_progress = None  # the progress queue of a local worker process
+OnResult = Callable[[str, CellResult | None, str | None], None]
+"""Called with each cell's outcome as it lands: ``(key, result, None)`` or
+``(key, None, error)``."""
+OnProgress = Callable[[str, int], None]
+"""Called with a cell's key and the environment steps it has just done."""
 
 
-def _init_worker(progress_queue) -> None:
-    """Local worker start-up: keep the queue that progress goes back through."""
-    global _worker_progress
-    _worker_progress = progress_queue
+def _worker_main(conn: Connection, scenario: Scenario, design: SafetyDesign) -> None:
+    """A local worker process: run each cell it is sent until it is sent None, sending
+    back ``("progress", steps)`` while a cell runs and ``("done", outcome)`` after it.
+    Ctrl-C is the parent's to handle: it stops the workers."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    while True:
+        try:
+            cell = conn.recv()
+        except EOFError:  # the parent is gone
+            return
+        if cell is None:
+            return
+        outcome = run_cell_or_error(
+            scenario, design, cell, lambda steps: conn.send(("progress", steps))
+        )
+        try:
+            conn.send(("done", outcome))
+        except Exception as exc:  # a result that does not pickle: the cell's failure
+            error = f"its result could not be sent back: {type(exc).__name__}: {exc}"
+            conn.send(("done", (cell.key, None, error)))
 
 
-def _cell_task(scenario: Scenario, design: SafetyDesign, cell: Cell) -> CellOutcome:
-    """Local worker entry point."""
-    return run_cell_or_error(scenario, design, cell, _worker_progress.put)
+@dataclass(eq=False)
+class _Worker:
+    """A local worker process, the pipe to it, and the cell it runs (None while idle)."""
+
+    process: BaseProcess
+    conn: Connection
+    cell: Cell | None = None
+
+
+def _death(process: BaseProcess) -> str:
+    """Why a worker process ended, in words."""
+    code = process.exitcode
+    if code is not None and code < 0:
+        return f"killed by {signal.Signals(-code).name}"
+    return f"exit code {code}"
 
 
 def run_local(
@@ -116,48 +151,84 @@ def run_local(
     design: SafetyDesign,
     cells: list[Cell],
     workers: int,
-    on_result: Callable[[str, CellResult | None, str | None], None],
-    progress: Callable[[int], None],
+    on_result: OnResult,
+    progress: OnProgress,
 ) -> None:
-    """Run cells on a local process pool (``workers == 1`` runs in this process)."""
+    """Run cells on up to ``workers`` local worker processes; ``workers == 1`` runs them
+    in this process (debuggable, but a cell that ends the process ends the run).
+
+    Each worker runs one cell at a time, so the cell of a worker that dies (killed, out
+    of memory, an agent that ends its process) is known: it alone is reported failed,
+    the worker is replaced, and the other cells go on.
+    """
     if workers == 1:
         for cell in cells:
-            on_result(*run_cell_or_error(scenario, design, cell, progress))
+            on_result(*run_cell_or_error(scenario, design, cell, partial(progress, cell.key)))
         return
     ctx = mp.get_context("spawn")
-    progress_queue = ctx.Queue()
-    stop = threading.Event()
+    queued = list(reversed(cells))  # popped from the end: in order
 
-    def drain() -> None:
-        while not stop.is_set():
-            try:
-                progress(progress_queue.get(timeout=0.2))
-            except queue.Empty:
-                continue
+    def start() -> _Worker:
+        ours, theirs = ctx.Pipe()
+        process = ctx.Process(target=_worker_main, args=(theirs, scenario, design))
+        process.start()
+        theirs.close()
+        return _Worker(process, ours)
 
-    drainer = threading.Thread(target=drain, daemon=True)
-    drainer.start()
+    pool = [start() for _ in range(min(workers, len(cells)))]
     try:
-        with ProcessPoolExecutor(
-            max_workers=workers,
-            mp_context=ctx,
-            initializer=_init_worker,
-            initargs=(progress_queue,),
-        ) as pool:
-            futures = {pool.submit(_cell_task, scenario, design, c): c for c in cells}
-            pending = set(futures)
-            while pending:
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for future in done:
+        while queued or any(w.cell is not None for w in pool):
+            for i, worker in enumerate(pool):
+                if worker.cell is None and queued:
                     try:
-                        on_result(*future.result())
-                    except BrokenProcessPool as exc:  # a worker died (killed, out of memory)
-                        error = f"worker process died: {exc}; run the command again to retry"
-                        on_result(futures[future].key, None, error)
+                        worker.conn.send(queued[-1])
+                    except OSError:  # died between cells: the next cell is not to blame
+                        worker.process.join()
+                        pool[i] = worker = start()
+                        worker.conn.send(queued[-1])
+                    worker.cell = queued.pop()
+            busy = [w for w in pool if w.cell is not None]
+            ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy]))
+            dead = []
+            for worker in busy:
+                if not {worker.conn, worker.process.sentinel} & ready:
+                    continue
+                while worker.cell is not None:
+                    try:
+                        if not worker.conn.poll():
+                            break
+                        kind, value = worker.conn.recv()
+                    except (EOFError, OSError):  # the worker died, perhaps while sending
+                        break
+                    if kind == "progress":
+                        progress(worker.cell.key, value)
+                    else:
+                        worker.cell = None
+                        on_result(*value)
+                if worker.cell is not None and not worker.process.is_alive():
+                    dead.append(worker)
+            for worker in dead:
+                worker.process.join()
+                worker.conn.close()
+                pool.remove(worker)
+                if queued:
+                    pool.append(start())
+                error = (
+                    f"worker process died ({_death(worker.process)}) while running this cell; "
+                    "run the command again to retry"
+                )
+                on_result(worker.cell.key, None, error)
     finally:
-        stop.set()
-        drainer.join()
-        progress_queue.close()
+        for worker in pool:
+            if worker.cell is None:
+                with suppress(OSError):
+                    worker.conn.send(None)
+        for worker in pool:
+            worker.process.join(timeout=10 if worker.cell is None else 0)
+            if worker.process.is_alive():
+                worker.process.terminate()
+                worker.process.join()
+            worker.conn.close()
 
 
 def run_scenario(
@@ -221,10 +292,15 @@ def run_scenario(
         if executor == "ray":
             from benchmark.run.ray_executor import run_ray
 
-            run_ray(scenario, design, todo, on_result, bar.update)
+            run_ray(scenario, design, todo, on_result, lambda key, steps: bar.update(steps))
         else:
             run_local(
-                scenario, design, todo, min(workers, max(1, len(todo))), on_result, bar.update
+                scenario,
+                design,
+                todo,
+                workers,
+                on_result,
+                lambda key, steps: bar.update(steps),
             )
     finally:
         bar.close()
