@@ -17,6 +17,7 @@ BUDGET    ?= full
 EXECUTOR  ?= local
 WORKERS   ?=
 RUN       ?=
+PHYDRL_BENCH_RESULTS ?= $(CURDIR)/results
 PYTEST_ARGS ?=
 MODULES   ?=
 
@@ -39,12 +40,15 @@ fmus/build/%.fmu: $$(wildcard fmus/%/*.c fmus/%/*.h fmus/%/*.xml fmus/%/include/
 test: setup
 	$(PY) -m pytest $(PYTEST_ARGS)
 
+# `make bench` writes below the repository's results/ (or $PHYDRL_BENCH_RESULTS where
+# set); `python -m benchmark run` alone writes below ./results of its current directory.
+# A relative RUN= is taken from the directory make runs in (CURDIR: the repository).
 bench: setup
-	$(PY) -m benchmark run $(SCENARIO) --budget $(BUDGET) --executor $(EXECUTOR) $(if $(WORKERS),--workers $(WORKERS))
+	PHYDRL_BENCH_RESULTS="$(PHYDRL_BENCH_RESULTS)" $(PY) -m benchmark run $(SCENARIO) --budget $(BUDGET) --executor $(EXECUTOR) $(if $(WORKERS),--workers $(WORKERS))
 
 tables: setup
 	@test -n "$(RUN)" || { echo "usage: make tables RUN=results/<scenario>/<run-id>"; exit 2; }
-	$(PY) -m benchmark tables $(RUN)
+	$(PY) -m benchmark tables "$(abspath $(RUN))"
 
 video: setup
 	@test -n "$(RUN)" || { echo "usage: make video RUN=results/<scenario>/<run-id>"; exit 2; }

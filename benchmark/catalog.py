@@ -5,6 +5,8 @@ Scenarios are ``scenarios/<name>.yaml`` in the repository; a bundled plant's fil
 list of folders) adds folders of a user's own scenarios, searched first, with their
 plant files as ``<folder>/plants/<name>.yaml``. A path to an existing file is used as
 it is.
+
+Results: a run writes to ``--run-dir``, else below :func:`results_dir`.
 """
 
 from __future__ import annotations
@@ -17,7 +19,13 @@ from benchmark.errors import UserInputError
 REPO_ROOT = Path(__file__).resolve().parent.parent
 SCENARIO_DIR = REPO_ROOT / "scenarios"
 PLANTS_PACKAGE_DIR = REPO_ROOT / "benchmark" / "plants"
-RESULTS_DIR = REPO_ROOT / "results"
+RESULTS_ENV = "PHYDRL_BENCH_RESULTS"
+
+
+def results_dir() -> Path:
+    """Where run folders go unless ``--run-dir`` names one: ``$PHYDRL_BENCH_RESULTS``,
+    else ``results`` in the current directory (absolute)."""
+    return Path(os.environ.get(RESULTS_ENV) or "results").absolute()
 
 
 def scenario_dirs() -> list[Path]:

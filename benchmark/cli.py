@@ -142,7 +142,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--run-dir",
         default=None,
-        help="results folder (default: results/<scenario>/<budget>-<hash>)",
+        help="the run folder (default: <results>/<scenario>/<budget>-<hash>, where <results> "
+        "is $PHYDRL_BENCH_RESULTS or ./results of the current directory)",
     )
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_run)

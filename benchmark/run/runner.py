@@ -34,7 +34,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from benchmark.catalog import REPO_ROOT, RESULTS_DIR
+from benchmark.catalog import REPO_ROOT, RESULTS_ENV, results_dir
 from benchmark.errors import UserInputError
 from benchmark.report.results import RunStore
 from benchmark.run.checks import check_agent_options
@@ -71,9 +71,9 @@ def cells_of(scenario: Scenario) -> list[Cell]:
 
 
 def default_run_dir(scenario: Scenario, fingerprint: Fingerprint) -> Path:
-    """``results/<scenario>/<budget>-<fingerprint>``: the same command on the same files
-    maps to the same folder, which is what lets a restarted run resume."""
-    return RESULTS_DIR / scenario.name / f"{scenario.budget_name}-{fingerprint.short}"
+    """``<results>/<scenario>/<budget>-<fingerprint>`` below :func:`results_dir`: the same
+    command on the same files maps to the same folder, which lets a restarted run resume."""
+    return results_dir() / scenario.name / f"{scenario.budget_name}-{fingerprint.short}"
 
 
 def check_resumable(store: RunStore, fingerprint: Fingerprint, source: str) -> None:
@@ -247,7 +247,11 @@ def run_scenario(
         raise UserInputError("--workers", found=workers, expected="a positive integer")
     fingerprint = fingerprint_of(scenario)
     store = RunStore(run_dir or default_run_dir(scenario, fingerprint))
-    check_resumable(store, fingerprint, "--run-dir" if run_dir else "results folder")
+    if run_dir is not None:
+        source = "--run-dir"
+    else:
+        source = f"${RESULTS_ENV}" if os.environ.get(RESULTS_ENV) else "results folder"
+    check_resumable(store, fingerprint, source)
     design = scenario_design(scenario)
     check_agent_options(scenario, design)
     store.root.mkdir(parents=True, exist_ok=True)
