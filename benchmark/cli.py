@@ -1,4 +1,4 @@
-"""``python -m benchmark``: the command line.
+"""python -m benchmark: the command line (help texts are plain text).
 
 Commands::
 
@@ -17,10 +17,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
 from benchmark.errors import EXIT_USER_ERROR, DesignError, UserInputError
+
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, what a shell reports for a writer cut off by `| head`
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -130,14 +133,21 @@ def _video(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m benchmark", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmark",
+        description="phydrl-bench: train and test agents on a scenario's plant, and report.",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run (or resume) a scenario")
-    run.add_argument("scenario", help="scenario name (see `list`) or path to a YAML file")
+    run.add_argument("scenario", help="scenario name (see the list command) or a YAML file")
     run.add_argument("--budget", default="full", choices=["full", "smoke"])
     run.add_argument("--executor", default="local", choices=["local", "ray"])
     run.add_argument(
-        "--workers", type=int, default=None, help="local worker processes (default: cores)"
+        "--workers",
+        type=int,
+        default=None,
+        help="local worker processes (default: cores; 1 runs the cells in this process), or "
+        "with --executor ray the CPUs of the local Ray instance it starts",
     )
     run.add_argument(
         "--run-dir",
@@ -167,6 +177,20 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line; return the exit code (2 for a bad input, 141 when the reader
+    of the output went away, as after ``| head``)."""
+    try:
+        code = _main(argv)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        # the reader of stdout is gone: stop quietly, and let the interpreter's final
+        # flush of what is left go nowhere
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
+    return code
+
+
+def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "workers", None) is not None and args.workers < 1:

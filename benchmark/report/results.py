@@ -2,7 +2,8 @@
 
 Layout of ``results/<scenario>/<run-id>/``::
 
-    manifest.json          git commit, package versions, resolved scenario, seeds, command
+    manifest.json          git commit, package versions, resolved scenario, seeds, command,
+                           fingerprint (benchmark.run.fingerprint), executor and its CPUs
     design.json            the safety design every agent of the run shares
     cells/<key>.parquet    per-episode metrics of one agent × seed (all checkpoints)
     cells/<key>.npz        kept evaluation trajectories of that cell
@@ -23,6 +24,7 @@ import io
 import json
 import os
 import platform
+import secrets
 import subprocess
 import sys
 import tempfile
@@ -49,18 +51,29 @@ def _is_temporary(path: Path) -> bool:
     return path.name.startswith(".") and path.name.endswith(".tmp") and path.is_file()
 
 
+def _new_temporary(path: Path) -> Path:
+    """A new empty file ``.<name>.<random>.tmp`` beside ``path``, with the mode the umask
+    gives a new file (as ``path`` would get; ``mkstemp`` would make it 0600)."""
+    while True:
+        tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
+        try:
+            os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+        except FileExistsError:
+            continue
+        return tmp
+
+
 def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
     """Call ``write(tmp)`` on a temporary path beside ``path``, then rename it over ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
+    tmp = _new_temporary(path)
     try:
-        write(Path(tmp))
+        write(tmp)
         with open(tmp, "rb") as f:
             os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
 
 

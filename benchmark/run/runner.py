@@ -25,7 +25,7 @@ import multiprocessing as mp
 import os
 import signal
 from collections.abc import Callable
-from contextlib import suppress
+from contextlib import ExitStack, suppress
 from dataclasses import dataclass
 from functools import partial
 from multiprocessing.connection import Connection, wait
@@ -98,6 +98,40 @@ def check_resumable(store: RunStore, fingerprint: Fingerprint, source: str) -> N
             expected="the scenario, plant file, FMU, harness and agents the run was made "
             "with (give another --run-dir, or delete the folder to start over)",
         )
+
+
+class CellProgress:
+    """The progress bar of a run, in environment steps over all its cells: the cells a
+    previous run finished count as done from the start, a running cell's steps count up
+    to its work (:func:`cell_work`), and a cell that lands, finished or failed, counts in
+    full (an agent that does not train takes fewer steps)."""
+
+    def __init__(self, scenario: Scenario, cells: int, finished: int, show: bool) -> None:
+        self.work = cell_work(scenario)
+        self.counted: dict[str, int] = {}
+        self.bar = tqdm(
+            total=self.work * cells,
+            initial=self.work * finished,
+            unit="step",
+            unit_scale=True,
+            desc=f"{scenario.name} ({cells - finished} cells to run, {finished} done before)",
+            disable=not show,
+            dynamic_ncols=True,
+        )
+
+    def step(self, key: str, steps: int) -> None:
+        """Count ``steps`` more of cell ``key``."""
+        add = max(0, min(steps, self.work - self.counted.get(key, 0)))
+        self.counted[key] = self.counted.get(key, 0) + add
+        self.bar.update(add)
+
+    def landed(self, key: str) -> None:
+        """Count the rest of cell ``key``'s work: it finished or failed."""
+        self.bar.update(self.work - self.counted.pop(key, 0))
+
+    def close(self) -> None:
+        """Close the bar."""
+        self.bar.close()
 
 
 OnResult = Callable[[str, CellResult | None, str | None], None]
@@ -254,60 +288,54 @@ def run_scenario(
     check_resumable(store, fingerprint, source)
     design = scenario_design(scenario)
     check_agent_options(scenario, design)
-    store.root.mkdir(parents=True, exist_ok=True)
-    store.remove_interrupted_writes()
-    store.write_manifest(
-        scenario.resolved(),
-        list(scenario.seeds),
-        REPO_ROOT,
-        {
-            "executor": executor,
-            "workers": workers,
-            "fingerprint": fingerprint.to_json(),
-            "safety_box": safety_box(scenario),
-            "source": str(scenario.source),
-        },
-    )
-    store.write_design(design)
     finished = store.finished()
     cells = cells_of(scenario)
     todo = [c for c in cells if c.key not in finished]
     skipped = [c.key for c in cells if c.key in finished]
     failed: dict[str, str] = {}
-    bar = tqdm(
-        total=cell_work(scenario) * len(todo),
-        unit="step",
-        unit_scale=True,
-        desc=f"{scenario.name} ({len(todo)} cells, {len(skipped)} done before)",
-        disable=not show_progress,
-        dynamic_ncols=True,
-    )
-
-    def on_result(key: str, result: CellResult | None, error: str | None) -> None:
-        if result is not None:
-            store.write_cell(key, result.rows, result.trajectories, result.meta, result.agent_state)
-            store.clear_failure(key)
-        else:
-            failed[key] = error or "unknown error"
-            store.write_failure(key, failed[key])
-            tqdm.write(f"cell {key} failed: {failed[key].splitlines()[0]}")
-
-    try:
+    with ExitStack() as stack:
         if executor == "ray":
-            from benchmark.run.ray_executor import run_ray
+            from benchmark.run.ray_executor import ray_session, run_ray
 
-            run_ray(scenario, design, todo, on_result, lambda key, steps: bar.update(steps))
+            ran_on = stack.enter_context(ray_session(workers))
         else:
-            run_local(
-                scenario,
-                design,
-                todo,
-                workers,
-                on_result,
-                lambda key, steps: bar.update(steps),
-            )
-    finally:
-        bar.close()
+            cpus = 1 if workers == 1 else min(workers, len(todo))
+            ran_on = {"name": "local", "cpus": cpus, "in_process": workers == 1}
+        store.root.mkdir(parents=True, exist_ok=True)
+        store.remove_interrupted_writes()
+        store.write_manifest(
+            scenario.resolved(),
+            list(scenario.seeds),
+            REPO_ROOT,
+            {
+                "executor": ran_on,
+                "fingerprint": fingerprint.to_json(),
+                "safety_box": safety_box(scenario),
+                "source": str(scenario.source),
+            },
+        )
+        store.write_design(design)
+        progress = CellProgress(scenario, len(cells), len(skipped), show_progress)
+
+        def on_result(key: str, result: CellResult | None, error: str | None) -> None:
+            if result is not None:
+                store.write_cell(
+                    key, result.rows, result.trajectories, result.meta, result.agent_state
+                )
+                store.clear_failure(key)
+            else:
+                failed[key] = error or "unknown error"
+                store.write_failure(key, failed[key])
+                tqdm.write(f"cell {key} failed: {failed[key].splitlines()[0]}")
+            progress.landed(key)
+
+        try:
+            if executor == "ray":
+                run_ray(scenario, design, todo, on_result)
+            else:
+                run_local(scenario, design, todo, workers, on_result, progress.step)
+        finally:
+            progress.close()
     if build_tables:
         from benchmark.report.tables import write_tables
 
