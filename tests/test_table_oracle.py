@@ -181,7 +181,11 @@ def run_store(tmp_path) -> RunStore:
     resolved = {
         "name": "oracle",
         "description": "Hand-computed run",
-        "agents": [{"agent": "phydrl"}, {"agent": "drl", "label": None}],
+        # the first agent is named by its label (the table's order follows labels)
+        "agents": [
+            {"agent": "tests.plugin_example.my_agent:ScaledGainAgent", "label": "phydrl"},
+            {"agent": "drl", "label": None},
+        ],
         "test": [{"name": "nominal"}],
     }
     store.write_manifest(resolved, [0, 1], store.root, {})
@@ -200,13 +204,22 @@ def run_store(tmp_path) -> RunStore:
 
 @pytest.fixture
 def published(run_store) -> pd.DataFrame:
-    """``write_tables`` (plots left out: they are not numbers) and its table.csv."""
+    """``write_tables`` and its table.csv; the plots are not drawn (they are not numbers),
+    but they must be handed the store, its episodes and the checkpoint table."""
+    calls = []
     with pytest.MonkeyPatch.context() as mp:
         import benchmark.report.plots as plots
 
-        mp.setattr(plots, "write_plots", lambda *args, **kwargs: None)
+        mp.setattr(plots, "write_plots", lambda *args, **kwargs: calls.append((args, kwargs)))
         returned = tables.write_tables(run_store)
     assert returned is not None
+    ((args, kwargs),) = calls
+    bound = dict(zip(("store", "episodes", "checkpoints"), args, strict=False), **kwargs)
+    assert bound["store"] is run_store
+    assert len(bound["episodes"]) == 6 * 5
+    pd.testing.assert_frame_equal(
+        bound["checkpoints"], tables.checkpoint_table(run_store.episodes())
+    )
     return pd.read_csv(run_store.root / "table.csv")
 
 
@@ -465,8 +478,87 @@ def _golden(name: str, text: str) -> None:
     assert text == path.read_text(), f"{name} differs from {path} (see the module docstring)"
 
 
-@pytest.mark.parametrize("name", ["table.md", "table.tex", "table.csv"])
+@pytest.mark.parametrize("name", ["table.md", "table.tex", "table.csv", "checkpoints.csv"])
 def test_golden_renderings(published, run_store, name):
     _golden(name, (run_store.root / name).read_text())
     if REGENERATE:
         pytest.skip(f"regenerated {GOLDEN / name}")
+
+
+def checkpoint_row(agent, seed, step, rate, invariance=NAN, **extra) -> dict:
+    row = {col: 0.0 for col in tables.CHECKPOINT_METRICS}
+    row.update(agent=agent, seed=seed, condition="c", step=step, violation_rate=rate)
+    return {**row, "envelope_invariance": invariance, **extra}
+
+
+def test_checkpoint_table_is_sorted_and_keeps_checkpoints_without_omega_starts():
+    design = toy_design()
+    rows = []
+    for step, grid in ((200, ["g_out"]), (100, ["g_stay", "g_out"])):
+        for seed in (1, 0):
+            cell = [episode_row("viol", "random", 0, design)]
+            cell += [episode_row(n, "grid", k, design) for k, n in enumerate(grid)]
+            rows += [
+                {**r, "agent": "a", "seed": seed, "condition": "c", "step": step} for r in cell
+            ]
+    table = tables.checkpoint_table(pd.DataFrame(rows))
+    # one row per (agent, seed, condition, step), sorted, whatever the input order
+    assert list(zip(table["seed"], table["step"], strict=True)) == [
+        (0, 100),
+        (0, 200),
+        (1, 100),
+        (1, 200),
+    ]
+    # at step 200 no grid start lies in Ω: the row stays, with no invariance
+    assert table["envelope_invariance"].tolist()[0::2] == [1.0, 1.0]
+    assert all(math.isnan(v) for v in table["envelope_invariance"].tolist()[1::2])
+    assert table["violation_rate"].tolist() == [1.0] * 4
+
+
+def test_cell_table_with_three_checkpoints_no_grid_and_no_summary():
+    rows = [
+        checkpoint_row("a", 0, 300, 0.0, invariance=0.25),
+        checkpoint_row("a", 0, 100, 1.0, invariance=0.75),
+        checkpoint_row("a", 0, 200, 0.5, invariance=0.5),
+        checkpoint_row("b", 0, 100, 0.5),  # no grid at all
+        checkpoint_row("b", 0, 200, 0.0),
+        checkpoint_row("b", 0, 300, 0.0),
+    ]
+    cells = tables.cell_table(pd.DataFrame(rows), [])  # and no cell summary (meta)
+    a, b = cells.to_dict("records")
+    assert (a["agent"], a["step"], a["violation_rate"]) == ("a", 300, 0.0)
+    assert a["envelope_invariance"] == 0.25  # the last checkpoint's
+    # steps-to-safe 300; AUC (1 + .5)/2·100 + (.5 + 0)/2·100 = 100 over 200
+    assert a["steps_to_safe"] == 300.0 and a["violation_auc"] == 0.5
+    assert b["steps_to_safe"] == 200.0 and b["violation_auc"] == 0.125
+    assert math.isnan(b["envelope_invariance"])
+    for row in (a, b):
+        for key in ("wall_s", "parameters", "numerical_failures"):
+            assert isinstance(row[key], float) and math.isnan(row[key]), (key, row[key])
+
+
+def summary_row(condition: str, agent: str) -> dict:
+    row = {"scenario": "s", "condition": condition, "agent": agent, "seeds": 2}
+    row.update(seeds_finished=2, seeds_asked=2, failed_cells=0)
+    for col in tables.SUMMARY_COLUMNS:
+        row[f"{col}_mean"], row[f"{col}_std"] = NAN, NAN
+    row.update(violation_rate_mean=0.25, violation_rate_std=0.125, steps_to_safe_reached="0/2")
+    return row
+
+
+def test_latex_escapes_the_names_and_the_caption():
+    table = pd.DataFrame([summary_row("a_b%c&d#e\\f", "my_agent")])
+    tex = tables.to_latex(table, "cap_1 & 50% #2 \\x")
+    assert r"\caption{cap\_1 \& 50\% \#2 \textbackslash{}x}" in tex
+    line = [l for l in tex.splitlines() if l.startswith("a")][0]
+    assert line.startswith(r"a\_b\%c\&d\#e\textbackslash{}f & my\_agent & 2 & ")
+    assert r"0.250 $\pm$ 0.125" in line
+    assert r"steps to safe & viol. AUC" in tex and r"\begin{tabular}{llrrrrrrrrrr}" in tex
+
+
+def test_markdown_cells_by_hand():
+    table = pd.DataFrame([summary_row("c", "a")])
+    lines = tables.to_markdown(table).splitlines()
+    assert lines[0].startswith("| condition | agent | seeds | viol. rate | env. inv. |")
+    assert lines[1] == "|" + "---|" * 12
+    assert lines[2] == "| c | a | 2 | 0.250 ± 0.125 | — | — | — | — (0/2) | — | — | — | — |"
