@@ -74,6 +74,17 @@ def _keys_at(model: type[BaseModel], location: tuple[Any, ...]) -> list[str] | N
     return sorted({name for m in current for name in m.model_fields})
 
 
+def _without_prefix(err: Any) -> str:
+    """Pydantic's message of a validator's own ``ValueError``, without its "Value error, "."""
+    message = str(err["msg"])
+    prefix = "Value error, "
+    return (
+        message[len(prefix) :]
+        if err["type"] == "value_error" and message.startswith(prefix)
+        else message
+    )
+
+
 def _schema_errors(
     exc: ValidationError, model: type[BaseModel], source: Path | str
 ) -> list[UserInputError]:
@@ -111,7 +122,9 @@ def _schema_errors(
             )
         else:
             out.append(
-                UserInputError(source, field=field, found=err.get("input"), expected=err["msg"])
+                UserInputError(
+                    source, field=field, found=err.get("input"), expected=_without_prefix(err)
+                )
             )
     return out
 

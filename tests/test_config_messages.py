@@ -69,3 +69,11 @@ def test_a_file_that_is_not_utf8_is_a_user_error(tmp_path):
     with pytest.raises(UserInputError, match="UTF-8") as caught:
         read_yaml(path)
     assert "0xe9" in str(caught.value) and str(path) in str(caught.value)
+
+
+def test_a_validator_message_is_given_without_pydantics_prefix():
+    data = tiny()
+    data["agents"].append(dict(data["agents"][0]))  # two agents labelled "lmi"
+    with pytest.raises(UserInputError) as caught:
+        validate(data, ScenarioFile, "s.yaml")
+    assert caught.value.expected.startswith("agent labels must be unique")
