@@ -23,7 +23,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, field_validator
 
 from benchmark.catalog import find_scenario_file
 from benchmark.config_file import Strict, read_yaml, validate
@@ -112,15 +112,21 @@ class ScenarioFile(Strict):
     test: list[TestCondition] = Field(min_length=1)
     evaluation: Evaluation = Evaluation()
 
-    @model_validator(mode="after")
-    def _unique(self) -> ScenarioFile:
-        labels = [a.name for a in self.agents]
+    @field_validator("agents")
+    @classmethod
+    def _unique_labels(cls, agents: list[AgentEntry]) -> list[AgentEntry]:
+        labels = [a.name for a in agents]
         if len(set(labels)) != len(labels):
             raise ValueError(f"agent labels must be unique, found {labels} (set 'label')")
-        names = [t.name for t in self.test]
+        return agents
+
+    @field_validator("test")
+    @classmethod
+    def _unique_names(cls, test: list[TestCondition]) -> list[TestCondition]:
+        names = [t.name for t in test]
         if len(set(names)) != len(names):
             raise ValueError(f"test condition names must be unique, found {names}")
-        return self
+        return test
 
 
 @dataclass(frozen=True)
