@@ -133,6 +133,7 @@ def _video(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every command."""
     parser = argparse.ArgumentParser(
         prog="python -m benchmark",
         description="phydrl-bench: train and test agents on a scenario's plant, and report.",

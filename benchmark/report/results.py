@@ -78,10 +78,12 @@ def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
 
 
 def write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically."""
     atomic_write(path, lambda tmp: tmp.write_text(text))
 
 
 def write_json(path: Path, data: Any) -> None:
+    """Write ``data`` as indented, key-sorted JSON to ``path`` atomically."""
     write_text(path, json.dumps(data, indent=2, sort_keys=True, default=_json_default) + "\n")
 
 
@@ -116,6 +118,7 @@ def git_commit(root: Path) -> str | None:
 
 
 def package_versions() -> dict[str, str | None]:
+    """Python's version and those of the packages that decide results (None: absent)."""
     out: dict[str, str | None] = {"python": platform.python_version()}
     for name in PACKAGES:
         try:
@@ -137,6 +140,8 @@ class RunStore:
     def write_manifest(
         self, resolved: dict, seeds: list[int], repo_root: Path, extra: dict
     ) -> None:
+        """Write ``manifest.json``: the resolved scenario, seeds, command, git commit,
+        package versions and platform, and ``extra`` (executor, fingerprint, ...)."""
         write_json(
             self.root / "manifest.json",
             {
@@ -256,6 +261,7 @@ class RunStore:
         write_json(self.cells / f"{key}.json", meta)
 
     def cell_meta(self) -> list[dict]:
+        """The summaries of the finished cells, by key."""
         return [json.loads(p.read_text()) for p in sorted(self.cells.glob("*.json"))]
 
     def episodes(self) -> pd.DataFrame:

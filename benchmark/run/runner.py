@@ -1,9 +1,10 @@
 """The scenario runner: every agent × seed cell of a scenario, on an executor, resumable.
 
-``run_scenario`` checks the scenario, solves the safety design once, writes the
-manifest, skips the cells that a previous run of the same command finished, runs the
-rest on the chosen executor with a progress bar, stores each cell as it lands, and
-finally builds the tables and plots.
+``run_scenario`` checks the scenario and the run folder (writable; new, empty, or a run
+folder of the same fingerprint, :mod:`benchmark.run.fingerprint`), solves the safety
+design once, writes the manifest, skips the cells that a previous run of the same
+command finished, runs the rest on the chosen executor with a progress bar, stores each
+cell as it lands, and finally builds the tables and plots.
 
 Executors:
 
@@ -46,6 +47,9 @@ from benchmark.safety.design import SafetyDesign
 
 @dataclass(frozen=True)
 class RunSummary:
+    """What a run did: its store, the cells it ran, skipped (finished before) and that
+    failed (key -> error)."""
+
     store: RunStore
     ran: list[str]
     skipped: list[str]
@@ -63,6 +67,7 @@ def safety_box(scenario: Scenario) -> dict[str, float]:
 
 
 def cells_of(scenario: Scenario) -> list[Cell]:
+    """The scenario's cells: every agent × seed, agents in the file's order."""
     return [
         Cell(agent_index=i, agent=entry, seed=seed)
         for i, entry in enumerate(scenario.file.agents)
