@@ -56,3 +56,28 @@ def test_video_refuses_a_non_mujoco_run(tmp_path):
         text=True,
     )
     assert out.returncode == 2 and "MuJoCo" in out.stderr
+
+
+def test_video_refuses_a_run_whose_inputs_changed(tmp_path):
+    """The stored agents must not be replayed on a scenario edited since the run."""
+    data = yaml.safe_load((Path(__file__).parent / "data" / "tiny_cartpole.yaml").read_text())
+    data["agents"] = [{"agent": "lmi"}]
+    path = tmp_path / "lmi_only.yaml"
+    path.write_text(yaml.safe_dump(data))
+    run_scenario(
+        load_scenario(path, "smoke"),
+        workers=1,
+        run_dir=tmp_path / "run",
+        show_progress=False,
+        build_tables=False,
+    )
+    data["evaluation"]["episodes"] = 3
+    path.write_text(yaml.safe_dump(data))
+    out = subprocess.run(
+        [sys.executable, "-m", "benchmark", "video", str(tmp_path / "run")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 2, out.stderr
+    assert "fingerprint" in out.stderr and "evaluation.episodes" in out.stderr

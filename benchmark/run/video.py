@@ -34,6 +34,7 @@ def render_run(
     from benchmark.env.plant_env import PlantEnv
     from benchmark.run.episode import run_episode
     from benchmark.run.evaluation import episode_seed
+    from benchmark.run.fingerprint import fingerprint_of
     from benchmark.run.scenario import load_scenario
     from benchmark.run.training import agent_context
 
@@ -42,6 +43,14 @@ def render_run(
         raise UserInputError(run_dir, found="no manifest.json", expected="a run folder")
     manifest = store.manifest()
     scenario = load_scenario(manifest["source"], manifest["scenario"]["resolved_budget"]["name"])
+    changes = fingerprint_of(scenario).changes_from(manifest)
+    if changes:
+        raise UserInputError(
+            store.root / "manifest.json",
+            field="fingerprint",
+            found="changed since the run was made: " + "; ".join(changes),
+            expected="the inputs the run was made with (its agents would be replayed on others)",
+        )
     if scenario.plant.spec.kind != "a1":
         raise UserInputError(
             run_dir, field="plant", found=scenario.plant.name, expected="a MuJoCo plant (a1)"
