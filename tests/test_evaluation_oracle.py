@@ -162,15 +162,6 @@ def test_random_starts_match_across_checkpoints_without_a_run_level_draw(design,
     env.close()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "bug: BetaDisturbance draws its run-level (a, b) from the generator of the test "
-        "environment's first reset, so the first checkpoint's episode 0 gets another "
-        "start (and disturbance) than the same episode at later checkpoints, against "
-        "evaluation.py's promise that every checkpoint faces the same starts"
-    ),
-)
 def test_random_starts_match_across_checkpoints_under_the_beta_disturbance(design, monkeypatch):
     env = fresh_env()
     first, _ = run(env, design, zero_force, monkeypatch=monkeypatch)

@@ -162,9 +162,13 @@ class BetaDisturbance(Variation):
         self.ab: tuple[float, float] | None = None
 
     def reset(self, rng: np.random.Generator) -> None:
+        # Every reset draws (a, b), kept only where they are new: each episode then takes
+        # the same draws from its generator, so an episode's start and disturbance depend
+        # on its seed alone, not on whether it is the first episode this variation saw.
+        low, high = self.ab_range
+        ab = (float(rng.uniform(low, high)), float(rng.uniform(low, high)))
         if self.ab is None or self.per_episode:
-            low, high = self.ab_range
-            self.ab = (float(rng.uniform(low, high)), float(rng.uniform(low, high)))
+            self.ab = ab
         a, b = max(self.ab[0], 1e-3), max(self.ab[1], 1e-3)
         self.table = self.scale * (rng.beta(a, b, self.shape) - rng.beta(a, b, self.shape))
 
