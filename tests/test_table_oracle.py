@@ -562,3 +562,134 @@ def test_markdown_cells_by_hand():
     assert lines[0].startswith("| condition | agent | seeds | viol. rate | env. inv. |")
     assert lines[1] == "|" + "---|" * 12
     assert lines[2] == "| c | a | 2 | 0.250 ± 0.125 | — | — | — | — (0/2) | — | — | — | — |"
+
+
+def test_cell_invariance_is_the_last_checkpoint_that_has_a_grid():
+    rows = [
+        checkpoint_row("a", 0, 100, 1.0, invariance=0.75),
+        checkpoint_row("a", 0, 200, 0.0),  # no grid at the last checkpoint
+    ]
+    (cell,) = tables.cell_table(pd.DataFrame(rows), []).to_dict("records")
+    assert cell["envelope_invariance"] == 0.75 and cell["step"] == 200
+
+
+def partial_store(root) -> RunStore:
+    """A run asked for phydrl, drl and lmi × seeds 0-2 × conditions nominal and delay:
+    phydrl finished every seed (with a stale failure record for seed 2); drl finished
+    seed 0, seed 1 failed, seed 2 has no data yet; lmi seed 0 has data for nominal
+    only, seed 1 failed. Left over from another scenario: an agent, a seed and a
+    condition it does not ask for. Every episode: random "safe", grid "g_stay"."""
+    design = toy_design()
+    store = RunStore(root)
+    resolved = {
+        "name": "partial",
+        "description": "Partial run.",
+        "agents": [{"agent": "phydrl"}, {"agent": "drl"}, {"agent": "lmi"}],
+        "test": [{"name": "nominal"}, {"name": "delay"}],
+    }
+    store.write_manifest(resolved, [0, 1, 2], store.root, {})
+
+    def cell(agent, seed, conditions):
+        rows = []
+        for condition in conditions:
+            for r in (
+                episode_row("safe", "random", 0, design),
+                episode_row("g_stay", "grid", 0, design),
+            ):
+                rows.append(
+                    {**r, "agent": agent, "seed": seed, "condition": condition, "step": 100}
+                )
+        key = f"{agent}__seed{seed}"
+        meta = {"key": key, "agent": agent, "seed": seed, "wall_s": 1.0, "parameters": 10}
+        store.write_cell(key, rows, [], meta, b"")
+
+    for seed in (0, 1, 2):
+        cell("phydrl", seed, ["nominal", "delay"])
+    cell("drl", 0, ["nominal", "delay"])
+    cell("lmi", 0, ["nominal"])
+    cell("old", 0, ["nominal"])
+    cell("phydrl", 7, ["nominal"])
+    rows = pd.read_parquet(store.cells / "phydrl__seed0.parquet").to_dict("records")
+    rows += [{**r, "condition": "extra"} for r in rows[:2]]
+    store.write_cell(
+        "phydrl__seed0", rows, [], {"key": "phydrl__seed0", "agent": "phydrl", "seed": 0}, b""
+    )
+    for key in ("drl__seed1", "lmi__seed1", "phydrl__seed2"):
+        write_failure(store, key, "RuntimeError: boom")
+    return store
+
+
+def test_a_partial_run_keeps_every_planned_row_and_says_what_is_missing(tmp_path):
+    store = partial_store(tmp_path / "partial")
+    with pytest.MonkeyPatch.context() as mp:
+        import benchmark.report.plots as plots
+
+        calls = []
+        mp.setattr(plots, "write_plots", lambda *args, **kwargs: calls.append(args))
+        with pytest.warns(UserWarning, match="not asked for by the run's manifest: ") as caught:
+            tables.write_tables(store)
+    message = str(caught[0].message)
+    left_out = set(message.split("manifest: ", 1)[1].split(", "))
+    assert left_out == {"old__seed0 (nominal)", "phydrl__seed7 (nominal)", "phydrl__seed0 (extra)"}
+    ((_, episodes, _, agents, conditions, seeds),) = calls
+    assert (agents, tuple(sorted(conditions)), seeds) == (
+        ("phydrl", "drl", "lmi"),
+        ("delay", "nominal"),
+        (0, 1, 2),
+    )
+    assert set(episodes["agent"]) == {"phydrl", "drl", "lmi"} and set(episodes["seed"]) == {0, 1, 2}
+    table = pd.read_csv(store.root / "table.csv")
+    # conditions sorted, agents in the scenario's order; every planned row
+    assert list(zip(table["condition"], table["agent"], strict=True)) == [
+        ("delay", "phydrl"), ("delay", "drl"), ("delay", "lmi"),
+        ("nominal", "phydrl"), ("nominal", "drl"), ("nominal", "lmi"),
+    ]  # fmt: skip
+    assert table["seeds_finished"].tolist() == [3, 1, 0, 3, 1, 1]
+    assert table["seeds"].tolist() == [3, 1, 0, 3, 1, 1]
+    assert table["seeds_asked"].tolist() == [3] * 6
+    # the stale record of phydrl's finished seed 2 does not count; lmi's seed 0 on
+    # delay has no data and no record: without data, not failed
+    assert table["failed_cells"].tolist() == [0, 1, 1, 0, 1, 1]
+    assert table["violation_rate_mean"].tolist()[:2] == [0.0, 0.0]
+    assert math.isnan(table["violation_rate_mean"][2]) and math.isnan(table["return_mean"][2])
+    assert table["steps_to_safe_reached"].tolist()[:2] == ["3/3", "1/1"]
+    note = (
+        "Fewer seeds than asked for: drl 1/3 seeds (1 failed, 1 without data); "
+        "lmi on delay 0/3 seeds (1 failed, 2 without data); "
+        "lmi on nominal 1/3 seeds (1 failed, 1 without data)."
+    )
+    md = (store.root / "table.md").read_text().splitlines()
+    assert md[-1] == "† " + note
+    assert md[-2] == ""
+    row = {
+        line.split(" | ")[0] + "|" + line.split(" | ")[1]: line
+        for line in md
+        if line.startswith("| ")
+    }
+    assert row["| delay|lmi†"] == "| delay | lmi† | 0/3 | " + " | ".join(["—"] * 9) + " |"
+    assert row["| nominal|phydrl"].startswith("| nominal | phydrl | 3 | 0.000 ± 0.000 |")
+    assert row["| nominal|drl†"].startswith("| nominal | drl† | 1/3 | 0.000 |")
+    tex = (store.root / "table.tex").read_text()
+    assert r"\caption{partial: Partial run. $^\dagger$" + note + "}" in tex
+    assert r"delay & lmi$^\dagger$ & 0/3 & " + " & ".join(["—"] * 9) + r" \\" in tex
+
+
+def test_seed_counts_in_the_note():
+    def row(finished, asked, failed, condition="c", agent="a"):
+        return {**summary_row(condition, agent), "seeds_finished": finished, "seeds_asked": asked,
+                "failed_cells": failed}  # fmt: skip
+
+    only_failed = pd.DataFrame([row(1, 2, 1)])
+    assert (
+        tables.shortfall_note(only_failed) == "Fewer seeds than asked for: a 1/2 seeds (1 failed)."
+    )
+    only_missing = pd.DataFrame([row(1, 3, 0)])
+    assert (
+        tables.shortfall_note(only_missing)
+        == "Fewer seeds than asked for: a 1/3 seeds (2 without data)."
+    )
+    assert tables.shortfall_note(pd.DataFrame([row(2, 2, 0)])) is None
+    tex = tables.to_latex(pd.DataFrame([row(1, 2, 1)]), "A caption.")
+    assert (
+        r"\caption{A caption. $^\dagger$Fewer seeds than asked for: a 1/2 seeds (1 failed).}" in tex
+    )
