@@ -12,12 +12,14 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
 from benchmark.env.plant_env import PlantEnv
+from benchmark.env.variations import Variation
 from benchmark.errors import PlantFailure
 
 M_CART, M_POLE, LENGTH, G = 0.94, 0.23, 0.64, 9.8
@@ -247,10 +249,58 @@ def test_register_envs_registers_the_cartpole_once():
 
     gym.registry.pop("phydrl_bench/CartPole-v0", None)
     register_envs()
-    register_envs()  # idempotent
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # idempotent: no "overriding environment" warning
+        register_envs()
     spec = gym.registry["phydrl_bench/CartPole-v0"]
     assert spec.entry_point == "benchmark.env.plant_env:PlantEnv"
     assert spec.kwargs == {"definition": "cartpole"}
     env = gym.make("phydrl_bench/CartPole-v0")
     assert env.unwrapped.plant_spec.name == "cartpole"
     env.close()
+
+
+def test_a_plant_failure_at_the_reset_is_reported_with_the_requested_start():
+    env = PlantEnv("cartpole")
+
+    def failing_reset(state):
+        raise PlantFailure("FMU cartpole: exitInitializationMode returned FMI status 3")
+
+    env.plant.reset = failing_reset
+    start = np.array([0.1, 0.0, 0.2, 0.0])
+    obs, info = env.reset(seed=0, options={"error": start})
+    assert info == {
+        "violation": True,
+        "failure": "reset: FMU cartpole: exitInitializationMode returned FMI status 3",
+    }
+    np.testing.assert_array_equal(obs, start)
+    np.testing.assert_array_equal(env.error, start)
+    assert obs is not env.error
+    env.close()
+
+
+class CommandFromElsewhere(Variation):
+    """A variation that sets the A1's velocity command without saying which values."""
+
+    def parameters(self, rng):
+        return {"velocity_command": float(rng.uniform(-1.0, 1.0))}
+
+
+def test_a1_observation_bounds_for_a_fixed_command_and_an_unknown_one():
+    # fixed command 0.3: vx − 0.3 ∈ [−10.3, 9.7]
+    fixed = PlantEnv("a1", {"parameters": {"velocity_command": 0.3}})
+    vx = fixed.plant_spec.state_names.index("vx")
+    assert (fixed.observation_space.low[vx], fixed.observation_space.high[vx]) == pytest.approx(
+        (-10.3, 9.7), abs=1e-12
+    )
+    fixed.close()
+    # a variation that does not say its values may move vx's set point anywhere in vx's
+    # declared range [−10, 10]: the bounds are [−10 − 10, 10 + 10]
+    free = PlantEnv("a1", [CommandFromElsewhere()])
+    low, high = free.observation_space.low, free.observation_space.high
+    assert (low[vx], high[vx]) == (-20.0, 20.0)
+    z = free.plant_spec.state_names.index("z")
+    assert (low[z], high[z]) == pytest.approx((-0.12, 0.76), abs=1e-12)
+    free.reset(seed=0)
+    assert -1.0 <= free.set_point[vx] <= 1.0
+    free.close()

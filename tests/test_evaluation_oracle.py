@@ -8,6 +8,7 @@ episode, independent of the agent and the checkpoint), not from the code under t
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import time
 
@@ -15,6 +16,7 @@ import numpy as np
 import pytest
 
 from benchmark.env.plant_env import PlantEnv
+from benchmark.errors import PlantFailure
 from benchmark.run.evaluation import episode_seed, evaluate, grid_starts
 from benchmark.safety.design import design_for
 
@@ -206,7 +208,7 @@ def test_evaluation_rows_and_trajectories_by_hand(design):
         time.sleep(0.002)
         return np.clip(np.array([0.3 * (f @ obs) + 4.0]), -15, 15)
 
-    steps, progress = 25, []
+    steps, progress = 40, []  # episode 0 falls at step 25, episodes 1 and 2 run out
     started = time.perf_counter()
     rows, kept, rollout_s = evaluate(
         env, push, design, 5, 0, 3, steps, keep_trajectories=2, progress=progress.append
@@ -236,11 +238,41 @@ def test_evaluation_rows_and_trajectories_by_hand(design):
         assert row["return"] == pytest.approx(rewards.sum(), rel=1e-9, abs=1e-9)
         assert row["theorem53_share"] == pytest.approx(np.mean(rewards >= design.alpha - 1))
         assert row["tracking_rms"] == pytest.approx(np.sqrt(np.mean(after[:, 0] ** 2)), rel=1e-12)
-    assert any(r["fell"] for r in rows) and not all(r["fell"] for r in rows)
+    assert rows[0]["fell"] and rows[0]["length"] < steps
+    assert [r["length"] for r in rows[1:]] == [steps, steps]
     assert progress == lengths  # one call per episode, with its steps
     # the rollout clock sums every episode's rollouts: ≥ 2 ms per step, ≤ the call
     assert 0.002 * sum(lengths) <= rollout_s <= wall
     # by default no trajectory is kept
     _, none_kept, _ = evaluate(fresh_env({}), push, design, 5, 0, 2, 3)
     assert none_kept == []
+    env.close()
+
+
+def test_a_plant_failure_at_the_reset_is_an_episode_of_no_step(design, monkeypatch):
+    env = fresh_env({})
+
+    def failing_reset(state):
+        raise PlantFailure("FMU cartpole: exitInitializationMode returned FMI status 3")
+
+    monkeypatch.setattr(env.plant, "reset", failing_reset)
+    rows, kept, _ = evaluate(
+        env, zero_force, design, 0, 0, 1, 5, grid=(("x", "theta"), 2, 5), keep_trajectories=1
+    )
+    reason = "reset: FMU cartpole: exitInitializationMode returned FMI status 3"
+    assert [r["length"] for r in rows] == [0] * 5
+    assert all(r["failure"] == reason and r["plant_failure"] and r["violated"] for r in rows)
+    assert kept[0]["errors"].shape == (1, 4) and kept[0]["actions"].shape == (0, 1)
+    grid = [r for r in rows if r["kind"] == "grid"]
+    assert [r["start_x"] for r in grid] == [-0.9, -0.9, 0.9, 0.9]  # the requested starts
+    assert grid[1]["start_theta"] == 0.8
+    env.close()
+
+
+def test_a_task_without_a_tracked_state_has_no_tracking_error(design):
+    env = fresh_env({})
+    env.reset(seed=0)
+    env.task = dataclasses.replace(env.task, tracked_state=None)
+    rows, _, _ = evaluate(env, zero_force, design, 0, 0, 2, 3)
+    assert all(np.isnan(r["tracking_rms"]) for r in rows)
     env.close()
