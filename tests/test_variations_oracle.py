@@ -6,6 +6,7 @@ bound."""
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -365,3 +366,39 @@ def test_a_delay_line_keeps_floats_when_the_first_value_is_an_integer():
     line.action(np.array([1]))
     line.action(np.array([2.5]))
     assert line.action(np.array([3.5]))[0] == 2.5
+
+
+@pytest.mark.parametrize(
+    ("mapping", "message"),
+    [
+        ({"observation_noise": {"std": -0.1}}, "a finite number >= 0 (found -0.1)"),
+        (
+            {"observation_noise": {"std": {"x": 0.1, "theta": -2.0}}},
+            "a finite number >= 0 for 'theta' (found -2.0)",
+        ),
+        ({"actuator_noise": {"std": float("inf")}}, "a finite number >= 0 (found inf)"),
+        ({"actuator_noise": {"std": float("nan")}}, "a finite number >= 0 (found nan)"),
+        ({"actuator_saturation": {"limit": -1.0}}, "a number >= 0 (found -1.0)"),
+        (
+            {"actuator_saturation": {"limit": {"force": -3.0}}},
+            "a number >= 0 for 'force' (found -3.0)",
+        ),
+    ],
+)
+def test_noise_and_saturation_values_are_checked_by_the_schema(mapping, message):
+    import pydantic
+
+    with pytest.raises(pydantic.ValidationError) as error:
+        VariationConfig.model_validate(mapping)
+    assert message in str(error.value)
+
+
+def test_zero_noise_and_unbounded_saturation_are_accepted():
+    config = VariationConfig.model_validate(
+        {
+            "observation_noise": {"std": 0.0},
+            "actuator_noise": {"std": {"force": 0.0}},
+            "actuator_saturation": {"limit": float("inf")},
+        }
+    )
+    assert config.observation_noise.std == 0.0 and config.actuator_saturation.limit == math.inf
