@@ -1,0 +1,92 @@
+"""Faults injected into whole runs, with nothing lost: the driver killed by SIGKILL at up
+to five random moments (fewer if the run completes first), and an agent that returns NaN.
+Each ends in a complete table: equal to an uninterrupted run's (the kills), or counting
+the NaN episodes as plant failures (the NaN agent)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+TINY = Path(__file__).parent / "data" / "tiny_cartpole.yaml"
+
+
+def run_command(scenario: Path, run_dir: Path) -> list[str]:
+    return [
+        sys.executable,
+        "-m",
+        "benchmark",
+        "run",
+        str(scenario),
+        "--run-dir",
+        str(run_dir),
+        "--workers",
+        "1",
+        "--quiet",
+    ]
+
+
+def table(run_dir: Path) -> pd.DataFrame:
+    return pd.read_csv(run_dir / "table.csv").drop(columns=["wall_s_mean", "wall_s_std"])
+
+
+def test_five_kills_of_the_driver_at_random_moments_lose_nothing(tmp_path):
+    reference = tmp_path / "reference"
+    done = subprocess.run(run_command(TINY, reference), cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    killed = tmp_path / "killed"
+    rng = np.random.default_rng(2026)  # the moments: uniform in 0.5-6 s into each try
+    kills = 0
+    while kills < 5:
+        proc = subprocess.Popen(
+            run_command(TINY, killed), cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+        )
+        try:
+            proc.wait(timeout=float(rng.uniform(0.5, 6.0)))
+        except subprocess.TimeoutExpired:
+            os.kill(proc.pid, signal.SIGKILL)
+            proc.wait()
+            kills += 1
+            continue
+        assert proc.returncode == 0, proc.stderr.read().decode()
+        break  # the run finished before the next kill landed
+    # a try lasts a process start plus part of a cell, so at least three kills land mid-run
+    assert kills >= 3, kills
+    finished = subprocess.run(run_command(TINY, killed), cwd=ROOT, capture_output=True, text=True)
+    assert finished.returncode == 0, finished.stderr
+    pd.testing.assert_frame_equal(table(killed), table(reference))
+    for cell in (reference / "cells").glob("*.parquet"):
+        pd.testing.assert_frame_equal(
+            pd.read_parquet(killed / "cells" / cell.name).drop(columns="wall_s", errors="ignore"),
+            pd.read_parquet(cell).drop(columns="wall_s", errors="ignore"),
+        )
+    assert not [p for p in killed.rglob("*") if p.name.endswith(".tmp")]
+
+
+def test_an_agent_that_returns_nan_gives_counted_plant_failures(tmp_path):
+    data = yaml.safe_load(TINY.read_text())
+    data["agents"] = [{"agent": "tests.plugin_example.nan_agent:NaNAgent", "label": "nan"}]
+    scenario = tmp_path / "nan_agent.yaml"
+    scenario.write_text(yaml.safe_dump(data))
+    run_dir = tmp_path / "run"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    out = subprocess.run(
+        run_command(scenario, run_dir), cwd=ROOT, env=env, capture_output=True, text=True
+    )
+    assert out.returncode == 0, out.stderr
+    rows = pd.concat(pd.read_parquet(p) for p in (run_dir / "cells").glob("*.parquet"))
+    nan_seed, sane_seed = rows[rows["seed"] == 1], rows[rows["seed"] == 0]
+    # every NaN episode ends at its first step as a plant failure; none of the LMI's does
+    assert len(nan_seed) > 0 and nan_seed["plant_failure"].all()
+    assert (nan_seed["length"] == 1).all()
+    assert not sane_seed["plant_failure"].any() and len(sane_seed) == len(nan_seed)
+    result = table(run_dir)
+    assert (result["failed_cells"] == 0).all() and (result["seeds_finished"] == 2).all()
