@@ -134,3 +134,22 @@ def test_any_fmu_by_path(definition, tmp_path):
     finally:
         theirs.close()
         ours.close()
+
+
+def test_an_array_variable_is_refused_naming_it(definition, tmp_path):
+    """FMI 3.0 array variables (``<Dimension>``) are not supported: the state ``x`` made
+    a 2-vector in a copy of the cart-pole FMU is refused before any instance exists."""
+    copy = tmp_path / "array.fmu"
+    with zipfile.ZipFile(definition.spec.fmu_path) as src, zipfile.ZipFile(copy, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                text = data.decode()
+                start = text.index('<Float64 name="x" ')
+                end = text.index("/>", start)
+                text = text[:end] + '><Dimension start="2"/></Float64>' + text[end + 2 :]
+                data = text.encode()
+            dst.writestr(item, data)
+    with pytest.raises(UserInputError, match="array variable") as caught:
+        open_plant(replace(definition.spec, fmu_path=copy))
+    assert caught.value.field == "plant.state" and "x (an array variable)" in str(caught.value)
