@@ -693,3 +693,13 @@ def test_seed_counts_in_the_note():
     assert (
         r"\caption{A caption. $^\dagger$Fewer seeds than asked for: a 1/2 seeds (1 failed).}" in tex
     )
+
+
+def test_the_note_follows_a_caption_with_one_full_stop():
+    def short(row):
+        return {**row, "seeds_finished": 1, "seeds_asked": 2, "failed_cells": 1}
+
+    table = pd.DataFrame([short(summary_row("c", "a"))])
+    for caption, start in (("Run X", "Run X. "), ("Run X.", "Run X. "), ("Run.X..", "Run.X. ")):
+        tex = tables.to_latex(table, caption)
+        assert rf"\caption{{{start}$^\dagger$Fewer seeds" in tex, caption
