@@ -90,6 +90,8 @@ def test_td3_options_make_twin_critics_and_delay_the_actor() -> None:
     assert not any(torch.equal(a, b) for a, b in zip(middle, after, strict=True))
 
 
+# Regression pin: its expected value comes from the code under test; the oracle
+# is tests/test_learner_oracle.py::test_td_target_by_hand.
 def test_twin_targets_take_the_minimum() -> None:
     ddpg = bandit(DDPGConfig(twin_critics=True, target_noise=0.0, buffer_capacity=2000))
     obs = torch.rand(16, 1)

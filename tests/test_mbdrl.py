@@ -54,6 +54,8 @@ def test_ensemble_learns_a_linear_systems_state_change(cartpole) -> None:
     assert np.all(error < 0.01), error
 
 
+# Regression pin: its expected value comes from the code under test; the oracle
+# is tests/test_learner_oracle.py::test_mbdrl_linear_rollout_by_hand.
 def test_model_rollouts_land_in_the_model_buffer(cartpole) -> None:
     agent = make_agent("mbdrl", context(cartpole, {"predictor": "linear", "horizon": 3}))
     design = cartpole[1]

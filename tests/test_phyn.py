@@ -236,6 +236,8 @@ def test_mlp_is_dense_with_biases() -> None:
     assert sum(p.numel() for p in net.parameters()) == expected
 
 
+# Regression pin: its expected value comes from the code under test; the oracle
+# is test_learner_oracle.py::test_phydrl_critic_known_part_is_the_one_step_reward_on_the_model.
 @pytest.mark.parametrize(("residual", "reward"), [(True, "safety"), (True, "clf"), (False, "clf")])
 def test_known_critic_part_is_the_reward_on_the_linear_model(residual: bool, reward: str) -> None:
     env = PlantEnv("cartpole")
@@ -254,6 +256,8 @@ def test_known_critic_part_is_the_reward_on_the_linear_model(residual: bool, rew
         np.testing.assert_allclose(quadratic[:4, :4], 0.0, atol=1e-9)
 
 
+# Regression pin: its expected value comes from the code under test; the oracle
+# is test_learner_oracle.py::test_phydrl_critic_known_part_is_the_one_step_reward_on_the_model.
 def test_phydrl_critic_starts_from_the_known_reward() -> None:
     env = PlantEnv("cartpole")
     design = design_for(env.definition, env.plant)

@@ -90,6 +90,8 @@ def test_envelope_is_invariant_on_the_linear_model(authors_design, cartpole_mode
         assert np.max(np.abs(rewards)) > 1e-3
 
 
+# Regression pin: its expected value comes from the code under test; the oracle
+# is the half-width tests of tests/test_design_oracle.py.
 def test_contains_and_half_widths_agree(authors_design):
     q = np.linalg.inv(authors_design.P)
     widths = authors_design.half_widths()
@@ -106,6 +108,8 @@ def test_contains_and_half_widths_agree(authors_design):
     assert inside.sum() == 14 and not inside[1, 2]
 
 
+# Regression pin: its expected value comes from the code under test; the oracle
+# is the half-width tests of tests/test_design_oracle.py.
 def test_to_json_is_plain_data(authors_design):
     data = json.loads(json.dumps(authors_design.to_json()))
     np.testing.assert_allclose(data["F"], authors_design.F)
