@@ -9,10 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from benchmark.plants.linear_model import LinearModel
-from benchmark.plants.task import TaskSpec
 from benchmark.report.metrics import episode_metrics, safety_margins, steps_to_safe, violation_auc
-from benchmark.safety.design import SafetyDesign
+from tests.toy_problem import toy_design, toy_task
 
 
 def test_margins_of_an_off_centre_box():
@@ -33,42 +31,9 @@ def test_margins_ignore_a_state_bounded_on_one_side_only():
     np.testing.assert_array_equal(safety_margins(np.zeros((3, 2)), -free, free), [1.0] * 3)
 
 
-def design() -> SafetyDesign:
-    model = LinearModel(
-        A=np.eye(2), B=np.array([[0.0], [1.0]]), dt=0.1, state_names=("x", "y"), action_names=("u",)
-    )
-    return SafetyDesign(
-        model=model,
-        F=np.zeros((1, 2)),
-        P=4.0 * np.eye(2),
-        alpha=0.5,
-        beta=None,
-        box={"x": 1.0, "y": 1.0},
-        solver="CLARABEL",
-        status="optimal",
-        solve_time_s=0.0,
-    )
-
-
-def task() -> TaskSpec:
-    box, wide = np.ones(2), np.full(2, 10.0)
-    return TaskSpec(
-        set_point=np.zeros(2),
-        safety_low=-box,
-        safety_high=box,
-        failure_low=-wide,
-        failure_high=wide,
-        reset_low=np.zeros(2),
-        reset_high=np.zeros(2),
-        state_low=-wide,
-        state_high=wide,
-        episode_steps=10,
-    )
-
-
 def test_an_episode_of_zero_steps():
     failure = "FMU toy: doStep returned FMI status 3"
-    m = episode_metrics(np.array([[0.1, 0.0]]), task(), failure, design(), 0.1, 0)
+    m = episode_metrics(np.array([[0.1, 0.0]]), toy_task(), failure, toy_design(), 0.1, 0)
     assert m["length"] == 0 and m["violating_steps"] == 0
     assert m["return"] == 0.0
     assert math.isnan(m["theorem53_share"]) and math.isnan(m["worst_margin"])
@@ -79,9 +44,9 @@ def test_an_episode_of_zero_steps():
 
 def test_untracked_task_has_no_tracking_error_and_the_failure_is_kept():
     errors = np.array([[0.1, 0.2], [0.3, 0.4]])
-    m = episode_metrics(errors, task(), None, design(), 0.1, None)
+    m = episode_metrics(errors, toy_task(), None, toy_design(), 0.1, None)
     assert math.isnan(m["tracking_rms"]) and m["failure"] is None
-    tracked = episode_metrics(errors, task(), "fall", design(), 0.1, 1)
+    tracked = episode_metrics(errors, toy_task(), "fall", toy_design(), 0.1, 1)
     assert tracked["tracking_rms"] == pytest.approx(0.4) and tracked["failure"] == "fall"
 
 

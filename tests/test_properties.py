@@ -15,8 +15,6 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from benchmark.env.variations import ActuationLatency, ActuatorSaturation, ObservationLatency
-from benchmark.plants.linear_model import LinearModel
-from benchmark.plants.task import TaskSpec
 from benchmark.report.metrics import (
     OUTCOMES,
     episode_metrics,
@@ -26,7 +24,7 @@ from benchmark.report.metrics import (
 )
 from benchmark.report.results import atomic_write
 from benchmark.report.tables import checkpoint_table
-from benchmark.safety.design import SafetyDesign
+from tests.toy_problem import toy_design, toy_task
 
 # Derandomised (the same examples every run, no example database written to the tree).
 FAST = settings(
@@ -39,38 +37,8 @@ FAST = settings(
 LOW, HIGH = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
 
 
-def toy_design() -> SafetyDesign:
-    """Box |e_i| ≤ 1, Ω = {4|e|² ≤ 1} (inside the box), Ā = I, α = 0.5."""
-    model = LinearModel(
-        A=np.eye(2), B=np.array([[0.0], [1.0]]), dt=0.1, state_names=("x", "y"), action_names=("u",)
-    )
-    return SafetyDesign(
-        model=model,
-        F=np.zeros((1, 2)),
-        P=4.0 * np.eye(2),
-        alpha=0.5,
-        beta=None,
-        box={"x": 1.0, "y": 1.0},
-        solver="CLARABEL",
-        status="optimal",
-        solve_time_s=0.0,
-    )
-
-
 DESIGN = toy_design()
-WIDE = np.full(2, 10.0)
-TASK = TaskSpec(
-    set_point=np.zeros(2),
-    safety_low=LOW,
-    safety_high=HIGH,
-    failure_low=-WIDE,
-    failure_high=WIDE,
-    reset_low=np.zeros(2),
-    reset_high=np.zeros(2),
-    state_low=-WIDE,
-    state_high=WIDE,
-    episode_steps=10,
-)
+TASK = toy_task()
 coordinate = st.floats(-1.6, 1.6, allow_nan=False).map(lambda v: round(v, 3))
 trajectories = st.integers(1, 8).flatmap(
     lambda t: st.lists(st.tuples(coordinate, coordinate), min_size=t + 1, max_size=t + 1)

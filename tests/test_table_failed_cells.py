@@ -31,33 +31,14 @@ import yaml
 
 import benchmark.report.plots as plots
 import benchmark.run.runner as runner
-from benchmark.plants.linear_model import LinearModel
 from benchmark.report import tables
 from benchmark.report.results import RunStore
 from benchmark.run.scenario import load_scenario
-from benchmark.safety.design import SafetyDesign
+from tests.toy_problem import toy_design
 
 ROOT = Path(__file__).resolve().parent.parent
 TINY = Path(__file__).parent / "data" / "tiny_cartpole.yaml"
 NAN = math.nan
-
-
-def toy_design() -> SafetyDesign:
-    """Two states, ``P = 4 I`` (Ω: the disc of radius 0.5), box ``|e_i| ≤ 1``."""
-    model = LinearModel(
-        A=np.eye(2), B=np.array([[0.0], [1.0]]), dt=0.1, state_names=("x", "y"), action_names=("u",)
-    )
-    return SafetyDesign(
-        model=model,
-        F=np.zeros((1, 2)),
-        P=4.0 * np.eye(2),
-        alpha=0.5,
-        beta=None,
-        box={"x": 1.0, "y": 1.0},
-        solver="CLARABEL",
-        status="optimal",
-        solve_time_s=0.0,
-    )
 
 
 def random_episode(violated: bool, theorem53: float, ret: float, fell: bool = False) -> dict:

@@ -31,48 +31,18 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from benchmark.plants.linear_model import LinearModel
-from benchmark.plants.task import TaskSpec
 from benchmark.report import tables
 from benchmark.report.metrics import episode_metrics, safety_margins
 from benchmark.report.results import RunStore, write_json
 from benchmark.safety.design import SafetyDesign
+from tests.toy_problem import toy_design, toy_task
 
 GOLDEN = Path(__file__).parent / "golden"
 REGENERATE = os.environ.get("PHYDRL_REGENERATE_GOLDEN") == "1"
 LOW, HIGH = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
-WIDE = np.full(2, 10.0)
-TASK = TaskSpec(
-    set_point=np.zeros(2),
-    safety_low=LOW,
-    safety_high=HIGH,
-    failure_low=-WIDE,
-    failure_high=WIDE,
-    reset_low=np.zeros(2),
-    reset_high=np.zeros(2),
-    state_low=-WIDE,
-    state_high=WIDE,
-    episode_steps=10,
-)
+TASK = toy_task()
 DT = 0.1
 SQ = math.sqrt
-
-
-def toy_design() -> SafetyDesign:
-    model = LinearModel(
-        A=np.eye(2), B=np.array([[0.0], [1.0]]), dt=DT, state_names=("x", "y"), action_names=("u",)
-    )
-    return SafetyDesign(
-        model=model,
-        F=np.zeros((1, 2)),
-        P=4.0 * np.eye(2),
-        alpha=0.5,
-        beta=None,
-        box={"x": 1.0, "y": 1.0},
-        solver="CLARABEL",
-        status="optimal",
-        solve_time_s=0.0,
-    )
 
 
 # name: (errors (T+1, 2), failure). Hand-computed per-episode metrics in EPISODE_ORACLE.
