@@ -298,9 +298,47 @@ def test_beta_tables_are_drawn_only_as_far_as_a_promised_episode_goes():
             if starts[i] is None:  # the reset's start is drawn after the tables: all drawn
                 np.testing.assert_array_equal(table, expected)
             else:
-                np.testing.assert_array_equal(table[:SHORT], expected[:SHORT])
-                assert np.isnan(table[SHORT:]).all()
+                assert table.shape == (SHORT, expected.shape[1])  # the rows read only
+                np.testing.assert_array_equal(table, expected[:SHORT])
         act = noisy_feedback(4, SHORT, size, noise=1.0)
+        assert_same_records(
+            step_alone(alone, first, act, SHORT), step_batched(batch, first, act, SHORT)
+        )
+    finally:
+        batch.close()
+        for env in alone:
+            env.close()
+
+
+def test_the_table_batch_holds_the_rows_read_and_grows_for_a_whole_table():
+    """Short episodes in every slot: the batch's array holds their rows only (6,400 grid
+    starts of 150 steps would otherwise hold 1,000 rows each). A slot's whole table later
+    grows the array; the short tables already held keep their numbers and their copies'
+    views, and every slot's episode then steps as alone."""
+    variations = {"beta_disturbance": {"per_episode": True}}
+    size, start = 3, {"error": np.array([0.1, 0.0, 0.2, 0.0])}
+    alone = [PlantEnv("cartpole", variations, episode_steps=100) for _ in range(size)]
+    batch = PlantEnvBatch("cartpole", variations, size, episode_steps=100)
+    try:
+        first = []
+        for i in range(size - 1):
+            first.append(alone[i].reset(seed=40 + i, options=start)[0])
+            batch.reset(i, seed=40 + i, options=start, steps=SHORT)
+        (tables,) = [v for v in batch._variations if hasattr(v, "tables")]
+        width = len(batch.plant_spec.disturbance_names)
+        assert tables.tables.shape == (size, SHORT, width)
+        short = [beta_table(batch, i).copy() for i in range(size - 1)]
+        first.append(alone[-1].reset(seed=40 + size - 1, options=start)[0])
+        batch.reset(size - 1, seed=40 + size - 1, options=start)  # no promise: T rows
+        assert tables.tables.shape == (size, 100, width)
+        for i in range(size):
+            table = beta_table(batch, i)
+            assert np.shares_memory(table, tables.tables)
+            expected = [v for v in alone[i].variations if isinstance(v, BetaDisturbance)][0].table
+            np.testing.assert_array_equal(table, expected[: len(table)])
+        for i in range(size - 1):
+            np.testing.assert_array_equal(beta_table(batch, i), short[i])
+        act = noisy_feedback(5, SHORT, size, noise=1.0)
         assert_same_records(
             step_alone(alone, first, act, SHORT), step_batched(batch, first, act, SHORT)
         )

@@ -136,7 +136,7 @@ def test_a_hit_leaves_the_generator_as_the_draws_would_and_the_cap_holds():
         return copy.table, rng.random()  # the next draw shows the generator's state
 
     expected, after = drawn(None)
-    assert np.isnan(expected[10:]).all() and not np.isnan(expected[:10]).any()
+    assert expected.shape == (10, 2) and np.isfinite(expected).all()
     cache = BetaTableCache()
     for hits in (0, 1, 2):
         table, next_draw = drawn(cache)

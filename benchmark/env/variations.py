@@ -182,8 +182,9 @@ class BetaDisturbance(Variation):
             generator follows this variation's (set by a batch,
             :meth:`BetaDisturbanceBatch.starting`): the table is the difference of two
             tables of Beta draws, the second drawn after the first, so its rows past the
-            episode's end are then read by nothing and feed no later draw; they are not
-            drawn (NaN). The rows read are the same numbers.
+            episode's end are then read by nothing and feed no later draw; they are
+            neither drawn nor kept, and the table has ``rows`` rows (at most ``T``). The
+            rows read are the same numbers.
         cache: None, or the batch's :class:`BetaTableCache`, from which a table of
             ``rows`` rows is taken where it was drawn before (set by
             :class:`BetaDisturbanceBatch`; an environment alone has none).
@@ -215,17 +216,16 @@ class BetaDisturbance(Variation):
         if self.rows is None or self.cache is None:
             self.table = self._draw(rng, a, b)
         else:
-            self.table = self.cache.table(rng, a, b, self.rows, self.shape, self._draw)
+            self.table = self.cache.table(rng, a, b, self.rows, self._draw)
 
     def _draw(self, rng: np.random.Generator, a: float, b: float) -> np.ndarray:
-        """The episode's table ``(T, d)``, drawn from ``rng`` (class docstring)."""
+        """The episode's table ``(T, d)``, or its first :attr:`rows` rows, drawn from
+        ``rng`` (class docstring)."""
         first = rng.beta(a, b, self.shape)
         rows = self.shape[0] if self.rows is None else min(self.rows, self.shape[0])
         if rows == self.shape[0]:
             return self.scale * (first - rng.beta(a, b, self.shape))
-        table = np.full(self.shape, np.nan)
-        table[:rows] = self.scale * (first[:rows] - rng.beta(a, b, (rows, self.shape[1])))
-        return table
+        return self.scale * (first[:rows] - rng.beta(a, b, (rows, self.shape[1])))
 
     def disturbance(self, k: int, out: np.ndarray) -> None:
         out += self.table[k % self.shape[0]]
@@ -244,8 +244,8 @@ class BetaTableCache:
     draws would have left it in, so every later draw is the same as without the cache.
 
     Only short tables are kept (:attr:`BetaDisturbance.rows`: an episode from a given start,
-    of a known length, whose generator nothing else draws from), their rows read only, as
-    long as they take at most ``max_bytes``; later tables are drawn and not kept.
+    of a known length, whose generator nothing else draws from), read-only, as long as
+    they take at most ``max_bytes``; later tables are drawn and not kept.
 
     Attributes:
         hits, misses: tables taken from the cache, and drawn by :meth:`table`.
@@ -264,26 +264,23 @@ class BetaTableCache:
         a: float,
         b: float,
         rows: int,
-        shape: tuple[int, int],
         draw: Callable[[np.random.Generator, float, float], np.ndarray],
     ) -> np.ndarray:
-        """The table ``shape`` ``(T, d)`` that ``draw(rng, a, b)`` gives, whose rows past
-        ``rows`` are NaN: from the cache, or drawn (and kept if there is room)."""
+        """The table of ``rows`` rows (at most ``T``) that ``draw(rng, a, b)`` gives: from
+        the cache (read-only), or drawn (and kept if there is room)."""
         key = (pickle.dumps(rng.bit_generator.state), a, b, rows)
         found = self._tables.get(key)
         if found is not None:
             self.hits += 1
-            kept, after = found
+            table, after = found
             rng.bit_generator.state = after
-            table = np.full(shape, np.nan)
-            table[: len(kept)] = kept
             return table
         self.misses += 1
         table = draw(rng, a, b)
-        kept = table[: min(rows, shape[0])].copy()
-        if self.bytes + kept.nbytes <= self.max_bytes:
-            self._tables[key] = (kept, rng.bit_generator.state)
-            self.bytes += kept.nbytes
+        if self.bytes + table.nbytes <= self.max_bytes:
+            table.flags.writeable = False
+            self._tables[key] = (table, rng.bit_generator.state)
+            self.bytes += table.nbytes
         return table
 
 
@@ -303,6 +300,7 @@ class Push(Variation):
         self.magnitude, self.duration = magnitude, duration_steps
         self.p = 1.0 - np.exp(-rate_hz * control_period)
         self.steps = episode_steps
+        self.shape = (episode_steps, magnitude.size)
 
     def reset(self, rng: np.random.Generator) -> None:
         starts = rng.random(self.steps) < self.p
@@ -363,21 +361,44 @@ class VariationBatch:
 
 class DisturbanceTableBatch(VariationBatch):
     """:class:`BetaDisturbance` or :class:`Push` in ``N`` episodes: every episode's table
-    (drawn by its copy at its reset) in one array ``(N, T, d)``, read for all rows at once."""
+    (drawn by its copy at its reset) in one array ``(N, R, d)``, read for all rows at once.
+
+    ``R`` is the most rows a table has had so far (``T``, or fewer where every episode
+    was short: :attr:`BetaDisturbance.rows`), so a grid of short episodes over many slots
+    holds only the rows it reads; a longer table grows the array. Each copy's ``table`` is
+    a view of its row (one array for a table, not two).
+
+    Attributes:
+        period: ``T``, the steps of a whole table (a step ``k`` reads row ``k mod T``).
+    """
 
     def __init__(self, copies: Sequence[BetaDisturbance | Push], one_run: bool = False) -> None:
         super().__init__(copies, one_run)
         self.tables: np.ndarray | None = None
+        self.period = copies[0].shape[0]
 
     def started(self, index: int) -> None:
         copy = self.copies[index]
-        if self.tables is None:
-            self.tables = np.zeros((len(self.copies), *copy.table.shape))
-        self.tables[index] = copy.table
-        copy.table = self.tables[index]  # one array for the table, not two
+        rows, width = copy.table.shape
+        if self.tables is None or rows > self.tables.shape[1]:
+            self._grow(rows, width)
+        self.tables[index, :rows] = copy.table
+        copy.table = self.tables[index, :rows]
+
+    def _grow(self, rows: int, width: int) -> None:
+        """Make room for tables of ``rows`` rows, keeping the tables held so far."""
+        grown = np.zeros((len(self.copies), rows, width))
+        if self.tables is not None:
+            held = self.tables.shape[1]
+            grown[:, :held] = self.tables
+            for i, copy in enumerate(self.copies):
+                table = getattr(copy, "table", None)
+                if table is not None and np.shares_memory(table, self.tables):
+                    copy.table = grown[i, : len(table)]
+        self.tables = grown
 
     def disturbance(self, rows: np.ndarray, steps: np.ndarray, out: np.ndarray) -> None:
-        out += self.tables[rows, steps % self.tables.shape[1]]
+        out += self.tables[rows, steps % self.period]
 
 
 class BetaDisturbanceBatch(DisturbanceTableBatch):
