@@ -48,6 +48,28 @@ def test_seeding_is_reproducible(env):
     assert not np.allclose(run(5), run(6))
 
 
+def test_a_seed_seen_before_gives_gymnasiums_generator(env):
+    """A reset's seeding is Gymnasium's ``seeding.np_random(seed)``, also for a seed the
+    process has seen (its state then taken from a cache): the same start, the same later
+    draws and ``np_random_seed`` as an environment's first reset with that seed (through
+    Gymnasium's own ``reset``); a seed Gymnasium refuses is still refused."""
+    from gymnasium.utils import seeding
+
+    for seed in (11, 12, 11, 2**40 + 3, 12):
+        obs, _ = env.reset(seed=seed)
+        fresh = PlantEnv("cartpole")
+        try:
+            expected_obs, _ = fresh.reset(seed=seed)
+            np.testing.assert_array_equal(obs, expected_obs)
+            assert env.np_random_seed == fresh.np_random_seed == seeding.np_random(seed)[1]
+            np.testing.assert_array_equal(env.np_random.random(5), fresh.np_random.random(5))
+        finally:
+            fresh.close()
+    for bad in (-1, 1.5):
+        with pytest.raises(gym.error.Error):
+            env.reset(seed=bad)
+
+
 def test_reset_draws_from_the_task_range(env):
     starts = np.array([env.reset(seed=s)[0] for s in range(200)])
     task = env.task

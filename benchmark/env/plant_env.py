@@ -31,10 +31,12 @@ Registered ids: ``phydrl_bench/CartPole-v0``, with keyword arguments passed to
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from functools import lru_cache
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.utils import seeding
 
 from benchmark.env.variations import (
     PlantParameters,
@@ -158,7 +160,7 @@ class PlantEnv(gym.Env):
         its first step; the observation is then the requested start error ``e0``,
         :attr:`error` too, and the next call is a reset, not a step.
         """
-        super().reset(seed=seed)
+        self._seed(seed)
         rng = self.np_random
         for hook in self._reset_hooks:
             hook(rng)
@@ -189,6 +191,21 @@ class PlantEnv(gym.Env):
             return e0.copy(), {"violation": True, "failure": f"reset: {failure.reason}"}
         self.error = self.task.error_of(state, self.set_point)
         return self._observe(), {"violation": self._classify(self.error)[0], "failure": None}
+
+    def _seed(self, seed: int | None) -> None:
+        """Gymnasium's seeding at a reset (``super().reset(seed=seed)``): the generator
+        ``seeding.np_random(seed)`` gives, or none without a seed. A seed seen before in
+        this process sets that generator's state (:func:`seeded_state`) on the
+        environment's generator instead of hashing the seed again: the same draws follow,
+        for about a tenth of the cost (an evaluation resets its episodes with the same
+        seeds at every checkpoint)."""
+        current = self._np_random
+        fresh = current is None or not isinstance(current.bit_generator, np.random.PCG64)
+        if fresh or seed is None or not isinstance(seed, int) or seed < 0:
+            super().reset(seed=seed)
+            return
+        current.bit_generator.state = seeded_state(seed)
+        self._np_random_seed = seed
 
     def _observe(self) -> np.ndarray:
         """The observation: the true error itself when no variation changes it (a fresh
@@ -232,6 +249,14 @@ class PlantEnv(gym.Env):
         """Close the plant, if the environment opened it."""
         if self._owns_plant:
             self.plant.close()
+
+
+@lru_cache(maxsize=16_384)
+def seeded_state(seed: int) -> dict[str, Any]:
+    """The bit generator's state of Gymnasium's ``seeding.np_random(seed)`` (a PCG64
+    state), kept for the last 16,384 seeds (about 10 MB): read-only, set it on a
+    generator (``bit_generator.state = ...`` copies it)."""
+    return seeding.np_random(seed)[0].bit_generator.state
 
 
 def register_envs() -> None:

@@ -43,6 +43,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Protocol
 
 import numpy as np
@@ -105,8 +106,10 @@ class EpisodePlan:
     steps: int
 
 
+@lru_cache(maxsize=16_384)
 def episode_seed(run_seed: int, condition: int, episode: int) -> int:
-    """The reset seed of one evaluation episode, independent of agent and checkpoint."""
+    """The reset seed of one evaluation episode, independent of agent and checkpoint (the
+    last 16,384 kept: every checkpoint asks for the same ones)."""
     return int(np.random.SeedSequence([run_seed, condition, episode]).generate_state(1)[0])
 
 
