@@ -54,6 +54,16 @@ EPISODES, EPISODE_STEPS = 10, 1000
 """``cartpole_nominal``'s random-start episodes per kind and their length."""
 CHECKPOINTS, STUDY_SEEDS, STUDY_STEPS, WORKERS = 11, 5, 50_000, 2
 """The study of :func:`study_estimate`: checkpoints 0, 5k, …, 50k; seeds 0–4; two workers."""
+STUDY_LEARNERS = (
+    ("phydrl", "phydrl", None),
+    ("drl", "drl", None),
+    ("mbdrl", "mbdrl", None),
+    ("drl0", "drl", {"exploration_noise": 0.0}),
+)
+"""``cartpole_nominal``'s learning agents: (label, agent, options)."""
+ISSUE_LEARNERS = ("phydrl", "drl", "mbdrl")
+"""The learning agents the study had when its target was set (beside ``lmi``); ``drl0``
+came later, and the estimate is given without it (the target's study) and with it."""
 
 
 def trained_phydrl(steps: int = TRAIN_STEPS, seed: int = 0) -> tuple[Any, SafetyDesign]:
@@ -299,7 +309,9 @@ def study_estimate(agent=None, design: SafetyDesign | None = None, grid=None) ->
     The top-level figures are from wall times; ``cpu`` repeats them from this process's
     CPU times, what the study takes on two cores of its own (the wall times of a shared
     machine count the other processes' load). ``study_now_training_only_min`` is the
-    training's part alone, which batched evaluation does not change."""
+    training's part alone, which batched evaluation does not change. The top level and
+    ``cpu`` count the learners of :data:`ISSUE_LEARNERS`; ``wall_with_drl0`` and
+    ``cpu_with_drl0`` the scenario's learners as it is now (:data:`STUDY_LEARNERS`)."""
     if agent is None or design is None:
         agent, design = trained_phydrl()
     grid = grid or grid_evaluation(agent, design)
@@ -307,8 +319,8 @@ def study_estimate(agent=None, design: SafetyDesign | None = None, grid=None) ->
     kinds_runs = evaluate_both_ways(agent, design, EPISODES, ("omega", "reset"), None)
     parts = grid["_parts"]  # the pool is opened once a cell and kept across checkpoints
     rates = {
-        name: training_throughput(name, steps=1000, repeats=1, options=options)
-        for name, options in (("phydrl", None), ("drl", None), ("mbdrl", None))
+        label: training_throughput(name, steps=1000, repeats=1, options=options)
+        for label, name, options in STUDY_LEARNERS
     }
     out: dict[str, Any] = {
         "training_steps_per_s": {n: r["steps_per_s"] for n, r in rates.items()},
@@ -317,9 +329,12 @@ def study_estimate(agent=None, design: SafetyDesign | None = None, grid=None) ->
     for label, time_key, rate_key in (
         ("wall", "wall_s", "steps_per_s"),
         ("cpu", "cpu_s", "cpu_steps_per_s"),
+        ("wall_with_drl0", "wall_s", "steps_per_s"),
+        ("cpu_with_drl0", "cpu_s", "cpu_steps_per_s"),
     ):
+        learners = rates if label.endswith("drl0") else {k: rates[k] for k in ISSUE_LEARNERS}
         minutes = _study_minutes(
-            {n: STUDY_STEPS / r[rate_key] for n, r in rates.items()},
+            {n: STUDY_STEPS / r[rate_key] for n, r in learners.items()},
             random_runs["one_by_one"][time_key],
             parts["one_by_one"][time_key],
             kinds_runs["batched"][time_key],
@@ -331,7 +346,7 @@ def study_estimate(agent=None, design: SafetyDesign | None = None, grid=None) ->
         if label == "wall":
             out.update(minutes)
         else:
-            out["cpu"] = minutes
+            out[label] = minutes
     out["target_now_min"] = 12.0
     return out
 
