@@ -189,7 +189,6 @@ class CompositePlant:
             self._state, self._state_at = self._out[at[0] : at[0] + len(at)], []
         else:
             self._state = np.zeros(spec.n_state)
-        self._requested = np.zeros(spec.n_state)
         self._initial_defaults = [c.plant.parameters()[v] for c, v in self._initial_refs]
         groups: dict[str, tuple[FMUPlant, list[str], list[int]]] = {}
         for i, (c, variable) in enumerate(self._initial_refs):

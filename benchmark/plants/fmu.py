@@ -419,7 +419,6 @@ class FMUPlant:
         self._snapshot = None
         self._instantiated = False
         self._failed = False
-        self._requested = np.zeros(n)
 
     def _load(self) -> None:
         """Load the FMU's library and bind the functions of the step and reset paths."""
@@ -575,21 +574,21 @@ class FMUPlant:
 
     def _check_initial_state(self, state: np.ndarray) -> None:
         """The state read back after a reset equals the one asked for (module docstring)."""
-        requested = self._requested
-        requested[:] = state
-        tolerance = INITIAL_STATE_RTOL * (1.0 + np.abs(requested))
-        if (np.abs(self._state - requested) <= tolerance).all():
-            return
+        requested, read = np.asarray(state, dtype=np.float64).tolist(), self._state.tolist()
+        rtol = INITIAL_STATE_RTOL
+        pairs = zip(read, requested, strict=True)
+        if all(abs(got - want) <= rtol * (1.0 + abs(want)) for got, want in pairs):
+            return  # (in floats: for a few states a tenth of the cost of array operations)
         wrong = [
             f"{name} = {got:.6g} after asking {want:.6g} through {param}"
             for name, param, got, want in zip(
                 self.spec.state_names,
                 self.spec.initial_state_names,
-                self._state.tolist(),
-                requested.tolist(),
+                read,
+                requested,
                 strict=True,
             )
-            if abs(got - want) > INITIAL_STATE_RTOL * (1.0 + abs(want))
+            if not abs(got - want) <= rtol * (1.0 + abs(want))
         ]
         raise UserInputError(
             self._source,
