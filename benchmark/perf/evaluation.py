@@ -11,6 +11,10 @@
   compiled loop, and whether the outcomes agree; then the batched grid again on the same
   batch, as a cell's next checkpoint runs it (its Beta tables from the batch's cache):
   its CPU time against the first's, whether its rows are the same, the cache's size;
+  and the work every evaluation of the grid does whichever way it runs
+  (:func:`shared_work`: the plant's ``doStep`` calls, the Beta draws, the actor), which
+  bounds the speed-up batching can give with the same numbers (``ceiling_ratio_first``,
+  and ``ceiling_ratio_again`` for a later checkpoint, whose tables come from the cache);
 * :func:`batched_grid_memory`: the resident memory a child process adds to run that grid
   batched, on one slot per start (6,400 FMU instances) and on the evaluation's pool;
 * :func:`a1_evaluation`: eight A1 episodes batched against one after another;
@@ -38,9 +42,10 @@ from agents.api import AgentContext
 from agents.registry import make_agent
 from benchmark.env.batched_env import PlantEnvBatch
 from benchmark.env.plant_env import PlantEnv
-from benchmark.env.variations import BetaDisturbance
+from benchmark.env.variations import BetaDisturbance, VariationConfig, build_variations
 from benchmark.perf.training import BETA, training_throughput
-from benchmark.plants.batched import FMU_BATCH_SIZE
+from benchmark.plants.batched import FMU_BATCH_SIZE, open_plant_batch
+from benchmark.plants.plant_file import load_plant_definition
 from benchmark.run.episode import TrainingStats, train
 from benchmark.run.evaluation import evaluate
 from benchmark.safety.design import SafetyDesign, design_for
@@ -156,6 +161,48 @@ def _per_episode_costs(design: SafetyDesign, episodes: int = 400) -> dict[str, f
     return {"reset_s": reset_s, "metrics_s": metrics_s}
 
 
+def shared_work(agent, steps: int, slots: int = FMU_BATCH_SIZE) -> dict[str, float]:
+    """Seconds of the work that the grid's evaluation does whichever way it runs, so that
+    batching cannot share it and the numbers stay the same only if it is done: the FMU's
+    ``doStep`` calls for ``steps`` instance steps (``slots`` instances through the
+    batch's compiled loop), the Beta tables of the grid's starts (a cell's first
+    checkpoint; later ones take them from the cache) and the actor on the grid's
+    observations, ``slots`` rows a call. Their sum bounds the batched grid's time from
+    below, and so its speed-up over one episode at a time from above."""
+    _, size, episode = GRID
+    spec = load_plant_definition("cartpole").spec
+    plants = open_plant_batch(spec, slots)
+    try:
+        start = np.array([0.0, 0.0, 0.05, 0.0])
+        rows = np.arange(slots)
+        actions = np.zeros((slots, spec.n_action))
+        pushes = np.zeros((slots, len(spec.disturbance_names)))
+        calls, physics = -(-steps // slots), 0.0
+        for k in range(calls):
+            if k % episode == 0:  # episodes of the grid's length, from near upright
+                for plant in plants.plants:
+                    plant.reset(start)
+            t0 = time.perf_counter()
+            plants.step(rows, actions, pushes)
+            physics += time.perf_counter() - t0
+        physics *= steps / (calls * slots)
+    finally:
+        plants.close()
+    (beta,) = build_variations(VariationConfig.model_validate(BETA), spec, EPISODE_STEPS)
+    beta.rows = episode
+    generators = [np.random.default_rng(seed) for seed in range(size**2)]
+    t0 = time.perf_counter()
+    for rng in generators:
+        beta.reset(rng)
+    draws = time.perf_counter() - t0
+    observations = np.random.default_rng(0).uniform(-0.1, 0.1, (slots, spec.n_state))
+    t0 = time.perf_counter()
+    for _ in range(calls):
+        agent.act_batch(observations, explore=False)
+    actor = (time.perf_counter() - t0) * steps / (calls * slots)
+    return {"physics_s": physics, "beta_draws_s": draws, "actor_s": actor}
+
+
 def grid_evaluation(agent=None, design: SafetyDesign | None = None) -> dict[str, Any]:
     """The 80×80 grid of a trained phydrl, batched against one at a time (module docstring)."""
     if agent is None or design is None:
@@ -167,6 +214,9 @@ def grid_evaluation(agent=None, design: SafetyDesign | None = None) -> dict[str,
         a["outcome"] == b["outcome"] for a, b in zip(one["rows"], batched["rows"], strict=True)
     )
     costs = _per_episode_costs(design)
+    shared = shared_work(agent, steps)
+    floor_first = sum(shared.values())
+    floor_again = shared["physics_s"] + shared["actor_s"]
     starts = GRID[1] ** 2
     return {
         "starts": starts,
@@ -186,6 +236,10 @@ def grid_evaluation(agent=None, design: SafetyDesign | None = None) -> dict[str,
         "batched_again_cpu_s": again["cpu_s"],
         "ratio_batched_again_to_first_cpu": again["cpu_s"] / batched["cpu_s"],
         "batched_again_same_rows": again["same_rows"],
+        "ratio_batched_again_to_sequential": one["wall_s"] / again["wall_s"],
+        "shared_work_s": shared,
+        "ceiling_ratio_first": one["wall_s"] / floor_first,
+        "ceiling_ratio_again": one["wall_s"] / floor_again,
         "beta_table_cache_mb": again["cache_mb"],
         "fmu_loop": "compiled" if batched["compiled"] else "python",
         "per_episode_reset_ms": costs["reset_s"] * 1e3,
