@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import copy
 import functools
+import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -319,6 +320,10 @@ class DDPG:
         self.critic_target_flat = flatten_parameters(self.critic_targets, with_grad=False)
         self.actor_optimizer = FlatAdam(self.actor_flat, config.actor_lr)
         self.critic_optimizer = FlatAdam(self.critic_flat, config.critic_lr)
+        # The critics' networks in plain lists: indexing or slicing an nn.ModuleList and
+        # reading a sub-module attribute cost microseconds per update.
+        self._critic_nets = [critic.net for critic in self.critics]
+        self._critic_target_nets = [critic.net for critic in self.critic_targets]
         self.buffer = ReplayBuffer(config.buffer_capacity, obs_dim, act_dim)
         self.act_dim = act_dim
         self._actor_numpy = self.actor.numpy_forward()
@@ -335,7 +340,8 @@ class DDPG:
         action = self._actor_numpy(np.asarray(obs, dtype=np.float32)).astype(np.float64)
         sigma = self.config.exploration_noise
         if explore and sigma > 0:
-            action = np.clip(action + sigma * self.rng.standard_normal(self.act_dim), -1.0, 1.0)
+            noisy = action + sigma * self.rng.standard_normal(self.act_dim)
+            action = np.minimum(np.maximum(noisy, -1.0), 1.0)  # np.clip's, in less time
         return action
 
     def _smoothing_noise(self) -> np.ndarray:
@@ -362,9 +368,10 @@ class DDPG:
             # Sub-modules are called through .forward: no hooks are used, and __call__
             # costs microseconds per call.
             critic_input = torch.cat([obs_next, next_action], dim=1)
-            next_q = self.critic_targets[0].net.forward(critic_input)
-            for critic in self.critic_targets[1:]:
-                next_q = torch.minimum(next_q, critic.net.forward(critic_input))
+            first, *others = self._critic_target_nets
+            next_q = first.forward(critic_input)
+            for critic in others:
+                next_q = torch.minimum(next_q, critic.forward(critic_input))
             return torch.addcmul(reward, not_done, next_q, value=self.config.gamma)
 
     @torch.inference_mode()
@@ -391,14 +398,15 @@ class DDPG:
         # Critic loss Σ_i mean (Q_i − y)²; its gradient in Q_i is 2 (Q_i − y) / B.
         critic_input = torch.cat([obs, action], dim=1)
         critic_loss = 0.0
-        for critic in self.critics:
-            q, cache = critic.net.forward_cached(critic_input)
+        for critic in self._critic_nets:
+            q, cache = critic.forward_cached(critic_input)
             error = q - target_q
-            critic.net.backward(cache, error * (2.0 / batch))
-            critic_loss += float(torch.dot(error[:, 0], error[:, 0])) / batch
+            critic.backward(cache, error * (2.0 / batch))
+            flat_error = error.view(-1)  # error[:, 0], without the indexing's overhead
+            critic_loss += float(torch.dot(flat_error, flat_error)) / batch
         self.critic_optimizer.step()
         self.critic_updates += 1
-        self.nonfinite_losses += not np.isfinite(critic_loss)
+        self.nonfinite_losses += not math.isfinite(critic_loss)
         losses = {"critic_loss": critic_loss, "nonfinite_losses": float(self.nonfinite_losses)}
 
         if self.critic_updates % config.policy_delay == 0:
@@ -406,7 +414,7 @@ class DDPG:
             # the critic to its action input (the critic's parameters stay), then
             # through the actor.
             policy_action, actor_cache = self.actor.forward_cached(obs)
-            critic = self.critics[0].net
+            critic = self._critic_nets[0]
             q, cache = critic.forward_cached(torch.cat([obs, policy_action], dim=1))
             grad = self._actor_loss_grad
             if batch != len(grad):

@@ -125,6 +125,12 @@ def mlp_networks(
     return actor, make_critic
 
 
+def _equal(a: np.ndarray, b: np.ndarray) -> bool:
+    """``np.array_equal(a, b)`` (same shape, equal elements) for arrays, in less time."""
+    a = np.asarray(a)
+    return a.shape == b.shape and bool((a == b).all())
+
+
 class DDPGAgentBase(Agent):
     """The Agent API over :class:`agents.ddpg.DDPG` (see the module docstring).
 
@@ -155,6 +161,7 @@ class DDPGAgentBase(Agent):
         actor, make_critic = self.networks(generator)
         self.ddpg = DDPG(actor, make_critic, self.knowledge.n_features, m, config, context.rng)
         self._last_act: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._last_features: tuple[tuple[tuple[int, ...], bytes], np.ndarray] | None = None
 
     @property
     @abstractmethod
@@ -198,8 +205,24 @@ class DDPGAgentBase(Agent):
         ``(..., n) -> (...)`` (:func:`benchmark.safety.rewards.reward_forms`)."""
         return quadratic_reward(self._reward_forms, obs, next_obs)
 
+    def features(self, observation: np.ndarray) -> np.ndarray:
+        """The network features ``(..., d)`` (float32) of observations ``(..., n)``.
+
+        A training step needs those of the same observation three times (``act``, then
+        ``observe`` of it and of the next one, which the next ``act`` sees): the last ones
+        are kept and given again for observations of the same shape and float64 bits.
+        The array given is shared: not to be written to.
+        """
+        obs = np.asarray(observation, dtype=np.float64)
+        key = (obs.shape, obs.tobytes())
+        if self._last_features is not None and self._last_features[0] == key:
+            return self._last_features[1]
+        features = self.knowledge.features(obs)
+        self._last_features = (key, features)
+        return features
+
     def act(self, observation: np.ndarray, explore: bool) -> np.ndarray:
-        drl_action = self.ddpg.act(self.knowledge.features(observation), explore)
+        drl_action = self.ddpg.act(self.features(observation), explore)
         action = self.plant_action(observation, drl_action)
         self._last_act = (np.array(observation, dtype=np.float64), action.copy(), drl_action)
         return action
@@ -230,8 +253,8 @@ class DDPGAgentBase(Agent):
         if self._last_act is not None:
             last_obs, last_action, drl_action = self._last_act
             if (
-                np.array_equal(action, last_action)
-                and np.array_equal(obs, last_obs)
+                _equal(action, last_action)
+                and _equal(obs, last_obs)
                 and np.all((self.low < last_action) & (last_action < self.high))
             ):
                 return drl_action
@@ -247,10 +270,10 @@ class DDPGAgentBase(Agent):
         obs = np.asarray(observation, dtype=np.float64)
         next_obs = np.asarray(next_observation, dtype=np.float64)
         self.ddpg.buffer.add_one(
-            self.knowledge.features(obs),
+            self.features(obs),
             self._stored_drl_action(obs, action),
             self.training_reward(obs, next_obs),
-            self.knowledge.features(next_obs),
+            self.features(next_obs),
             terminated,
         )
 

@@ -76,23 +76,36 @@ def monomial_parity(terms: Sequence[tuple[int, ...]], parity: np.ndarray) -> np.
     return np.array([np.prod([parity[i] for i in term]) for term in terms], dtype=np.int64)
 
 
-def _apply(activation: str, z: torch.Tensor) -> torch.Tensor:
-    if activation == "relu":
-        return torch.relu_(z)
-    if activation == "tanh":
-        return torch.tanh_(z)
+def _identity(z: torch.Tensor) -> torch.Tensor:
     return z
 
 
-def _apply_backward(activation: str, y: torch.Tensor, grad_y: torch.Tensor) -> torch.Tensor:
-    """``∂L/∂z`` for ``y = act(z)`` from ``y`` and ``∂L/∂y``: ``∂L/∂y ⊙ [y > 0]`` (ReLU),
-    ``∂L/∂y ⊙ (1 − y²)`` (tanh). The ATen kernels autograd uses for these are several
-    times faster than the same formulas written with comparisons and products."""
-    if activation == "relu":
-        return torch.ops.aten.threshold_backward(grad_y, y, 0.0)
-    if activation == "tanh":
-        return torch.ops.aten.tanh_backward(grad_y, y)
+def _relu_backward(y: torch.Tensor, grad_y: torch.Tensor) -> torch.Tensor:
+    return torch.ops.aten.threshold_backward(grad_y, y, 0.0)
+
+
+def _tanh_backward(y: torch.Tensor, grad_y: torch.Tensor) -> torch.Tensor:
+    return torch.ops.aten.tanh_backward(grad_y, y)
+
+
+def _identity_backward(y: torch.Tensor, grad_y: torch.Tensor) -> torch.Tensor:
     return grad_y
+
+
+ACTIVATION_FORWARD: dict[str, Callable[[torch.Tensor], torch.Tensor]] = {
+    "relu": torch.relu_,
+    "tanh": torch.tanh_,
+    "identity": _identity,
+}
+"""Each activation, in place on its input."""
+ACTIVATION_BACKWARD: dict[str, Callable[[torch.Tensor, torch.Tensor], torch.Tensor]] = {
+    "relu": _relu_backward,
+    "tanh": _tanh_backward,
+    "identity": _identity_backward,
+}
+"""``∂L/∂z`` for ``y = act(z)`` from ``(y, ∂L/∂y)``: ``∂L/∂y ⊙ [y > 0]`` (ReLU),
+``∂L/∂y ⊙ (1 − y²)`` (tanh). The ATen kernels autograd uses for these are several
+times faster than the same formulas written with comparisons and products."""
 
 
 def _apply_numpy(activation: str, z: np.ndarray) -> np.ndarray:
@@ -124,22 +137,29 @@ class Augmentation(nn.Module):
                 continue
             rows = np.array(block).T
             self.factors.append([torch.tensor(row.tolist(), dtype=torch.long) for row in rows])
-        self.numpy_factors = [
-            None if factors is None else [index.numpy() for index in factors]
-            for factors in self.factors
+        # The forward gathers every term's first factor at once, then multiplies in each
+        # later factor r in place: the terms of degree > r are a suffix of the columns.
+        self.passthrough = self.terms == [(i,) for i in range(n_inputs)]
+        self.first_factors = torch.tensor([t[0] for t in self.terms], dtype=torch.long)
+        self.later_factors = [
+            (
+                next(k for k, d in enumerate(degrees) if d > r),
+                torch.tensor([t[r] for t in self.terms if len(t) > r], dtype=torch.long),
+            )
+            for r in range(1, max(degrees, default=1))
         ]
+        self.numpy_first_factors = self.first_factors.numpy()
+        self.numpy_later_factors = [(start, index.numpy()) for start, index in self.later_factors]
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        parts = []
-        for factors in self.factors:
-            if factors is None:
-                parts.append(x)
-                continue
-            product = x.index_select(1, factors[0])
-            for index in factors[1:]:
-                product = product * x.index_select(1, index)
-            parts.append(product)
-        return parts[0] if len(parts) == 1 else torch.cat(parts, dim=1)
+        """``m(x)``: each term the product of its factors, left to right (the products of
+        :meth:`forward_numpy`); ``x`` itself when the terms are the inputs."""
+        if self.passthrough:
+            return x
+        m = x.index_select(1, self.first_factors)
+        for start, index in self.later_factors:
+            m[:, start:].mul_(x.index_select(1, index))
+        return m
 
     def backward(self, x: torch.Tensor, grad_m: torch.Tensor) -> torch.Tensor:
         """``∂L/∂x`` ``(B, n)`` from the input ``x`` and ``∂L/∂m(x)`` ``(B, len(terms))``.
@@ -169,16 +189,12 @@ class Augmentation(nn.Module):
 
     def forward_numpy(self, x: np.ndarray) -> np.ndarray:
         """:meth:`forward` on a numpy array ``(..., n)``."""
-        parts = []
-        for factors in self.numpy_factors:
-            if factors is None:
-                parts.append(x)
-                continue
-            product = x[..., factors[0]]
-            for index in factors[1:]:
-                product = product * x[..., index]
-            parts.append(product)
-        return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=-1)
+        if self.passthrough:
+            return x
+        m = x[..., self.numpy_first_factors]
+        for start, index in self.numpy_later_factors:
+            m[..., start:] *= x[..., index]
+        return m
 
 
 class LayerKernel:
@@ -201,6 +217,8 @@ class LayerKernel:
         self.weight, self.link_mask = weight, link_mask
         self.bias, self.bias_mask = bias, bias_mask
         self.activation = activation
+        self._activate = ACTIVATION_FORWARD[activation]
+        self._activate_backward = ACTIVATION_BACKWARD[activation]
 
     def effective_weight(self) -> torch.Tensor:
         """``M ⊙ W``, shape ``(n_outputs, n_inputs)``."""
@@ -214,8 +232,11 @@ class LayerKernel:
 
     def forward(self, z: torch.Tensor) -> torch.Tensor:
         """``act((M ⊙ W) z + M_b ⊙ b)``, ``(B, n) -> (B, k)``."""
-        weight, bias = self.effective_weight().t(), self.effective_bias()
-        return _apply(self.activation, z @ weight if bias is None else torch.addmm(bias, z, weight))
+        # linear(z, W, b) is addmm(b, z, Wᵀ) (z @ Wᵀ without a bias), the transpose taken
+        # in C++ rather than by a Python call.
+        return self._activate(
+            torch.nn.functional.linear(z, self.effective_weight(), self.effective_bias())
+        )
 
     def backward(
         self,
@@ -231,7 +252,7 @@ class LayerKernel:
         written into ``weight.grad`` and ``bias.grad``, which must exist. Returns
         ``∂L/∂z`` ``(B, n)`` if ``input_grad``, else None.
         """
-        g = _apply_backward(self.activation, y, grad_y)
+        g = self._activate_backward(y, grad_y)
         if parameter_grads:
             weight_grad = torch.mm(g.t(), z, out=self.weight.grad)
             if self.link_mask is not None:
