@@ -7,7 +7,11 @@
   states.
 * :func:`measure_a1_qp`: the stance problems met while walking (the MPC's and the
   single-step QP's), solved by the active-set solver and by Clarabel: agreement and
-  time per solve.
+  time per solve; and the triangular solves of many constraints at once against
+  :data:`~benchmark.plants.a1.qp_solvers.SOLVE_COLUMNS` at a time.
+* :func:`a1_evaluation_breakdown`: where the CPU time of the batched evaluation of
+  eight A1 robots goes (physics, the controller's tick, the MPC's parts, the adapter,
+  the harness).
 """
 
 from __future__ import annotations
@@ -16,13 +20,15 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import replace
+from functools import partial
 
 import mujoco
 import numpy as np
+from scipy.linalg import lapack
 
 from benchmark.plants.a1.adapter import A1Plant
 from benchmark.plants.a1.controller import CONTROL_DT
-from benchmark.plants.a1.qp_solvers import solve_active_set, solve_clarabel
+from benchmark.plants.a1.qp_solvers import SOLVE_COLUMNS, solve_active_set, solve_clarabel
 from benchmark.plants.interface import PlantSpec
 from benchmark.plants.plant_file import load_plant_definition
 
@@ -233,6 +239,147 @@ def measure_a1_qp(sim_seconds: float = 1.0, seed: int = 0) -> dict:
     force_scale = A1Plant(a1_spec()).controller.mass * 9.81
     result = {}
     for stance in ("mpc", "qp"):
-        compared = _compare_solvers(_recorded_problems(stance, sim_seconds, seed), force_scale)
+        problems = _recorded_problems(stance, sim_seconds, seed)
+        compared = _compare_solvers(problems, force_scale)
         result.update({f"{stance}_{key}": value for key, value in compared.items()})
+        if stance == "mpc":
+            result.update(_column_solves(problems))
+    return result
+
+
+def _solve_at_once(factor: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """``H^-1 rows`` by one triangular solve pair (``factor``: ``H``'s Cholesky factor)."""
+    return lapack.dpotrs(factor, rows, lower=1)[0]
+
+
+def _solve_split(factor: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """``H^-1 rows`` by pairs of at most ``SOLVE_COLUMNS`` columns, as the solver does."""
+    return np.hstack(
+        [
+            lapack.dpotrs(factor, rows[:, s : s + SOLVE_COLUMNS], lower=1)[0]
+            for s in range(0, rows.shape[1], SOLVE_COLUMNS)
+        ]
+    )
+
+
+def _column_solves(problems: list[tuple], columns: int = 24, repeats: int = 20) -> dict:
+    """``H^-1 g_i`` of the first ``columns`` constraints of each MPC problem, by one
+    triangular solve pair of all of them and by pairs of
+    :data:`~benchmark.plants.a1.qp_solvers.SOLVE_COLUMNS`: the mean time over problems
+    and ``repeats`` (us, wall and process CPU, which counts BLAS threads that spin),
+    and the largest difference (relative to the largest entry)."""
+    ways = {"at_once": _solve_at_once, "split": _solve_split}
+    times: dict[str, list[float]] = {"at_once": [], "at_once_cpu": [], "split": [], "split_cpu": []}
+    difference = 0.0
+    for H, _, G, _ in problems:
+        factor = lapack.dpotrf(H, lower=1)[0]
+        rows = G[: min(columns, len(G))].T
+        solved = {}
+        for name, solve in ways.items():
+            start, start_cpu = time.perf_counter(), time.process_time()
+            for _ in range(repeats):
+                solved[name] = solve(factor, rows)
+            times[name].append((time.perf_counter() - start) / repeats)
+            times[name + "_cpu"].append((time.process_time() - start_cpu) / repeats)
+        scale = np.abs(solved["at_once"]).max()
+        difference = max(
+            difference, float(np.abs(solved["split"] - solved["at_once"]).max() / scale)
+        )
+    result = {
+        f"mpc_{columns}_columns_{k}_mean_us": 1e6 * float(np.mean(v)) for k, v in times.items()
+    }
+    result[f"mpc_{columns}_columns_split_max_relative_difference"] = difference
+    return result
+
+
+def a1_evaluation_breakdown(robots: int = 8, steps: int = 200) -> dict:
+    """Where the process CPU time of :func:`benchmark.perf.evaluation.a1_evaluation`'s
+    batched evaluation goes: ``robots`` episodes of ``lmi`` (``snow_road``'s first test
+    condition, ``steps`` steps, half from Ω, half from the reset range) on the batch
+    that ``open_plant_batch`` opens, each part timed by a wrapper around its calls.
+
+    Parts (``*_cpu_s``, and each one's ``share`` of ``total_cpu_s``): ``physics``
+    (``mj_step1``, ``mj_step2``, ``mj_step``), the controller's ``tick`` without its
+    re-plans, the MPC's ``mpc_feet``, ``mpc_reference``, ``mpc_problem``, ``mpc_qp``
+    (the active-set solver) and ``mpc_other`` (the rest of a re-plan: the initial state,
+    the warm start's bookkeeping), ``adapter`` (the rest of :meth:`A1Plant.step`: CoM
+    states, fall checks, the loop) and ``harness`` (all outside the plants' steps: the
+    agent, the environments, resets, metrics). The wrappers add about a microsecond a
+    call to the part they time.
+    """
+    from agents.api import AgentContext
+    from agents.registry import make_agent
+    from benchmark.env.batched_env import PlantEnvBatch
+    from benchmark.env.plant_env import PlantEnv
+    from benchmark.plants.a1 import stance_mpc
+    from benchmark.plants.a1.controller import LocomotionController
+    from benchmark.run.evaluation import evaluate
+    from benchmark.run.scenario import load_scenario, scenario_design
+
+    scenario = load_scenario("snow_road", "smoke")
+    design = scenario_design(scenario)
+    variations = scenario.file.test[0].variations
+    single = PlantEnv(scenario.plant, variations, episode_steps=steps)
+    try:
+        single.reset(seed=0)
+        lmi = make_agent("lmi", AgentContext.for_env(single, design, np.random.default_rng(0)))
+    finally:
+        single.close()
+    batch = PlantEnvBatch(scenario.plant, variations, robots, episode_steps=steps, one_run=True)
+    timed = {
+        "mj_step1": (mujoco, "mj_step1"),
+        "mj_step2": (mujoco, "mj_step2"),
+        "mj_step": (mujoco, "mj_step"),
+        "compute_torques": (LocomotionController, "compute_torques"),
+        "replan": (LocomotionController, "replan"),
+        "mpc_feet": (LocomotionController, "mpc_feet"),
+        "mpc_reference": (LocomotionController, "mpc_reference"),
+        "mpc_problem": (stance_mpc.StanceMPC, "problem"),
+        "mpc_qp": (stance_mpc, "solve_active_set"),
+        "plant_step": (A1Plant, "step"),
+    }
+    originals = [(owner, name, getattr(owner, name)) for owner, name in timed.values()]
+    clocks = {key: [0.0, 0.0, 0] for key in timed}
+    try:
+        for key, (owner, name) in timed.items():
+            _timed(owner, name, clocks[key])
+        start_cpu = time.process_time()
+        rows, _, _ = evaluate(
+            batch,
+            partial(lmi.act_batch, explore=False),
+            design,
+            0,
+            0,
+            robots // 2,
+            steps,
+            start_kinds=("omega", "reset"),
+        )
+        total = time.process_time() - start_cpu
+    finally:
+        for owner, name, original in originals:
+            setattr(owner, name, original)
+        batch.close()
+    cpu = {key: clock[1] for key, clock in clocks.items()}
+    physics = cpu["mj_step1"] + cpu["mj_step2"] + cpu["mj_step"]
+    mpc_parts = ("mpc_feet", "mpc_reference", "mpc_problem", "mpc_qp")
+    parts = {
+        "physics": physics,
+        "tick": cpu["compute_torques"] - cpu["replan"],
+        **{key: cpu[key] for key in mpc_parts},
+        "mpc_other": cpu["replan"] - sum(cpu[key] for key in mpc_parts),
+        "adapter": cpu["plant_step"] - cpu["compute_torques"] - physics,
+        "harness": total - cpu["plant_step"],
+    }
+    result: dict = {
+        "robots": robots,
+        "robot_steps": sum(row["length"] for row in rows),
+        "controller_ticks": clocks["compute_torques"][2],
+        "mpc_solves": clocks["replan"][2],
+        "total_cpu_s": total,
+    }
+    for key, value in parts.items():
+        result[f"{key}_cpu_s"] = value
+        result[f"{key}_share"] = value / total
+    result["mpc_qp_us_per_solve"] = 1e6 * cpu["mpc_qp"] / max(clocks["mpc_qp"][2], 1)
+    result["tick_us_per_robot_tick"] = 1e6 * parts["tick"] / max(clocks["compute_torques"][2], 1)
     return result

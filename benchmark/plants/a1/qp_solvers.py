@@ -27,6 +27,16 @@ from scipy.linalg import lapack
 
 from benchmark.errors import PlantFailure
 
+SOLVE_COLUMNS = 8
+"""The most constraints whose ``H^-1 g_i`` one triangular solve pair computes. OpenBLAS
+spreads a solve of more right-hand sides over its threads, which on a busy machine
+costs far more than it saves: measured on this 2-core machine for the MPC's problems
+(72 variables), 24 columns in one solve took 2.7 ms on average, in groups of 8 57 us
+(``benchmark/perf/a1.py``, :func:`~benchmark.perf.a1.measure_a1_qp`), so a warm start
+from a guess of that many constraints (a robot near a fall) cost milliseconds. The groups change the
+solution by rounding only (1e-14 relative on the walking problems of the 8-robot
+evaluation, the same active sets)."""
+
 
 def solve_active_set(
     H: np.ndarray,
@@ -45,8 +55,9 @@ def solve_active_set(
     a constraint whose multiplier reaches zero first is dropped. The projections
     ``H^-1 N^T`` of the active rows ``N`` are recomputed at every step from
     ``H^-1 g_i``, which is solved (from the Cholesky factor of ``H``) once for each
-    constraint ``g_i`` the method meets: ``H^-1`` itself is never formed, whose many-column
-    solve is slow in a multi-threaded BLAS on a busy machine.
+    constraint ``g_i`` the method meets, at most :data:`SOLVE_COLUMNS` in one solve (a
+    warm start's guess meets many at once): ``H^-1`` itself is never formed, whose
+    many-column solve is slow in a multi-threaded BLAS on a busy machine.
 
     ``guess`` (e.g. the previous solve's active set) is a warm start: if the minimum
     with those constraints held as equalities has non-negative multipliers, it is a
@@ -68,9 +79,10 @@ def solve_active_set(
 
     def project(rows: list[int]) -> np.ndarray:
         missing = [i for i in rows if i not in projected]
-        if missing:
-            solved = lapack.dpotrs(factor, G[missing].T, lower=1)[0]
-            for i, column in zip(missing, solved.T.reshape(len(missing), -1), strict=True):
+        for start in range(0, len(missing), SOLVE_COLUMNS):
+            part = missing[start : start + SOLVE_COLUMNS]
+            solved = lapack.dpotrs(factor, G[part].T, lower=1)[0]
+            for i, column in zip(part, solved.T.reshape(len(part), -1), strict=True):
                 projected[i] = column
         return np.array([projected[i] for i in rows])
 
