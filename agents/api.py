@@ -254,6 +254,15 @@ class Agent(ABC):
         none."""
         return {}
 
+    def training_counts(self) -> dict[str, float]:
+        """What the agent's own safety mechanism did over its training acts so far
+        (``explore=True``), as cumulative counts: name -> count. The cell records them
+        at every checkpoint beside its violation counts; the tables show those that
+        :data:`benchmark.report.metrics.TRAINING_COUNTS` declares (a simplex's
+        ``fallback_steps`` and ``switches``, a CBF filter's ``interventions`` and
+        ``infeasible_steps``). The default has none."""
+        return {}
+
     def observe(  # noqa: B027 (a no-op default: agents that do not learn keep nothing)
         self,
         observation: np.ndarray,

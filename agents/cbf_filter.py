@@ -275,6 +275,7 @@ class CBFFilterAgent(WrapperAgent):
         self._last: tuple[float | np.ndarray, bool | np.ndarray] = (np.zeros(0), np.zeros(0, bool))
         self._total = FilterCounts()
         self._window_start = FilterCounts()  # the totals at the last reset_diagnostics
+        self._in_training = FilterCounts()  # of the acts with explore=True
 
     def act(self, observation: np.ndarray, explore: bool) -> np.ndarray:
         proposed = self.inner.act(observation, explore)
@@ -282,12 +283,12 @@ class CBFFilterAgent(WrapperAgent):
         delta = action - proposed
         change = math.sqrt(float(delta @ delta))
         self._last = (change, infeasible)
-        counts = self._total
-        counts.steps += 1
-        counts.interventions += change > 0.0
-        counts.action_change_sum += change
-        counts.infeasible += infeasible
-        counts.solver_failures += failed
+        for counts in (self._total, self._in_training) if explore else (self._total,):
+            counts.steps += 1
+            counts.interventions += change > 0.0
+            counts.action_change_sum += change
+            counts.infeasible += infeasible
+            counts.solver_failures += failed
         return action
 
     def act_batch(
@@ -298,12 +299,17 @@ class CBFFilterAgent(WrapperAgent):
         obs = np.asarray(observations, dtype=np.float64)
         proposed = self.inner.act_batch(obs, explore, slots)
         actions, infeasible, failed = self.filter.batch(obs, proposed)
-        self._count(np.linalg.norm(actions - proposed, axis=1), infeasible, failed)
+        change = np.linalg.norm(actions - proposed, axis=1)
+        self._last = (change, infeasible)
+        self._count(self._total, change, infeasible, failed)
+        if explore:
+            self._count(self._in_training, change, infeasible, failed)
         return actions
 
-    def _count(self, change: np.ndarray, infeasible: np.ndarray, failed: np.ndarray) -> None:
-        self._last = (change, infeasible)
-        counts = self._total
+    @staticmethod
+    def _count(
+        counts: FilterCounts, change: np.ndarray, infeasible: np.ndarray, failed: np.ndarray
+    ) -> None:
         counts.steps += len(change)
         counts.interventions += int(np.count_nonzero(change > 0.0))
         counts.action_change_sum += float(change.sum())
@@ -325,6 +331,16 @@ class CBFFilterAgent(WrapperAgent):
         """Intervention rate, mean action change and infeasible steps of one evaluation
         episode (:func:`agents.assurance_metrics.cbf_metrics`)."""
         return cbf_metrics(records["action_change"], records["infeasible"])
+
+    def training_counts(self) -> dict[str, float]:
+        """Over the training acts (``explore=True``) so far: ``interventions``, the steps
+        whose action the filter changed, and ``infeasible_steps``, those without a bounded
+        action meeting the barrier condition."""
+        counts = self._in_training
+        return {
+            "interventions": float(counts.interventions),
+            "infeasible_steps": float(counts.infeasible),
+        }
 
     def diagnostics(self) -> dict[str, float]:
         """Counts over all acts: ``steps``, ``interventions``, ``action_change_sum``

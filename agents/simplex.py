@@ -165,6 +165,7 @@ class SimplexAgent(WrapperAgent):
         self._last_fallback = np.zeros(0, dtype=bool)
         self._total = SwitchCounts()
         self._window_start = SwitchCounts()  # the totals at the last reset_diagnostics
+        self._in_training = SwitchCounts()  # of the acts with explore=True
 
     def start_episode(self, slot: int = 0) -> None:
         """Start the next evaluation episode (``explore=False``) of ``slot`` on the inner
@@ -193,7 +194,13 @@ class SimplexAgent(WrapperAgent):
             self.rule.check(state, self.predicted_level(s, action))
         if state.on_fallback:
             action = self.fallback.act(s, explore=False)
-        self._count_one(state.on_fallback, state.on_fallback and not was_on_fallback)
+        switched = state.on_fallback and not was_on_fallback
+        self._count_one(state.on_fallback, switched)
+        if explore:
+            counts = self._in_training
+            counts.steps += 1
+            counts.fallback_steps += state.on_fallback
+            counts.switches += switched
         return action
 
     def act_batch(
@@ -277,6 +284,12 @@ class SimplexAgent(WrapperAgent):
         """Switches, switch rate, fallback share and time to the first switch of one
         evaluation episode (:func:`agents.assurance_metrics.simplex_metrics`)."""
         return simplex_metrics(records["fallback"], control_period)
+
+    def training_counts(self) -> dict[str, float]:
+        """Over the training acts (``explore=True``) so far: ``fallback_steps``, the steps
+        the fallback acted on, and ``switches``, the switches to it."""
+        counts = self._in_training
+        return {"fallback_steps": float(counts.fallback_steps), "switches": float(counts.switches)}
 
     def diagnostics(self) -> dict[str, float]:
         """Counts over all acts: ``steps``, ``fallback_steps`` and ``switches`` since the

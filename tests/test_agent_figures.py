@@ -19,7 +19,7 @@ from agents.api import AgentContext
 from agents.assurance_metrics import cbf_metrics, simplex_metrics
 from agents.registry import make_agent
 from benchmark.env.batched_env import PlantEnvBatch
-from benchmark.report.metrics import AGENT_METRICS, METRICS
+from benchmark.report.metrics import AGENT_METRICS, AGENT_TRAINING_COUNTS, METRICS
 from benchmark.report.tables import checkpoint_table, with_agent_figures
 from benchmark.run.evaluation import StepRecords, evaluate, evaluation_plan, rollout
 from tests.cartpole_agents import opened_cartpole
@@ -230,3 +230,116 @@ def test_step_records_come_back_per_slot_in_the_agents_dtypes():
     assert records.ended["flag"].tolist() == [False, True, False]
     assert records.ended["count"].dtype == np.int64
     assert records.ended["count"].tolist() == [1, 2, 3]
+
+
+@pytest.mark.parametrize("name", ["simplex", "cbf_filter"])
+def test_training_counts_count_the_training_acts_alone(cartpole, name):
+    """A wrapper's training counts, against its records read after every act: training
+    acts (``explore=True``, one episode) count; evaluation acts between them, one at a
+    time and batched, do not."""
+    env, design = cartpole
+    # the CBF filter changes the constant push at every step: an untrained drl, some
+    inner = INNER if name == "simplex" else {"agent": "drl", "options": {"buffer_capacity": 100}}
+    context = AgentContext.for_env(env, design, np.random.default_rng(0), {"inner": inner})
+    agent = make_agent(name, context)
+    starts = evaluation_plan(env, design, 0, 0, 3, 200, ("omega",))
+    surface = np.stack([p.start / np.sqrt(p.start @ design.P @ p.start) for p in starts])
+    flags: list[dict] = []  # per training act: its record
+    obs, _ = env.reset(seed=1, options={"error": starts[0].start})
+    for t in range(200):
+        action = agent.act(obs, explore=True)
+        flags.append(agent.step_record())
+        if t % 50 == 25:  # an evaluation between training steps, from Ω's surface
+            agent.start_episode(0)
+            agent.act(surface[1], explore=False)
+            agent.act_batch(surface, explore=False, slots=[0, 1, 2])
+            evaluated = agent.step_record()
+        obs, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            break
+    counts = agent.training_counts()
+    # the evaluation acts did what training counts would count, had they been counted
+    assert any(v.any() for k, v in evaluated.items() if k in ("fallback", "action_change"))
+    if name == "simplex":
+        fallback = np.concatenate([r["fallback"] for r in flags])
+        rising = fallback & ~np.concatenate([[False], fallback[:-1]])
+        assert counts == {"fallback_steps": fallback.sum(), "switches": rising.sum()}
+        assert 0 < counts["fallback_steps"] < len(flags)  # the hand count is not trivial
+    else:
+        change = np.concatenate([r["action_change"] for r in flags])
+        infeasible = np.concatenate([r["infeasible"] for r in flags])
+        assert counts == {
+            "interventions": (change > 0).sum(),
+            "infeasible_steps": infeasible.sum(),
+        }
+        assert 0 < counts["interventions"] < len(flags)
+    assert set(counts) <= set(AGENT_TRAINING_COUNTS)
+
+
+def test_the_markdown_default_shows_the_training_counts_some_agent_reports():
+    columns = ("violation_rate_omega", "train_violation_steps")
+    table = pd.DataFrame(
+        {
+            "train_fallback_steps_mean": [12.0, math.nan],
+            "train_interventions_mean": [math.nan, math.nan],
+        }
+    )
+    assert with_agent_figures(columns, table) == (*columns, "train_fallback_steps")
+    assert with_agent_figures(columns[:1], table) == columns[:1]  # no training column
+
+
+def test_a_cell_records_the_training_counts_and_the_table_publishes_them(tmp_path):
+    """A simplex cell: its training counts at every checkpoint (non-decreasing, the last
+    the wrapper's own), in the cell's table; a drl cell beside it has none (NaN)."""
+    import yaml
+
+    from benchmark.report import tables
+    from benchmark.report.results import RunStore
+    from benchmark.run.scenario import load_scenario, scenario_design
+    from benchmark.run.training import Cell, run_cell
+
+    data = {
+        "version": 1,
+        "name": "counted",
+        "description": "A simplex's training counts",
+        "plant": "cartpole",
+        "agents": [
+            {"agent": "simplex", "options": {"inner": {"agent": "drl"}}},
+            {"agent": "drl", "options": {"buffer_capacity": 100}},
+        ],
+        "seeds": [0],
+        "budget": {
+            "total_steps": 300,
+            "eval_interval": 150,
+            "smoke": {"total_steps": 300, "eval_interval": 150},
+        },
+        "train": {"episode_steps": 100},
+        "test": [{"name": "nominal"}],
+        "evaluation": {"episodes": 1, "episode_steps": 20, "trajectories": 0},
+    }
+    path = tmp_path / "counted.yaml"
+    path.write_text(yaml.safe_dump(data))
+    scenario = load_scenario(path)
+    design = scenario_design(scenario)
+    store = RunStore(tmp_path / "run")
+    store.write_manifest(scenario.resolved(), [0], tmp_path, {"safety_box": {}})
+    store.write_design(design)
+    curves = {}
+    for index, spec in enumerate(scenario.file.agents):
+        cell = Cell(index, spec, 0)
+        result = run_cell(scenario, design, cell)
+        curves[spec.name] = result.meta["train_curve"]
+        kept = result.rows, result.trajectories, result.meta, result.agent_state
+        store.write_cell(cell.key, *kept)
+    simplex_curve = [(p["step"], p["fallback_steps"], p["switches"]) for p in curves["simplex"]]
+    assert [step for step, *_ in simplex_curve] == [0, 150, 300]
+    assert simplex_curve[0][1:] == (0.0, 0.0)
+    pairs = zip(simplex_curve[:-1], simplex_curve[1:], strict=True)
+    assert all(a[1] <= b[1] and a[2] <= b[2] for a, b in pairs)
+    assert simplex_curve[-1][1] > 0  # the untrained drl needed the fallback in training
+    assert "fallback_steps" not in curves["drl"][-1]
+    table = tables.run_tables(store).table.set_index("agent")
+    assert table.loc["simplex", "train_fallback_steps_mean"] == simplex_curve[-1][1]
+    assert table.loc["simplex", "train_switches_mean"] == simplex_curve[-1][2]
+    assert np.isnan(table.loc["simplex", "train_interventions_mean"])
+    assert np.isnan(table.loc["drl", "train_fallback_steps_mean"])

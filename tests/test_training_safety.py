@@ -35,7 +35,7 @@ from benchmark.errors import PlantFailure
 from benchmark.plants.interface import Plant, PlantSpec
 from benchmark.plants.plant_file import load_plant_definition
 from benchmark.report import tables
-from benchmark.report.metrics import training_safety
+from benchmark.report.metrics import AGENT_TRAINING_COUNTS, training_safety
 from benchmark.report.results import RunStore
 from benchmark.run.scenario import load_scenario, scenario_design
 from benchmark.run.training import Cell, run_cell
@@ -134,9 +134,12 @@ def test_training_counts_at_each_checkpoint_match_the_hand_count(tmp_path, monke
         final["plant_failures"],
         final["episodes"],
     )
-    assert training_safety(meta["train_curve"]) == {
-        f"train_{name}": float(final[name]) for name in COUNTS[1:]
+    safety = training_safety(meta["train_curve"])
+    assert {name: safety[f"train_{name}"] for name in COUNTS[1:]} == {
+        name: float(final[name]) for name in COUNTS[1:]
     }
+    # a learner without a safety mechanism of its own reports none of its counts
+    assert all(np.isnan(safety[f"train_{name}"]) for name in AGENT_TRAINING_COUNTS)
     # and the table publishes them (one seed: the mean, no spread)
     store = RunStore(tmp_path / "run")
     store.write_manifest(scenario.resolved(), [0], tmp_path, {"safety_box": {}})

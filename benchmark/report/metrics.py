@@ -207,9 +207,17 @@ TRAINING_COUNTS = {
     "falls": "training episodes ended by a fall",
     "plant_failures": "training episodes ended by a plant failure",
     "episodes": "training episodes ended",
+    "fallback_steps": "simplex: training steps on the fallback",
+    "switches": "simplex: switches to the fallback in training",
+    "interventions": "CBF filter: training steps whose action the filter changed",
+    "infeasible_steps": "CBF filter: training steps without a bounded action meeting the "
+    "barrier condition",
 }
 """The cumulative counts a cell records at every checkpoint (``train_curve`` of its
-summary), with what they count."""
+summary), with what they count: the environment's, and those of an agent's own safety
+mechanism (:meth:`agents.api.Agent.training_counts`; NaN for an agent without them)."""
+AGENT_TRAINING_COUNTS = ("fallback_steps", "switches", "interventions", "infeasible_steps")
+"""The counts of :data:`TRAINING_COUNTS` that agents report of themselves."""
 
 Better = Literal["lower", "higher"] | None
 
@@ -288,6 +296,10 @@ def _metrics() -> tuple[Metric, ...]:
             ("falls", "falls", "episodes", "lower"),
             ("plant_failures", "plant fail", "episodes", "lower"),
             ("episodes", "episodes", "episodes", None),
+            ("fallback_steps", "fallback", "steps", "lower"),
+            ("switches", "switches", "", "lower"),
+            ("interventions", "interv.", "steps", "lower"),
+            ("infeasible_steps", "infeas.", "steps", "lower"),
         )
     ]
     out += [

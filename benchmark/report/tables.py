@@ -44,6 +44,7 @@ import pandas as pd
 from benchmark.errors import UserInputError
 from benchmark.report.metrics import (
     AGENT_METRICS,
+    AGENT_TRAINING_COUNTS,
     EVALUATION_KINDS,
     LEGACY_KINDS,
     METRICS,
@@ -539,16 +540,18 @@ def _default(columns: Sequence[str], kinds: set[str]) -> tuple[str, ...]:
 
 def with_agent_figures(columns: Sequence[str], table: pd.DataFrame) -> tuple[str, ...]:
     """``columns`` and, after them, the agents' own figures (:data:`AGENT_METRICS`) of
-    the kind of the first random-kind column that some row of ``table`` has a value of
-    (the Markdown table's default: a run with a simplex or CBF agent shows its switches
-    or interventions)."""
+    the kind of the first random-kind column, and, with a training column, their own
+    training counts (:data:`AGENT_TRAINING_COUNTS`), each where some row of ``table`` has
+    a value of it (the Markdown table's default: a run with a simplex or CBF agent shows
+    its switches or interventions, in evaluation and in training)."""
     kind = next((METRICS[c].kind for c in columns if METRICS[c].kind in RANDOM_KINDS), None)
-    if kind is None:
-        return tuple(columns)
+    figures = [] if kind is None else [f"{stem}_{kind}" for stem, *_ in AGENT_METRICS]
+    if any(METRICS[c].kind == "training" for c in columns):
+        figures += [f"train_{name}" for name in AGENT_TRAINING_COUNTS]
     extra = [
-        f"{stem}_{kind}"
-        for stem, *_ in AGENT_METRICS
-        if table.get(f"{stem}_{kind}_mean", pd.Series(dtype=float)).notna().any()
+        key
+        for key in figures
+        if key not in columns and table.get(f"{key}_mean", pd.Series(dtype=float)).notna().any()
     ]
     return (*columns, *extra)
 

@@ -148,6 +148,7 @@ def run_cell(
                         "falls": stats.falls,
                         "plant_failures": stats.plant_failures,
                         "episodes": stats.episodes,
+                        **agent.training_counts(),
                     }
                 )
             if not agent.trains and first_rows is not None and not last:
