@@ -256,13 +256,14 @@ class StanceMPC:
         if self.solver == "clarabel":
             forces = self._clarabel.solve(H, c)
         else:
-            index = {(int(k), int(leg)): j for j, (k, leg) in enumerate(pairs)}
+            listed = pairs.tolist()
+            index = {(k, leg): j for j, (k, leg) in enumerate(listed)}
             guess = sorted(
                 6 * index[(k - elapsed_intervals, leg)] + row
                 for k, leg, row in self._active
                 if (k - elapsed_intervals, leg) in index
             )
             forces, active = solve_active_set(H, c, G, h, guess)
-            self._active = [(*pairs[i // 6].tolist(), i % 6) for i in active]
+            self._active = [(*listed[i // 6], i % 6) for i in active]
         plan[pairs[:, 0], pairs[:, 1]] = forces.reshape(-1, 3)
         return plan
