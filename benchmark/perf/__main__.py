@@ -187,6 +187,7 @@ def main() -> int:
         ("training", "benchmark.perf.training", "measure_training"),
         ("a1", "benchmark.perf.a1", "measure_a1"),
         ("a1_qp", "benchmark.perf.a1", "measure_a1_qp"),
+        ("a1_breakdown", "benchmark.perf.a1", "a1_evaluation_breakdown"),
         ("agents", "benchmark.perf.agents", "measure_agents"),
         ("evaluation", "benchmark.perf.evaluation", "measure_evaluation"),
         ("composite", "benchmark.perf.composite", "measure_composite"),

@@ -438,6 +438,9 @@ def a1_evaluation(robots: int = 8, steps: int = 200) -> dict[str, Any]:
         "one_by_one_wall_s": one["wall_s"],
         "batched_wall_s": batched["wall_s"],
         "ratio_batched_a1_to_sequential": one["wall_s"] / batched["wall_s"],
+        "one_by_one_cpu_s": one["cpu_s"],
+        "batched_cpu_s": batched["cpu_s"],
+        "ratio_cpu": one["cpu_s"] / batched["cpu_s"],
         "same_lengths": [r["length"] for r in one["rows"]]
         == [r["length"] for r in batched["rows"]],
     }
