@@ -55,6 +55,11 @@ def test_classify_one_agrees_with_classify(task):
         assert task.classify_one(e) == tuple(bool(x) for x in expected)
     assert vector.unsafe.any() and vector.fallen.any() and vector.out_of_bounds.any()
     assert not vector.unsafe.all()
+    # unsafe alone: the same booleans, per error (NaN, inf and boundaries among them)
+    np.testing.assert_array_equal(task.unsafe(errors), [task.classify_one(e)[0] for e in errors])
+    np.testing.assert_array_equal(
+        task.unsafe(errors.reshape(40, 50, 4)), vector.unsafe.reshape(40, 50)
+    )
 
 
 def test_the_bounds_follow_the_set_point():

@@ -99,6 +99,11 @@ class TaskSpec:
             out_of_bounds=_outside(e, self.error_low, self.error_high),
         )
 
+    def unsafe(self, error: np.ndarray) -> np.ndarray:
+        """:meth:`classify`'s ``unsafe`` alone (a third of its work): whether errors
+        ``(..., n)`` leave the safety box, ``(...)``."""
+        return _outside(np.asarray(error, dtype=np.float64), self.safety_low, self.safety_high)
+
     @cached_property
     def _limits(self) -> list[tuple[float, float, float, float, float, float]]:
         """Per state: safety low, high, failure low, high, bound low, high, as floats."""

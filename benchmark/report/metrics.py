@@ -94,7 +94,7 @@ def episode_metrics(
     after = errors[1:]
     steps = len(after)
     margins = safety_margins(after, task.safety_low, task.safety_high)
-    outside = task.classify(after).unsafe
+    outside = task.unsafe(after)
     violating = int(outside.sum())
     first = int(np.argmax(outside)) if violating else -1
     inside = design.contains(errors)
@@ -355,7 +355,7 @@ def episode_metrics_batch(
         after = errors[:, 1:]
         margins = safety_margins(after.reshape(-1, n), task.safety_low, task.safety_high)
         worst = margins.reshape(count, steps).min(axis=1).tolist()
-        outside = task.classify(after).unsafe
+        outside = task.unsafe(after)
         violating = outside.sum(axis=1).tolist()
         first = np.argmax(outside, axis=1).tolist()
         inside = design.contains(errors.reshape(-1, n)).reshape(count, steps + 1)
