@@ -373,7 +373,7 @@ def study_estimate(agent=None, design: SafetyDesign | None = None, grid=None) ->
     kinds_runs = evaluate_both_ways(agent, design, EPISODES, ("omega", "reset"), None)
     parts = grid["_parts"]  # the pool is opened once a cell and kept across checkpoints
     rates = {
-        label: training_throughput(name, steps=1000, repeats=1, options=options)
+        label: training_throughput(name, steps=1000, repeats=3, options=options)
         for label, name, options in STUDY_LEARNERS
     }
     out: dict[str, Any] = {
