@@ -94,6 +94,30 @@ MODULES: dict[str, tuple[str, list[str] | None, list[str]]] = {
         ["benchmark.env.variations.xǁBetaTableCacheǁ*"],
         ["tests/test_beta_table_cache.py"],
     ),
+    # the batch's disturbance tables, holding the rows read and growing
+    "table_batch": (
+        "benchmark/env/variations.py",
+        ["benchmark.env.variations.xǁDisturbanceTableBatchǁ*"],
+        ["tests/test_batched_env.py", "tests/test_beta_table_cache.py"],
+    ),
+    # Gymnasium's seeding at a reset, from the cache for a seed seen before
+    "seeding": (
+        "benchmark/env/plant_env.py",
+        [
+            "benchmark.env.plant_env.xǁPlantEnvǁ_seed__mutmut_*",
+            "benchmark.env.plant_env.x_seeded_state__mutmut_*",
+        ],
+        ["tests/test_env.py"],
+    ),
+    # the wrappers' own training counts
+    "training_counts": (
+        "agents/simplex.py",
+        [
+            "agents.simplex.xǁSimplexAgentǁact__mutmut_*",
+            "agents.simplex.xǁSimplexAgentǁtraining_counts__mutmut_*",
+        ],
+        ["tests/test_agent_figures.py", "tests/test_simplex.py"],
+    ),
     # the runtime-assurance figures (simplex switches, CBF interventions)
     "assurance": (
         "agents/assurance_metrics.py",
