@@ -198,7 +198,6 @@ class SimplexAgent(WrapperAgent):
         self._count_one(state.on_fallback, switched)
         if explore:
             counts = self._in_training
-            counts.steps += 1
             counts.fallback_steps += state.on_fallback
             counts.switches += switched
         return action

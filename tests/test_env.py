@@ -65,9 +65,37 @@ def test_a_seed_seen_before_gives_gymnasiums_generator(env):
             np.testing.assert_array_equal(env.np_random.random(5), fresh.np_random.random(5))
         finally:
             fresh.close()
-    for bad in (-1, 1.5):
+    for bad in (-1, 1.5, np.int64(11)):  # 11 is cached: still refused as Gymnasium does
         with pytest.raises(gym.error.Error):
             env.reset(seed=bad)
+
+
+def test_a_seed_seen_before_is_not_hashed_again(env, monkeypatch):
+    """The cache's point: after a seed's first reset through :func:`seeded_state`, its
+    resets set the kept state instead of hashing the seed (``seeding.np_random``)."""
+    from gymnasium.utils import seeding
+
+    from benchmark.env.plant_env import seeded_state
+
+    hashed: list[int] = []
+    np_random = seeding.np_random
+
+    def counted(seed=None):
+        hashed.append(seed)
+        return np_random(seed)
+
+    monkeypatch.setattr(seeding, "np_random", counted)
+    seeded_state.cache_clear()
+    fresh = PlantEnv("cartpole")
+    try:
+        fresh.reset(seed=5)  # a new environment: Gymnasium's own reset
+        fresh.reset(seed=5)  # the cache's first sight of 5
+        fresh.reset(seed=5)
+        fresh.reset(seed=6)
+        fresh.reset(seed=5)
+    finally:
+        fresh.close()
+    assert hashed == [5, 5, 6]
 
 
 def test_reset_draws_from_the_task_range(env):

@@ -115,6 +115,35 @@ def test_switches_back_after_k_steps_in_a_row_inside_the_return_level(cartpole):
     assert agent.diagnostics()["switches"] == 1.0
 
 
+def test_training_acts_continue_one_episode_and_count_in_training(cartpole):
+    """Training acts (``explore=True``) continue one episode through an observed
+    transition and through acts without one: the switch holds until ``k`` steps inside
+    ``Ω_r``, as in evaluation; they count in :meth:`training_counts`; the inner agent is
+    asked with ``explore=True``, the fallback always with ``explore=False``."""
+    _, design = cartpole
+    agent = simplex(
+        cartpole,
+        level=0.9,
+        return_level=0.5,
+        return_steps=3,
+        fallback={"agent": CONSTANT, "options": {"value": [-U0]}},
+    )
+    direction = np.array([0.0, 0.0, 1.0, 0.0])
+    far = at_level(design, direction, 0.99)  # predicted beyond 0.9 under u0: switch
+    inside = at_level(design, direction, 0.25)  # in Ω_r; predicted 0.33 under u0
+    flags = []
+    action = agent.act(far, explore=True)
+    flags.append(bool(agent.step_record()["fallback"][0]))
+    agent.observe(far, action, inside, False)  # the transition the next act continues
+    for _ in range(4):  # then acts without an observed transition between them
+        agent.act(inside, explore=True)
+        flags.append(bool(agent.step_record()["fallback"][0]))
+    assert flags == [True, True, True, False, False]  # back on the inner at the 3rd inside
+    assert agent.training_counts() == {"fallback_steps": 3.0, "switches": 1.0}
+    assert agent.inner.explored == [True, True, True]
+    assert agent.fallback.explored == [False, False, False]
+
+
 def test_a_return_into_an_unsafe_proposal_stays_on_the_fallback(cartpole):
     _, design = cartpole
     agent = simplex(cartpole, level=0.3, return_level=0.3, return_steps=1)
