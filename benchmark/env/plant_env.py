@@ -201,7 +201,7 @@ class PlantEnv(gym.Env):
         seeds at every checkpoint)."""
         current = self._np_random
         fresh = current is None or not isinstance(current.bit_generator, np.random.PCG64)
-        if fresh or seed is None or not isinstance(seed, int) or seed < 0:
+        if fresh or not isinstance(seed, int):  # None, or a seed for Gymnasium to refuse
             super().reset(seed=seed)
             return
         current.bit_generator.state = seeded_state(seed)
@@ -255,7 +255,8 @@ class PlantEnv(gym.Env):
 def seeded_state(seed: int) -> dict[str, Any]:
     """The bit generator's state of Gymnasium's ``seeding.np_random(seed)`` (a PCG64
     state), kept for the last 16,384 seeds (about 10 MB): read-only, set it on a
-    generator (``bit_generator.state = ...`` copies it)."""
+    generator (``bit_generator.state = ...`` copies it). A seed Gymnasium refuses (a
+    negative one) raises its error, and is not kept."""
     return seeding.np_random(seed)[0].bit_generator.state
 
 
