@@ -304,9 +304,12 @@ def _diagnosis(
             "alpha above their |λ|² (design.alpha), or a linear model whose input reaches "
             "them (design.linear_model, design.model_parameters: model mismatch)"
         )
+    # The probe asks only whether the LMI without the action bound has a solution: an
+    # inaccurate optimum shows one too (without the bound, Q may grow along the loosely
+    # boxed velocities, and Clarabel's optimum there is inaccurate on some CPUs).
     if beta is not None and _solve(
         _envelope_problem(model, d, alpha - tolerance, None)[0], solver
-    ) == (cp.OPTIMAL):
+    ) in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
         return (
             f"{failure}; it solves without the action bound, so ‖F s‖² ≤ 1/beta is too "
             "tight for decay at alpha; relax: a smaller beta (design.beta: a larger action "
