@@ -315,11 +315,14 @@ def _study_minutes(
     now_random_again: float,
     now_grid_again: float,
     opening: float,
+    concurrency: float = 1.0,
 ) -> dict[str, Any]:
     """The study's wall time on :data:`WORKERS` workers, before, now and now one episode
     at a time, from each learning agent's training seconds and one checkpoint's
     evaluation seconds each way (:func:`study_estimate`); now, the checkpoints after a
-    cell's first cost what a second evaluation on the same batch does (``_again``)."""
+    cell's first cost what a second evaluation on the same batch does (``_again``).
+    ``concurrency``: a worker's speed beside the others against alone
+    (:func:`concurrency_factor`); every cell takes ``1 / concurrency`` times as long."""
     before_cell = {n: t + CHECKPOINTS * before_random + before_grid for n, t in train_s.items()}
     first, again = now_random + now_grid, now_random_again + now_grid_again
     now_cell = {n: t + opening + first + (CHECKPOINTS - 1) * again for n, t in train_s.items()}
@@ -328,7 +331,7 @@ def _study_minutes(
 
     def wall(cells: dict[str, float]) -> float:
         work = STUDY_SEEDS * sum(cells.values())
-        return max(work / WORKERS, max(cells.values()))
+        return max(work / WORKERS, max(cells.values())) / concurrency
 
     unbatched_cell = {
         n: t + CHECKPOINTS * (2 * before_random + before_grid) for n, t in train_s.items()
@@ -351,6 +354,40 @@ def _study_minutes(
         "study_now_one_at_a_time_min": unbatched / 60,
         "ratio_study_now_to_before": now / before,
     }
+
+
+_TRAINING_CHILD = """
+import json
+from benchmark.perf.training import training_throughput
+print(json.dumps(training_throughput("phydrl", steps=1000, repeats=1)["steps_per_s"]))
+"""
+
+
+def concurrency_factor(workers: int = WORKERS) -> float:
+    """A worker's training speed while ``workers`` train at once, against one training
+    alone: phydrl's steps/s in child processes, one alone and then ``workers`` started
+    together (they share caches and memory bandwidth). In the whole study run on this
+    machine the cells trained 15–18 % slower than the single-process rates; this factor
+    measured 0.95 there, so it explains a part of that, not all."""
+
+    def rates(count: int) -> list[float]:
+        children = [
+            subprocess.Popen(
+                [sys.executable, "-c", _TRAINING_CHILD],
+                cwd=ROOT,
+                env={**os.environ, "PYTHONPATH": str(ROOT)},
+                stdout=subprocess.PIPE,
+                text=True,
+            )
+            for _ in range(count)
+        ]
+        out = [child.communicate()[0] for child in children]
+        if any(child.returncode for child in children):
+            raise RuntimeError(f"a training child failed: {out}")
+        return [float(text.strip().splitlines()[-1]) for text in out]
+
+    alone = rates(1)[0]
+    return float(np.mean(rates(workers))) / alone
 
 
 def study_estimate(agent=None, design: SafetyDesign | None = None, grid=None) -> dict[str, Any]:
@@ -376,9 +413,11 @@ def study_estimate(agent=None, design: SafetyDesign | None = None, grid=None) ->
         label: training_throughput(name, steps=1000, repeats=3, options=options)
         for label, name, options in STUDY_LEARNERS
     }
+    concurrency = concurrency_factor()
     out: dict[str, Any] = {
         "training_steps_per_s": {n: r["steps_per_s"] for n, r in rates.items()},
         "training_cpu_steps_per_s": {n: r["cpu_steps_per_s"] for n, r in rates.items()},
+        "concurrency_factor": concurrency,
     }
     for label, time_key, rate_key in (
         ("wall", "wall_s", "steps_per_s"),
@@ -396,6 +435,7 @@ def study_estimate(agent=None, design: SafetyDesign | None = None, grid=None) ->
             kinds_runs["batched_again"][time_key],
             parts["batched_again"][time_key],
             parts["batched"]["open_" + time_key],
+            concurrency,
         )
         if label == "wall":
             out.update(minutes)
