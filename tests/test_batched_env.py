@@ -338,6 +338,8 @@ def test_the_table_batch_holds_the_rows_read_and_grows_for_a_whole_table():
             np.testing.assert_array_equal(table, expected[: len(table)])
         for i in range(size - 1):
             np.testing.assert_array_equal(beta_table(batch, i), short[i])
+            # past its promise a slot reads NaN, never another episode's draws
+            assert np.isnan(tables.tables[i, SHORT:]).all()
         act = noisy_feedback(5, SHORT, size, noise=1.0)
         assert_same_records(
             step_alone(alone, first, act, SHORT), step_batched(batch, first, act, SHORT)

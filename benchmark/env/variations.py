@@ -365,8 +365,10 @@ class DisturbanceTableBatch(VariationBatch):
 
     ``R`` is the most rows a table has had so far (``T``, or fewer where every episode
     was short: :attr:`BetaDisturbance.rows`), so a grid of short episodes over many slots
-    holds only the rows it reads; a longer table grows the array. Each copy's ``table`` is
-    a view of its row (one array for a table, not two).
+    holds only the rows it reads; a longer table grows the array. A slot's rows past its
+    table are NaN (an episode stepped past its promise fails as non-finite, never reads
+    another episode's draws). Each copy's ``table`` is a view of its row (one array for a
+    table, not two).
 
     Attributes:
         period: ``T``, the steps of a whole table (a step ``k`` reads row ``k mod T``).
@@ -383,11 +385,12 @@ class DisturbanceTableBatch(VariationBatch):
         if self.tables is None or rows > self.tables.shape[1]:
             self._grow(rows, width)
         self.tables[index, :rows] = copy.table
+        self.tables[index, rows:] = np.nan
         copy.table = self.tables[index, :rows]
 
     def _grow(self, rows: int, width: int) -> None:
         """Make room for tables of ``rows`` rows, keeping the tables held so far."""
-        grown = np.zeros((len(self.copies), rows, width))
+        grown = np.full((len(self.copies), rows, width), np.nan)
         if self.tables is not None:
             held = self.tables.shape[1]
             grown[:, :held] = self.tables
