@@ -307,25 +307,20 @@ def a1_evaluation_breakdown(robots: int = 8, steps: int = 200) -> dict:
     agent, the environments, resets, metrics). The wrappers add about a microsecond a
     call to the part they time.
     """
-    from agents.api import AgentContext
-    from agents.registry import make_agent
     from benchmark.env.batched_env import PlantEnvBatch
     from benchmark.env.plant_env import PlantEnv
+    from benchmark.perf.evaluation import snow_condition, snow_lmi
     from benchmark.plants.a1 import stance_mpc
     from benchmark.plants.a1.controller import LocomotionController
     from benchmark.run.evaluation import evaluate
-    from benchmark.run.scenario import load_scenario, scenario_design
 
-    scenario = load_scenario("snow_road", "smoke")
-    design = scenario_design(scenario)
-    variations = scenario.file.test[0].variations
-    single = PlantEnv(scenario.plant, variations, episode_steps=steps)
+    plant, variations, design = snow_condition()
+    single = PlantEnv(plant, variations, episode_steps=steps)
     try:
-        single.reset(seed=0)
-        lmi = make_agent("lmi", AgentContext.for_env(single, design, np.random.default_rng(0)))
+        lmi = snow_lmi(single, design)
     finally:
         single.close()
-    batch = PlantEnvBatch(scenario.plant, variations, robots, episode_steps=steps, one_run=True)
+    batch = PlantEnvBatch(plant, variations, robots, episode_steps=steps, one_run=True)
     timed = {
         "mj_step1": (mujoco, "mj_step1"),
         "mj_step2": (mujoco, "mj_step2"),

@@ -445,26 +445,37 @@ def study_estimate(agent=None, design: SafetyDesign | None = None, grid=None) ->
     return out
 
 
+def snow_lmi(env: PlantEnv, design: SafetyDesign) -> Any:
+    """``lmi`` on ``env`` (reset with seed 0 first), as the A1 measurements run it."""
+    env.reset(seed=0)
+    return make_agent("lmi", AgentContext.for_env(env, design, np.random.default_rng(0)))
+
+
+def snow_condition() -> tuple[Any, Any, SafetyDesign]:
+    """``snow_road``'s plant, first test condition's variations and design: the A1
+    evaluation that :func:`a1_evaluation` and
+    :func:`~benchmark.perf.a1.a1_evaluation_breakdown` measure."""
+    from benchmark.run.scenario import load_scenario, scenario_design
+
+    scenario = load_scenario("snow_road", "smoke")
+    return scenario.plant, scenario.file.test[0].variations, scenario_design(scenario)
+
+
 def a1_evaluation(robots: int = 8, steps: int = 200) -> dict[str, Any]:
     """``robots`` A1 episodes of ``lmi`` (``snow_road``'s first test condition, ``steps``
     steps), batched (``robots`` slots, the batch that
     :func:`~benchmark.plants.batched.open_plant_batch` opens for the A1) against one
     after another; target: ≥ 3× faster."""
-    from benchmark.run.scenario import load_scenario, scenario_design
-
-    scenario = load_scenario("snow_road", "smoke")
-    design = scenario_design(scenario)
-    variations = scenario.file.test[0].variations
+    plant, variations, design = snow_condition()
     kinds, episodes = ("omega", "reset"), robots // 2
-    single = PlantEnv(scenario.plant, variations, episode_steps=steps)
+    single = PlantEnv(plant, variations, episode_steps=steps)
     try:
-        single.reset(seed=0)
-        lmi = make_agent("lmi", AgentContext.for_env(single, design, np.random.default_rng(0)))
+        lmi = snow_lmi(single, design)
         act = partial(lmi.act, explore=False)
         one = _timed_evaluation(single, act, design, episodes, kinds, None, steps)
     finally:
         single.close()
-    batch = PlantEnvBatch(scenario.plant, variations, robots, episode_steps=steps, one_run=True)
+    batch = PlantEnvBatch(plant, variations, robots, episode_steps=steps, one_run=True)
     try:
         act = partial(lmi.act_batch, explore=False)
         batched = _timed_evaluation(batch, act, design, episodes, kinds, None, steps)

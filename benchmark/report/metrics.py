@@ -199,7 +199,7 @@ RANDOM_KINDS = ("omega", "reset")
 LEGACY_KINDS = {"random": "reset"}
 """Kinds of older runs and what they are: ``random`` starts came from the reset range."""
 
-TRAINING_COUNTS = {
+_ENVIRONMENT_TRAINING_COUNTS = {
     "violation_steps": "training steps whose error left the safety box (the step of a "
     "fall or a plant failure included)",
     "violation_episodes": "training episodes ended by a violation: a fall, a plant "
@@ -207,16 +207,19 @@ TRAINING_COUNTS = {
     "falls": "training episodes ended by a fall",
     "plant_failures": "training episodes ended by a plant failure",
     "episodes": "training episodes ended",
+}
+_AGENT_TRAINING_COUNTS = {
     "fallback_steps": "simplex: training steps on the fallback",
     "switches": "simplex: switches to the fallback in training",
     "interventions": "CBF filter: training steps whose action the filter changed",
     "infeasible_steps": "CBF filter: training steps without a bounded action meeting the "
     "barrier condition",
 }
+TRAINING_COUNTS = {**_ENVIRONMENT_TRAINING_COUNTS, **_AGENT_TRAINING_COUNTS}
 """The cumulative counts a cell records at every checkpoint (``train_curve`` of its
 summary), with what they count: the environment's, and those of an agent's own safety
 mechanism (:meth:`agents.api.Agent.training_counts`; NaN for an agent without them)."""
-AGENT_TRAINING_COUNTS = ("fallback_steps", "switches", "interventions", "infeasible_steps")
+AGENT_TRAINING_COUNTS = tuple(_AGENT_TRAINING_COUNTS)
 """The counts of :data:`TRAINING_COUNTS` that agents report of themselves."""
 
 Better = Literal["lower", "higher"] | None
