@@ -7,10 +7,12 @@ Commands::
     list                       the scenarios, with their descriptions
     validate FILE...           check scenario files (and their designs and agent options)
     design TARGET              the safety design (JSON) of a scenario or a plant
-    tables RUN_DIR [--columns K,...] [--conditions C,...]
-                               rebuild tables and plots from a run's stored data
+    tables RUN_DIR [--columns K,...] [--conditions C,...] [--reference LABEL] [--compare K,...]
+                               rebuild tables, comparisons and plots from a run's stored data
     summary RUN_DIR... [--columns K,...] [--conditions [S:]C,...] [--agents A,...] [--out DIR]
-                               chosen rows of several runs in one table
+        [--reference LABEL] [--compare K,...]
+                               chosen rows of several runs (of one scenario or several) in
+                               one table, with their comparisons
     video RUN_DIR              render an A1 episode of a run to a GIF (MUJOCO_GL=egl)
 
 A bad input (scenario, plant file, FMU, agent, option) exits with code 2 and a message
@@ -121,7 +123,11 @@ def _tables(args: argparse.Namespace) -> int:
             root, found="no manifest.json", expected="a run folder (results/<scenario>/<run-id>)"
         )
     table = write_tables(
-        RunStore(root), columns=_names(args.columns), conditions=_names(args.conditions)
+        RunStore(root),
+        columns=_names(args.columns),
+        conditions=_names(args.conditions),
+        reference=args.reference,
+        compare=_names(args.compare),
     )
     if table is None:
         raise UserInputError(
@@ -145,10 +151,12 @@ def _summary(args: argparse.Namespace) -> int:
         columns=_names(args.columns),
         conditions=_names(args.conditions),
         agents=_names(args.agents),
+        reference=args.reference,
+        compare=_names(args.compare),
     )
     print(md)
     if args.out:
-        print(f"written: {Path(args.out) / 'summary'}.{{csv,md,tex}}")
+        print(f"written: {Path(args.out) / 'summary'}.{{csv,md,tex}}, summary_comparisons.csv")
     return 0
 
 
@@ -210,6 +218,16 @@ def build_parser() -> argparse.ArgumentParser:
     tab.add_argument(
         "--conditions", default=None, help="test conditions shown, comma-separated, in order"
     )
+    reference_help = (
+        "the agent label every other agent is compared against (default: the scenario's "
+        "report.reference, else its lmi row)"
+    )
+    compare_help = (
+        "metrics compared beside the headline ones, comma-separated names of table.csv "
+        "without _mean (e.g. return_omega,theorem53_share_omega)"
+    )
+    tab.add_argument("--reference", default=None, help=reference_help)
+    tab.add_argument("--compare", default=None, help=compare_help)
     tab.set_defaults(func=_tables)
     summ = sub.add_parser("summary", help="chosen rows of several runs in one table")
     summ.add_argument("runs", nargs="+", help="run folders (results/<scenario>/<run-id>)")
@@ -223,6 +241,8 @@ def build_parser() -> argparse.ArgumentParser:
     summ.add_argument(
         "--out", default=None, help="folder for summary.{csv,md,tex} (default: print only)"
     )
+    summ.add_argument("--reference", default=None, help=reference_help + ", in every run")
+    summ.add_argument("--compare", default=None, help=compare_help)
     summ.set_defaults(func=_summary)
     vid = sub.add_parser("video", help="render an A1 episode of a run to a GIF (MUJOCO_GL=egl)")
     vid.add_argument("run_dir")

@@ -288,6 +288,64 @@ def _trajectories(
         _save(fig, store, f"trajectories_{condition}")
 
 
+def _comparisons(
+    store: RunStore, comparisons: pd.DataFrame, agents: Sequence[str], conditions: Sequence[str]
+) -> None:
+    """``comparisons``: per condition (columns) and compared metric (rows), each agent's
+    probability of improvement over the reference with its 95 % interval (rliable's
+    style), 0.5 marked; a verdict of better or worse in bold."""
+    compared = comparisons[comparisons["verdict"] != "not compared"]
+    if compared.empty:
+        return
+    metrics = list(dict.fromkeys(compared["metric"]))
+    shown = [a for a in agents if a in set(compared["agent"])]
+    colours = _colours(agents)
+    fig, axes = plt.subplots(
+        len(metrics),
+        len(conditions),
+        figsize=(3.2 * len(conditions), 0.5 + (0.35 * len(shown) + 0.6) * len(metrics)),
+        squeeze=False,
+        sharex=True,
+    )
+    for i, key in enumerate(metrics):
+        for j, condition in enumerate(conditions):
+            ax = axes[i, j]
+            rows = compared[(compared["metric"] == key) & (compared["condition"] == condition)]
+            ax.axvline(0.5, color="grey", linewidth=0.8, linestyle="--")
+            for y, agent in enumerate(shown):
+                row = rows[rows["agent"] == agent]
+                if row.empty:
+                    continue
+                r = row.iloc[0]
+                low, high = (r[f"probability_of_improvement_ci95_{s}"] for s in ("low", "high"))
+                ax.errorbar(
+                    r["probability_of_improvement"],
+                    y,
+                    xerr=[
+                        [r["probability_of_improvement"] - low],
+                        [high - r["probability_of_improvement"]],
+                    ],
+                    fmt="o",
+                    color=colours[agent],
+                    capsize=3,
+                )
+            ax.set_yticks(range(len(shown)))
+            labels = ax.set_yticklabels(shown if j == 0 else [""] * len(shown), fontsize=8)
+            for label, agent in zip(labels, shown, strict=True):
+                row = rows[rows["agent"] == agent]
+                if not row.empty and row.iloc[0]["verdict"] in ("better", "worse"):
+                    label.set_fontweight("bold")
+            ax.set_ylim(-0.6, len(shown) - 0.4)
+            ax.set_xlim(-0.02, 1.02)
+            ax.set_title(f"{condition}: {key}", fontsize=8)
+            if i == len(metrics) - 1:
+                ax.set_xlabel("P(agent better than reference)", fontsize=8)
+    reference = ", ".join(dict.fromkeys(compared["reference"]))
+    fig.suptitle(f"probability of improvement over {reference} (95 % intervals)", fontsize=9)
+    fig.tight_layout()
+    _save(fig, store, "comparisons")
+
+
 def write_plots(
     store: RunStore,
     episodes: pd.DataFrame,
@@ -296,10 +354,12 @@ def write_plots(
     conditions: Sequence[str],
     seeds: Sequence[int],
     training: pd.DataFrame | None = None,
+    comparisons: pd.DataFrame | None = None,
 ) -> None:
     """Every figure of a run from its planned data: the episodes and checkpoints of the
     ``agents`` × ``seeds`` × ``conditions`` the manifest asks for (agents in its order),
-    and the cumulative training counts (one row per agent, seed and checkpoint)."""
+    the cumulative training counts (one row per agent, seed and checkpoint) and the
+    comparisons against the reference (``comparisons.csv``'s rows)."""
     design = json.loads((store.root / "design.json").read_text())
     manifest = store.manifest()
     finished = checkpoints.groupby(["agent", "condition"])["seed"].nunique()
@@ -309,3 +369,5 @@ def write_plots(
         _training(store, training, agents, len(seeds))
     _envelope(store, episodes, design, manifest, agents, conditions)
     _trajectories(store, design, manifest, agents, conditions, seeds, finished)
+    if comparisons is not None:
+        _comparisons(store, comparisons, agents, conditions)

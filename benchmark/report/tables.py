@@ -35,13 +35,14 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import pandas as pd
 
 from benchmark.errors import UserInputError
+from benchmark.report.formats import GROUPS, display_format, metric_header
 from benchmark.report.metrics import (
     AGENT_METRICS,
     AGENT_TRAINING_COUNTS,
@@ -111,54 +112,6 @@ conditions, a heading row per condition), it fits a 3.3 in column at ``\\small``
 DAGGER_MD, DAGGER_TEX = "†", r"$^\dagger$"
 MISSING_MD, MISSING_TEX = "—", "---"
 
-
-@dataclass(frozen=True)
-class Format:
-    """How a metric is shown: ``scale`` times the stored value, in ``unit``, with
-    ``digits`` decimals."""
-
-    scale: float
-    unit: str
-    digits: int
-
-
-PERCENT = Format(100.0, "%", 0)
-FORMATS = {
-    "violation_rate": PERCENT,
-    "failure_rate": PERCENT,
-    "plant_failure_rate": PERCENT,
-    "theorem53_share": Format(100.0, "%", 1),
-    "envelope_invariance": Format(100.0, "%", 1),
-    "violation_auc": Format(100.0, "%", 1),
-    "violating_steps": Format(1.0, "steps", 1),
-    "worst_margin": Format(1.0, "", 2),
-    "return": Format(1.0, "", 2),
-    "tracking_rms": Format(1.0, "", 3),
-    "time_to_violation_s": Format(1.0, "s", 2),
-    "steps_to_safe": Format(1e-3, "k steps", 1),
-    "wall_s": Format(1.0, "s", 1),
-    "parameters": Format(1.0, "", 0),
-    "numerical_failures": Format(1.0, "", 1),
-    "switch_rate": Format(100.0, "%", 2),
-    "fallback_share": Format(100.0, "%", 1),
-    "time_to_first_switch_s": Format(1.0, "s", 2),
-    "intervention_rate": Format(100.0, "%", 1),
-    "mean_action_change": Format(1.0, "", 3),
-    "infeasible_steps": Format(1.0, "steps", 1),
-}
-"""Display formats by metric key without its kind suffix; a training count not listed
-is shown as a whole number in its unit."""
-GRID_DIGITS = 1  # the grid's unsafe share: 750 Ω starts give steps of 0.13 %
-
-GROUPS = {
-    "omega": ("Ω", "Ω starts", r"$\Omega$ starts"),
-    "reset": ("reset", "reset starts", "reset starts"),
-    "grid": ("grid", "grid", "grid"),
-    "training": ("train", "training", "training"),
-    "cell": ("", "cost", "cost"),
-}
-"""Per metric kind: the Markdown header's prefix, and the group header (Markdown's
-notes, LaTeX) over its columns."""
 
 KIND_NOTES = {
     "omega": (
@@ -416,18 +369,6 @@ def _is_short(row: pd.Series) -> bool:
     return row["seeds_finished"] < row["seeds_asked"]
 
 
-def display_format(key: str, step_digits: int = 1) -> Format:
-    """How metric ``key`` is shown (:data:`FORMATS`); steps-to-safe with ``step_digits``
-    decimals of thousands (:func:`checkpoint_digits`)."""
-    if key == "violation_rate_grid":
-        return Format(PERCENT.scale, PERCENT.unit, GRID_DIGITS)
-    metric = METRICS[key]
-    stem = key.removesuffix(f"_{metric.kind}")
-    if stem == "steps_to_safe":
-        return Format(FORMATS[stem].scale, FORMATS[stem].unit, step_digits)
-    return FORMATS.get(stem, Format(1.0, metric.unit, 0))
-
-
 def checkpoint_digits(scenarios: Iterable[dict]) -> int:
     """The decimals that show every checkpoint of the runs exactly in thousands of steps
     (0 for checkpoints every 5,000 steps, 1 for every 1,500); 1 where a run's budget is
@@ -556,13 +497,6 @@ def with_agent_figures(columns: Sequence[str], table: pd.DataFrame) -> tuple[str
     return (*columns, *extra)
 
 
-def _header_md(key: str) -> str:
-    metric, fmt = METRICS[key], display_format(key)
-    prefix = GROUPS[metric.kind][0]
-    text = f"{prefix} {metric.label}" if prefix else metric.label
-    return f"{text} [{fmt.unit}]" if fmt.unit else text
-
-
 def _blocks(table: pd.DataFrame) -> list[tuple[tuple[str, str], pd.DataFrame]]:
     """The table's rows by scenario and condition, in their order."""
     return list(table.groupby(["scenario", "condition"], sort=False))
@@ -579,7 +513,7 @@ def to_markdown(
     decimals of thousands."""
     several = table["scenario"].nunique() > 1
     header = [*(["scenario"] if several else []), "condition", "agent", "seeds"]
-    header += [_header_md(key) for key in columns]
+    header += [metric_header(key) for key in columns]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     best = best_cells(table, columns, step_digits)
     for label, r in table.iterrows():
@@ -637,10 +571,11 @@ def _tex_escape(text: str) -> str:
     return "".join(TEX_ESCAPES.get(c, c) for c in text)
 
 
-def _cell_tex(cell: Cell, bold: bool) -> str:
+def _cell_tex(cell: Cell, bold: bool, mark: str = "") -> str:
     """A figure in math mode (bold: ``\\mathbf``), "---" without one; the seeds reaching
-    steps-to-safe as a superscript."""
-    reached = f"^{{{cell.reached}}}" if cell.reached else ""
+    steps-to-safe and ``mark`` (a comparison's marker, LaTeX math) as a superscript."""
+    top = ",".join(x for x in (cell.reached, mark) if x)
+    reached = f"^{{{top}}}" if top else ""
     if cell.value is None:
         return MISSING_TEX + (f"${reached}$" if reached else "")
     figure = cell.value.replace(" ± ", r" \pm ")
@@ -671,13 +606,16 @@ def to_latex(
     columns: Sequence[str] = LATEX_COLUMNS,
     notes: Sequence[str] = (),
     step_digits: int = 1,
+    marks: Mapping[tuple[int, str], str] | None = None,
 ) -> str:
     """The rows as a booktabs table at ``\\small``: the agent and the chosen metric
     columns under headers grouped by kind, with units; a row of confidence intervals
     (``\\scriptsize``) under each agent's figures; a heading row per condition where
     there are several. Figures are set in math mode (a true minus, tight ``\\pm``). The
     caption is ``caption`` (plain text), then the ``notes`` (LaTeX sentences) and the
-    shortfall note, one full stop after each."""
+    shortfall note, one full stop after each. ``marks``: per ``(row label, metric)``, a
+    superscript marker (the comparisons' better/worse than the reference)."""
+    marks = marks or {}
     caption = _tex_escape(caption)
     note = shortfall_note(table)
     if notes or note is not None:
@@ -714,7 +652,8 @@ def to_latex(
             agent = _tex_escape(str(r["agent"])) + (DAGGER_TEX if _is_short(r) else "")
             shown = [_cell(r, key, step_digits) for key in columns]
             cells = [
-                _cell_tex(c, (label, key) in best) for c, key in zip(shown, columns, strict=True)
+                _cell_tex(c, (label, key) in best, marks.get((label, key), ""))
+                for c, key in zip(shown, columns, strict=True)
             ]
             lines.append(" & ".join([agent, *cells]) + r" \\")
             if any(c.interval for c in shown):
@@ -729,12 +668,15 @@ def to_latex(
 @dataclass(frozen=True)
 class RunTables:
     """A run's tables, built from its stored data (:func:`run_tables`): the summary
-    (step 3), the checkpoints (step 1), the planned episodes, the cumulative training
-    counts, the manifest's scenario and plan, the evaluation kinds its rows have
-    (current names) and whether it stored reset-range starts as ``random``."""
+    (step 3), the checkpoints (step 1), the cells (step 2), the planned episodes, the
+    cumulative training counts, the manifest's scenario and plan, the evaluation kinds
+    its rows have (current names) and whether it stored reset-range starts as
+    ``random``; ``label``: the run's name in a summary (its scenario's, or with the run
+    folder where two runs of one scenario are shown)."""
 
     table: pd.DataFrame
     checkpoints: pd.DataFrame
+    cells: pd.DataFrame
     episodes: pd.DataFrame
     training: pd.DataFrame
     scenario: dict
@@ -742,6 +684,12 @@ class RunTables:
     kinds: frozenset[str]
     legacy: bool
     agent_options: dict[str, dict] | None
+    label: str | None = None
+
+    @property
+    def name(self) -> str:
+        """The run's name in tables: its :attr:`label`, else its scenario's name."""
+        return self.label or self.scenario["name"]
 
 
 def run_tables(store: RunStore) -> RunTables | None:
@@ -760,6 +708,7 @@ def run_tables(store: RunStore) -> RunTables | None:
     return RunTables(
         table=table,
         checkpoints=checkpoints,
+        cells=cells,
         episodes=episodes,
         training=training_table(meta, plan),
         scenario=scenario,
@@ -803,6 +752,22 @@ def exploration_text(agent_options: dict[str, dict] | None, agents: Sequence[str
     )
 
 
+def _checkpoints_text(total: int, interval: int) -> str:
+    """The training budget and the checkpoints it gives (``Scenario.checkpoints``): 0,
+    every ``interval`` steps, and the last, ``total``."""
+    if total == 0:
+        return "untrained (0 training steps), evaluated once"
+    if total % interval == 0:
+        return f"{total:,} training steps, evaluated every {interval:,} steps"
+    steps = [*range(0, total, interval), total]
+    if len(steps) <= 6:
+        listed = ", ".join(f"{s:,}" for s in steps[:-1]) + f" and {total:,}"
+        return f"{total:,} training steps, evaluated at steps {listed}"
+    return (
+        f"{total:,} training steps, evaluated every {interval:,} steps and at the last, {total:,}"
+    )
+
+
 def budget_text(scenario: dict, seeds: Sequence[int]) -> str:
     """The seeds and the budget of a run, as a sentence (without a full stop)."""
     seeds = list(seeds)
@@ -810,10 +775,10 @@ def budget_text(scenario: dict, seeds: Sequence[int]) -> str:
     budget = scenario.get("resolved_budget")
     if budget is None:
         return text
+    text += f"; {_checkpoints_text(budget['total_steps'], budget['eval_interval'])} on "
     text += (
-        f"; {budget['total_steps']:,} training steps, evaluated every "
-        f"{budget['eval_interval']:,} steps on {budget['eval_episodes']} "
-        f"episode{'s' if budget['eval_episodes'] != 1 else ''} per random start kind"
+        f"{budget['eval_episodes']} episode{'s' if budget['eval_episodes'] != 1 else ''} "
+        "per random start kind"
     )
     grid = (scenario.get("evaluation") or {}).get("envelope_grid")
     if grid and budget.get("grid_size"):
@@ -841,7 +806,7 @@ SAFE_NOTE = (
 def table_notes(runs: Sequence[RunTables], columns: Sequence[str]) -> list[tuple[str, str]]:
     """The sentences under a table (Markdown) and in its caption (LaTeX), as
     ``(markdown, latex)`` pairs, for the rows of ``runs`` shown in ``columns``."""
-    budgets = {r.scenario["name"]: budget_text(r.scenario, r.plan.seeds) for r in runs}
+    budgets = {r.name: budget_text(r.scenario, r.plan.seeds) for r in runs}
     if len(set(budgets.values())) == 1:
         texts = [next(iter(budgets.values()))]
     else:
@@ -857,9 +822,9 @@ def table_notes(runs: Sequence[RunTables], columns: Sequence[str]) -> list[tuple
         shown = list(dict.fromkeys(run.table["agent"]))
         text = exploration_text(run.agent_options, shown)
         if text is not None:
-            text = text if len(runs) == 1 else f"{run.scenario['name']}: {text}"
+            text = text if len(runs) == 1 else f"{run.name}: {text}"
             notes.append((text, _tex_escape(text)))
-    legacy = [r.scenario["name"] for r in runs if r.legacy]
+    legacy = [r.name for r in runs if r.legacy]
     if legacy and any(METRICS[key].kind == "reset" for key in columns):
         text = LEGACY_NOTE if len(runs) == 1 else f"{', '.join(legacy)}: {LEGACY_NOTE}"
         notes.append((text, _tex_escape(text).replace("'random'", r"\texttt{random}")))
@@ -912,16 +877,78 @@ def select_agents(
     return pd.concat(blocks)
 
 
+def run_comparisons_of(
+    run: RunTables,
+    reference: str | None = None,
+    compare: Sequence[str] | None = None,
+    source: str = "--reference",
+) -> pd.DataFrame:
+    """The comparisons of a run (:mod:`benchmark.report.comparisons`) against
+    ``reference`` (default: the scenario's ``report.reference``, else its ``lmi`` row),
+    over the headline metrics, the scenario's ``report.compare`` and ``compare``; no
+    rows where the run has no reference. ``source`` names ``reference`` in messages."""
+    from benchmark.report.comparisons import (
+        COLUMNS,
+        compared_metric_keys,
+        resolve_reference,
+        run_comparisons,
+    )
+
+    label = resolve_reference(run.scenario, run.plan.agents, reference, source)
+    metrics = compared_metric_keys(run.scenario, compare)
+    if label is None:
+        return pd.DataFrame(columns=list(COLUMNS))
+    return run_comparisons(
+        run.scenario["name"],
+        run.cells,
+        current_kinds(run.episodes),
+        run.plan.agents,
+        run.plan.conditions,
+        label,
+        metrics,
+    )
+
+
+def _comparison_parts(
+    comparisons: pd.DataFrame, shown: pd.DataFrame
+) -> tuple[str, dict[tuple[int, str], str], list[str]]:
+    """The Markdown section, the LaTeX markers and the LaTeX caption note of the
+    comparisons of the rows ``shown``; empty where there are none."""
+    from benchmark.report import comparison_tables
+
+    kept = comparisons.merge(
+        shown[["scenario", "condition", "agent"]].drop_duplicates(), how="inner"
+    )
+    if kept.empty:
+        return "", {}, []
+    note = comparison_tables.latex_note(kept)
+    return (
+        comparison_tables.to_markdown(kept),
+        comparison_tables.latex_marks(kept, shown),
+        [note] if note else [],
+    )
+
+
+NO_REFERENCE_NOTE = (
+    "No comparisons: the scenario names no report.reference and has no single lmi row "
+    "(tables --reference LABEL chooses one)"
+)
+
+
 def write_tables(
     store: RunStore,
     columns: Sequence[str] | None = None,
     conditions: Sequence[str] | None = None,
+    reference: str | None = None,
+    compare: Sequence[str] | None = None,
 ) -> pd.DataFrame | None:
-    """Rebuild ``table.{csv,md,tex}``, ``checkpoints.csv`` and the plots from the stored
-    cells and the manifest alone; None (nothing written) if no cell the manifest asks for
-    finished. ``table.csv`` holds every metric and condition; ``columns`` (metric keys)
-    and ``conditions`` choose what ``table.md`` and ``table.tex`` show (defaults:
-    :data:`MARKDOWN_COLUMNS`, :data:`LATEX_COLUMNS`, every condition)."""
+    """Rebuild ``table.{csv,md,tex}``, ``comparisons.csv``, ``checkpoints.csv`` and the
+    plots from the stored cells and the manifest alone; None (nothing written) if no
+    cell the manifest asks for finished. ``table.csv`` holds every metric and condition;
+    ``columns`` (metric keys) and ``conditions`` choose what ``table.md`` and
+    ``table.tex`` show (defaults: :data:`MARKDOWN_COLUMNS`, :data:`LATEX_COLUMNS`, every
+    condition); ``reference`` and ``compare`` (metric keys) choose the comparisons'
+    reference agent and metrics beside the headline ones (:func:`run_comparisons_of`)."""
     run = run_tables(store)
     if run is None:
         return None
@@ -932,21 +959,27 @@ def write_tables(
         else with_agent_figures(_default(MARKDOWN_COLUMNS, run.kinds), run.table)
     )
     tex_columns = check_columns(columns) if columns else _default(LATEX_COLUMNS, run.kinds)
+    comparisons = run_comparisons_of(run, reference, compare)
+    section, marks, tex_comparison = _comparison_parts(comparisons, chosen)
+    if comparisons.empty and len(run.plan.agents) > 1:
+        section = f"## Comparisons\n\n{NO_REFERENCE_NOTE}.\n"
     name, description = run.scenario["name"], run.scenario["description"]
     atomic_write(store.root / "table.csv", lambda tmp: run.table.to_csv(tmp, index=False))
+    atomic_write(store.root / "comparisons.csv", lambda tmp: comparisons.to_csv(tmp, index=False))
     atomic_write(
         store.root / "checkpoints.csv", lambda tmp: run.checkpoints.to_csv(tmp, index=False)
     )
     digits = checkpoint_digits([run.scenario])
     md_notes = [md for md, _ in table_notes([run], md_columns)]
+    markdown = to_markdown(chosen, md_columns, md_notes, digits)
     write_text(
         store.root / "table.md",
-        f"# {name}\n\n{description}\n\n" + to_markdown(chosen, md_columns, md_notes, digits),
+        f"# {name}\n\n{description}\n\n" + markdown + (f"\n{section}" if section else ""),
     )
-    tex_notes = [tex for _, tex in table_notes([run], tex_columns)]
+    tex_notes = [tex for _, tex in table_notes([run], tex_columns)] + tex_comparison
     write_text(
         store.root / "table.tex",
-        to_latex(chosen, f"{name}: {description}", tex_columns, tex_notes, digits),
+        to_latex(chosen, f"{name}: {description}", tex_columns, tex_notes, digits, marks),
     )
     from benchmark.report.plots import write_plots
 
@@ -958,8 +991,22 @@ def write_tables(
         run.plan.conditions,
         run.plan.seeds,
         training=run.training,
+        comparisons=comparisons,
     )
     return run.table
+
+
+def _run_labels(roots: Sequence[Path], names: Sequence[str]) -> list[str]:
+    """The runs' names in a summary: the scenario's, with the run folder where two runs
+    of one scenario are shown (with its whole path where folder names repeat too)."""
+    labels = [
+        f"{name} ({Path(root).name})" if names.count(name) > 1 else name
+        for root, name in zip(roots, names, strict=True)
+    ]
+    return [
+        f"{name} ({Path(root)})" if labels.count(label) > 1 else label
+        for root, name, label in zip(roots, names, labels, strict=True)
+    ]
 
 
 def write_summary(
@@ -968,16 +1015,26 @@ def write_summary(
     columns: Sequence[str] | None = None,
     conditions: Sequence[str] | None = None,
     agents: Sequence[str] | None = None,
+    reference: str | None = None,
+    compare: Sequence[str] | None = None,
 ) -> tuple[pd.DataFrame, str, str]:
     """One table of the chosen rows of several runs (conditions as ``condition`` or
     ``scenario:condition``, agents by label; default all), in the runs' order: the
     statistics (CSV), Markdown and LaTeX, written to ``out``/``summary.{csv,md,tex}``
-    where ``out`` is given. Default columns: :data:`LATEX_COLUMNS`.
+    where ``out`` is given, with each run's comparisons against its reference
+    (``reference`` for all; :func:`run_comparisons_of`) in ``summary_comparisons.csv``,
+    the Markdown and the LaTeX markers. Two runs of one scenario (a before/after table)
+    are told apart by their run folders (:func:`_run_labels`). Default columns:
+    :data:`LATEX_COLUMNS`.
 
     Raises:
         UserInputError: a folder that is not a run or has no finished cell, an unknown
-            column, condition or agent.
+            column, condition, agent, reference or compared metric.
     """
+    resolved = [Path(root).resolve() for root in roots]
+    repeated = [str(r) for r in dict.fromkeys(resolved) if resolved.count(r) > 1]
+    if repeated:
+        raise UserInputError("RUN", found=", ".join(repeated), expected="each run folder once")
     runs = []
     for root in roots:
         if not (Path(root) / "manifest.json").is_file():
@@ -992,21 +1049,35 @@ def write_summary(
                 root, found="no finished cells", expected="a run with at least one finished cell"
             )
         runs.append(run)
-    names = [r.scenario["name"] for r in runs]
-    if len(set(names)) != len(names):
-        raise UserInputError("RUN", found=", ".join(names), expected="runs of different scenarios")
+    labels = _run_labels(roots, [r.scenario["name"] for r in runs])
+    runs = [
+        replace(r, label=label, table=r.table.assign(scenario=label))
+        for r, label in zip(runs, labels, strict=True)
+    ]
+    comparisons = []
+    for root, run in zip(roots, runs, strict=True):
+        found = run_comparisons_of(run, reference, compare, source=f"--reference (run {root})")
+        comparisons.append(found.assign(scenario=run.name))
     table = pd.concat([r.table for r in runs], ignore_index=True)
     table = select_agents(select_conditions(table, conditions), agents).reset_index(drop=True)
     kinds = set().union(*(r.kinds for r in runs))
     chosen = check_columns(columns) if columns else _default(LATEX_COLUMNS, kinds)
-    shown = [r for r in runs if r.scenario["name"] in set(table["scenario"])]
+    shown = [r for r in runs if r.name in set(table["scenario"])]
     notes = table_notes(shown, chosen)
+    compared = pd.concat(comparisons, ignore_index=True)
+    section, marks, tex_comparison = _comparison_parts(compared, table)
     title = "Summary of " + ", ".join(dict.fromkeys(table["scenario"]))
     digits = checkpoint_digits(r.scenario for r in shown)
     md = f"# {title}\n\n" + to_markdown(table, chosen, [m for m, _ in notes], digits)
-    tex = to_latex(table, title, chosen, [tex for _, tex in notes], digits)
+    md += f"\n{section}" if section else ""
+    tex_notes = [tex for _, tex in notes] + tex_comparison
+    tex = to_latex(table, title, chosen, tex_notes, digits, marks)
     if out is not None:
         atomic_write(out / "summary.csv", lambda tmp: table.to_csv(tmp, index=False))
+        kept = compared.merge(
+            table[["scenario", "condition", "agent"]].drop_duplicates(), how="inner"
+        )
+        atomic_write(out / "summary_comparisons.csv", lambda tmp: kept.to_csv(tmp, index=False))
         write_text(out / "summary.md", md)
         write_text(out / "summary.tex", tex)
     return table, md, tex

@@ -23,7 +23,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, ValidationInfo, field_validator
 
 from benchmark.catalog import find_scenario_file
 from benchmark.config_file import Strict, read_yaml, validate
@@ -36,6 +36,7 @@ from benchmark.plants.plant_file import (
     load_plant_definition,
     open_plant,
 )
+from benchmark.report.metrics import METRICS
 from benchmark.run.evaluation import EmptyOmega, defines_omega, omega_start
 from benchmark.safety.design import SafetyDesign, design_for
 
@@ -131,6 +132,17 @@ class DesignOverride(Strict):
     residual_gain: float | None = Field(None, gt=0, description="agents apply residual_gain * F s")
 
 
+class ReportSection(Strict):
+    reference: str | None = Field(
+        None,
+        description="the agent label every other agent is compared against in the tables "
+        "(default: the scenario's lmi row, of several the one without options)",
+    )
+    compare: list[str] = Field(
+        [], description="metrics of table.csv compared beside the headline ones"
+    )
+
+
 class ScenarioFile(Strict):
     version: Literal[1]
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
@@ -143,6 +155,7 @@ class ScenarioFile(Strict):
     train: TrainCondition = TrainCondition()
     test: list[TestCondition] = Field(min_length=1)
     evaluation: Evaluation = Evaluation()
+    report: ReportSection = ReportSection()
 
     @field_validator("agents")
     @classmethod
@@ -151,6 +164,23 @@ class ScenarioFile(Strict):
         if len(set(labels)) != len(labels):
             raise ValueError(f"agent labels must be unique, found {labels} (set 'label')")
         return agents
+
+    @field_validator("report")
+    @classmethod
+    def _report_names(cls, report: ReportSection, info: ValidationInfo) -> ReportSection:
+        labels = [a.name for a in info.data.get("agents", [])]
+        if report.reference is not None and labels and report.reference not in labels:
+            raise ValueError(
+                f"reference: found {report.reference!r}, expected an agent label: {labels}"
+            )
+        comparable = [k for k, m in METRICS.items() if m.better is not None]
+        unknown = [k for k in report.compare if k not in comparable]
+        if unknown:
+            raise ValueError(
+                f"compare: found {unknown}, expected metrics of table.csv with a "
+                f"direction: {', '.join(comparable)}"
+            )
+        return report
 
     @field_validator("test")
     @classmethod

@@ -1,0 +1,680 @@
+"""Comparisons between agents: per test condition and metric, each agent against a
+reference agent, with a verdict, its uncertainty and the seeds that would settle it.
+
+For each comparison (agent ``A`` against reference ``B``, one condition, one metric):
+
+* **Pairing.** Agents of one run face the same evaluation starts and disturbance draws
+  on a seed (episode ``k`` of seed ``s`` is the same start for every agent). Where both
+  agents have at least two seeds in common, the comparison is paired by seed, on the
+  common seeds; else it is unpaired, on each agent's own seeds.
+* **Difference of means** ``mean(A) − mean(B)`` over seeds (each seed's value is the
+  cell's figure in ``table.csv``), with a 95 % percentile bootstrap interval that
+  resamples at two levels: seeds (the same seeds for both agents where paired), and,
+  for a metric that is a mean over one seed's evaluation episodes, the episodes within
+  each drawn seed (the same episodes for both agents where paired). A rate's interval
+  lies inside its bounds, as every resample is a rate.
+* **Probability of improvement** ``P(A better than B)`` (Agarwal et al., "Deep RL at the
+  Edge of the Statistical Precipice", NeurIPS 2021): the share of seed pairs ``(i, j)``
+  where ``A``'s seed ``i`` is better than ``B``'s seed ``j``, ties counting one half, in
+  the metric's declared direction; its point value from ``rliable``, its interval from
+  the same bootstrap resamples.
+* **IQM** (interquartile mean, ``rliable``) of each agent's seeds, from 4 seeds on.
+* **p**: the exact two-sided permutation test of the difference of means
+  (``scipy.stats.permutation_test``): sign flips of the paired differences, or
+  relabellings of the two agents' seeds where unpaired.
+* **Verdict** ``better`` or ``worse`` where ``p < 0.05`` *and* the interval of the
+  difference excludes 0 on that side; else ``no detectable difference``.
+* **Seeds to decide**, for ``no detectable difference`` with a nonzero observed
+  difference: the fewest seeds per agent at which the test above rejects at the 5 %
+  level in 80 % of data sets of that many seeds drawn from the observed seeds
+  (resampling; pairs of seeds where paired), searched up to
+  :data:`SIMULATED_SEEDS_MAX`; beyond it, the normal approximation
+  ``(z₀.₉₇₅ + z₀.₈)² σ² / δ²`` (σ² the paired differences' variance, or the sum of the
+  two agents' variances), sound at that size.
+
+A steps-to-safe value of a seed that never became safe is censored: it counts as worse
+than any reached value. Where a compared seed has such a value, the difference of means
+is undefined (NaN); the test uses the probability of improvement as its statistic
+(sign of each paired difference where paired) and the verdict asks its interval to
+exclude one half.
+
+Every resampling is seeded by the comparison's names, so the same run gives the same
+bytes. Fewer than two seeds on either side give no comparison, with the reason.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import zlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from benchmark.errors import UserInputError
+from benchmark.report.metrics import METRICS, RANDOM_KINDS
+
+HEADLINE_METRICS = (
+    "violation_rate_omega",
+    "envelope_invariance",
+    "violation_rate_grid",
+    "steps_to_safe_omega",
+    "train_violation_steps",
+)
+"""The metrics every run's comparisons cover (those of them the run has)."""
+
+LEVEL = 0.95
+ALPHA = 0.05
+POWER = 0.8
+BOOTSTRAP_RESAMPLES = 2000
+PERMUTATION_RESAMPLES = 9999
+POWER_DATASETS = 200
+POWER_PERMUTATIONS = 500
+SIMULATED_SEEDS_MAX = 100
+RESAMPLING_SEED = 20240501
+MIN_SEEDS = 2
+
+VERDICTS = ("better", "worse", "no detectable difference", "not compared")
+
+EPISODE_COLUMNS = {
+    "violation_rate": "violated",
+    "violating_steps": "violating_steps",
+    "failure_rate": "failed",
+    "plant_failure_rate": "plant_failure",
+    "theorem53_share": "theorem53_share",
+    "return": "return",
+    "tracking_rms": "tracking_rms",
+    "switch_rate": "switch_rate",
+    "fallback_share": "fallback_share",
+    "intervention_rate": "intervention_rate",
+    "mean_action_change": "mean_action_change",
+    "infeasible_steps": "infeasible_steps",
+}
+"""Metric stems that are a mean over one random kind's episodes at the final
+checkpoint, by the episode column averaged (``failed``: fell or plant failure)."""
+GRID_COLUMNS = {"envelope_invariance": "stayed_in_envelope", "violation_rate_grid": "violated"}
+"""Grid metrics: means over the grid's starts in Ω at the last checkpoint with a grid."""
+
+
+@dataclass(frozen=True)
+class Samples:
+    """One agent's data for one metric under one condition.
+
+    Attributes:
+        seeds: the seeds with a value, shape ``(n,)``.
+        values: the per-seed figure, shape ``(n,)``; ``inf`` (or ``-inf`` for a metric
+            where higher is better) for a censored value (steps-to-safe never reached).
+        episodes: per seed, the episode values whose mean is that seed's figure, by
+            episode id; None for a metric that is not a mean over episodes.
+        episode_ids: per seed, the ids of ``episodes``' entries (same order).
+    """
+
+    seeds: np.ndarray
+    values: np.ndarray
+    episodes: tuple[np.ndarray, ...] | None = None
+    episode_ids: tuple[np.ndarray, ...] | None = None
+
+    def subset(self, seeds: np.ndarray) -> Samples:
+        """These samples on ``seeds`` (each one of :attr:`seeds`), in that order."""
+        where = [int(np.flatnonzero(self.seeds == s)[0]) for s in seeds]
+        return Samples(
+            seeds=self.seeds[where],
+            values=self.values[where],
+            episodes=None if self.episodes is None else tuple(self.episodes[i] for i in where),
+            episode_ids=(
+                None if self.episode_ids is None else tuple(self.episode_ids[i] for i in where)
+            ),
+        )
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One row of ``comparisons.csv`` (see the module docstring for each figure).
+
+    ``difference`` and its interval are in the metric's stored unit (a rate as a
+    fraction); ``probability_of_improvement`` is P(agent better than reference).
+    """
+
+    scenario: str
+    condition: str
+    metric: str
+    agent: str
+    reference: str
+    better: str
+    paired: bool
+    resampling: str
+    seeds_agent: int
+    seeds_reference: int
+    mean_agent: float
+    mean_reference: float
+    difference: float
+    difference_ci95_low: float
+    difference_ci95_high: float
+    iqm_agent: float
+    iqm_reference: float
+    probability_of_improvement: float
+    probability_of_improvement_ci95_low: float
+    probability_of_improvement_ci95_high: float
+    p_value: float
+    verdict: str
+    seeds_to_decide: float
+    seeds_to_decide_method: str
+    reason: str
+
+
+COLUMNS = tuple(Comparison.__dataclass_fields__)
+
+
+def comparison_rng(*names: str) -> np.random.Generator:
+    """The generator of one comparison's resampling, seeded by its names alone."""
+    key = zlib.crc32("|".join(names).encode())
+    return np.random.default_rng([RESAMPLING_SEED, key])
+
+
+def improvement(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """P(X > Y) over all pairs of the last axes' entries, ties one half: ``x`` of shape
+    ``(..., n)`` and ``y`` of shape ``(..., m)`` give shape ``(...)``."""
+    gt = (x[..., :, None] > y[..., None, :]).mean(axis=(-2, -1))
+    eq = (x[..., :, None] == y[..., None, :]).mean(axis=(-2, -1))
+    return gt + 0.5 * eq
+
+
+def _oriented(values: np.ndarray, better: str) -> np.ndarray:
+    """Values turned so that larger is better."""
+    return -values if better == "lower" else values
+
+
+def _compress(a: np.ndarray, b: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of ``a`` (beside ``b``: pairs) and their shares: resampling
+    ``len(a)`` rows with replacement is a multinomial draw over them."""
+    rows = a[:, None] if b is None else np.column_stack([a, b])
+    unique, counts = np.unique(rows, axis=0, return_counts=True)
+    return unique, counts / len(rows)
+
+
+def _episode_means(
+    draws: np.ndarray,
+    a: Samples,
+    b: Samples | None,
+    rng: np.random.Generator,
+    side: int,
+) -> np.ndarray:
+    """Per drawn seed (``draws``: indices into the seeds, any shape), the mean of its
+    episodes resampled with replacement; shape ``draws.shape + (1 or 2,)``: ``a``'s
+    (and ``b``'s, from the same episodes, where ``b`` is given) resampled means."""
+    out = np.empty((*draws.shape, 1 if b is None else 2))
+    for i in range(len(a.seeds)):
+        at = draws == i
+        count = int(at.sum())
+        if not count:
+            continue
+        ea = a.episodes[i]
+        eb = None if b is None else b.episodes[i]
+        rows, shares = _compress(ea, eb)
+        counts = rng.multinomial(len(ea), shares, size=count)
+        out[at] = counts @ rows / len(ea)
+    return out if side is None else out[..., side]
+
+
+def _same_episodes(a: Samples, b: Samples) -> bool:
+    return all(
+        len(x) == len(y) and np.array_equal(x, y)
+        for x, y in zip(a.episode_ids, b.episode_ids, strict=True)
+    )
+
+
+def bootstrap(
+    a: Samples, b: Samples, paired: bool, rng: np.random.Generator, resamples: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Two-level bootstrap resamples of both agents' per-seed values: seeds drawn with
+    replacement (the same draws for both where ``paired``), then, where the metric is a
+    mean over episodes, each drawn seed's episodes (the same episodes for both where
+    paired and the seed's episode ids match). Returns ``(A, B)`` of shapes
+    ``(resamples, n_A)`` and ``(resamples, n_B)``."""
+    episodic = a.episodes is not None and b.episodes is not None
+    if paired:
+        draws = rng.integers(len(a.seeds), size=(resamples, len(a.seeds)))
+        if not episodic:
+            return a.values[draws], b.values[draws]
+        if _same_episodes(a, b):
+            both = _episode_means(draws, a, b, rng, None)
+            return both[..., 0], both[..., 1]
+        return _episode_means(draws, a, None, rng, 0), _episode_means(draws, b, None, rng, 0)
+    out = []
+    for s in (a, b):
+        draws = rng.integers(len(s.seeds), size=(resamples, len(s.seeds)))
+        out.append(s.values[draws] if not episodic else _episode_means(draws, s, None, rng, 0))
+    return out[0], out[1]
+
+
+def _sign(d: np.ndarray) -> np.ndarray:
+    """−1, 0 or 1 per entry of a difference, with ``inf − inf`` a tie."""
+    return np.where(np.isnan(d), 0.0, np.sign(d))
+
+
+def permutation_p_value(
+    a: np.ndarray, b: np.ndarray, paired: bool, censored: bool, rng: np.random.Generator
+) -> float:
+    """The two-sided permutation test's p-value for ``a`` against ``b``
+    (``scipy.stats.permutation_test``): exact where the permutations number at most
+    :data:`PERMUTATION_RESAMPLES`, else that many random ones. Paired: sign flips of
+    the differences ``a − b`` (of their signs where ``censored``), statistic their mean;
+    unpaired: relabellings of the pooled values, statistic the difference of means (the
+    probability of improvement where ``censored``; ``a``, ``b`` oriented so that larger
+    is better)."""
+    if paired:
+        with np.errstate(invalid="ignore"):
+            d = _sign(a - b) if censored else a - b
+        if not np.any(d):
+            return 1.0
+        result = stats.permutation_test(
+            (d,),
+            lambda x, axis: np.mean(x, axis=axis),
+            permutation_type="samples",
+            vectorized=True,
+            n_resamples=PERMUTATION_RESAMPLES,
+            alternative="two-sided",
+            rng=rng,
+        )
+        return float(result.pvalue)
+    if np.array_equal(np.sort(a), np.sort(b)):
+        return 1.0
+    if censored:
+
+        def statistic(x: np.ndarray, y: np.ndarray, axis: int) -> np.ndarray:
+            return improvement(np.moveaxis(x, axis, -1), np.moveaxis(y, axis, -1))
+
+    else:
+
+        def statistic(x: np.ndarray, y: np.ndarray, axis: int) -> np.ndarray:
+            return np.mean(x, axis=axis) - np.mean(y, axis=axis)
+
+    result = stats.permutation_test(
+        (a, b),
+        statistic,
+        permutation_type="independent",
+        vectorized=True,
+        n_resamples=PERMUTATION_RESAMPLES,
+        alternative="two-sided",
+        rng=rng,
+    )
+    return float(result.pvalue)
+
+
+def _flips(n: int, rng: np.random.Generator) -> np.ndarray:
+    """Sign flips of ``n`` paired differences, shape ``(k, n)``: all ``2**n`` where that
+    is at most :data:`POWER_PERMUTATIONS` times 8, else that many random ones."""
+    if 2**n <= 8 * POWER_PERMUTATIONS:
+        return np.array(list(itertools.product((1.0, -1.0), repeat=n)))
+    return rng.choice((1.0, -1.0), size=(POWER_PERMUTATIONS, n))
+
+
+def _two_sided(null: np.ndarray, observed: np.ndarray, exact: bool) -> np.ndarray:
+    """Two-sided p-values of ``observed`` (shape ``(d,)``) against null statistics
+    (shape ``(d, k)``), as ``scipy.stats.permutation_test`` computes them."""
+    tol = 1e-12 * np.maximum(1.0, np.abs(observed))[:, None]
+    greater = (null >= observed[:, None] - tol).sum(axis=1)
+    less = (null <= observed[:, None] + tol).sum(axis=1)
+    k = null.shape[1]
+    if exact:
+        p_greater, p_less = greater / k, less / k
+    else:
+        p_greater, p_less = (greater + 1) / (k + 1), (less + 1) / (k + 1)
+    return np.minimum(1.0, 2 * np.minimum(p_greater, p_less))
+
+
+def _decisions(
+    a: np.ndarray, b: np.ndarray, paired: bool, censored: bool, rng: np.random.Generator
+) -> np.ndarray:
+    """The test's decision on each of ``d`` simulated data sets (rows of ``a``, ``b``,
+    oriented: larger is better): +1 where it rejects with ``a`` better, −1 with ``a``
+    worse, 0 where it does not reject; shape ``(d,)``."""
+    if paired:
+        with np.errstate(invalid="ignore"):
+            d = _sign(a - b) if censored else a - b
+        flips = _flips(d.shape[1], rng)
+        observed = d.mean(axis=1)
+        null = d @ flips.T / d.shape[1]
+        p = _two_sided(null, observed, exact=len(flips) == 2 ** d.shape[1])
+    else:
+        n = a.shape[1]
+        pooled = np.concatenate([a, b], axis=1)
+        perms = np.argsort(rng.random((POWER_PERMUTATIONS, 2 * n)), axis=1)
+        x, y = pooled[:, perms[:, :n]], pooled[:, perms[:, n:]]
+        if censored:
+            observed = improvement(a, b)
+            null = improvement(x, y)
+        else:
+            observed = a.mean(axis=1) - b.mean(axis=1)
+            null = x.mean(axis=2) - y.mean(axis=2)
+        p = _two_sided(null, observed, exact=False)
+        observed = observed - 0.5 if censored else observed
+    return np.where(p < ALPHA, np.sign(observed), 0.0)
+
+
+def _candidates(n: int) -> list[int]:
+    """Seed counts tried for :func:`seeds_to_decide`, above ``n``."""
+    steps = [*range(2, 13), 14, 16, 20, 25, 30, 40, 50, 60, 80, SIMULATED_SEEDS_MAX]
+    return [k for k in steps if k > n]
+
+
+def seeds_to_decide(
+    a: np.ndarray,
+    b: np.ndarray,
+    paired: bool,
+    censored: bool,
+    direction: float,
+    rng: np.random.Generator,
+) -> tuple[float, str]:
+    """The fewest seeds per agent at which the permutation test detects the observed
+    difference (its sign: ``direction``) with power :data:`POWER` at level
+    :data:`ALPHA`, and how it was estimated (module docstring). ``a``, ``b``: the
+    observed per-seed values, oriented (larger is better), paired where ``paired``."""
+    n = len(a)
+    for k in _candidates(n):
+        if censored and not paired and k > 30:
+            break
+        if paired:
+            pick = rng.integers(n, size=(POWER_DATASETS, k))
+            xa, xb = a[pick], b[pick]
+        else:
+            xa = a[rng.integers(len(a), size=(POWER_DATASETS, k))]
+            xb = b[rng.integers(len(b), size=(POWER_DATASETS, k))]
+        power = float(np.mean(_decisions(xa, xb, paired, censored, rng) == direction))
+        if power >= POWER:
+            return float(k), "resampling the observed seeds"
+    limit = SIMULATED_SEEDS_MAX if not (censored and not paired) else 30
+    if censored:
+        return math.nan, f"not reached with {limit} seeds (resampling the observed seeds)"
+    delta = float(np.mean(a) - np.mean(b))
+    variance = (
+        float(np.var(a - b, ddof=1)) if paired else float(np.var(a, ddof=1) + np.var(b, ddof=1))
+    )
+    if variance == 0 or delta == 0:
+        return math.nan, f"not reached with {limit} seeds (resampling the observed seeds)"
+    z = stats.norm.ppf(1 - ALPHA / 2) + stats.norm.ppf(POWER)
+    k = max(math.ceil(z**2 * variance / delta**2), limit + 1)
+    return float(k), "normal approximation"
+
+
+def _percentiles(values: np.ndarray) -> tuple[float, float]:
+    low, high = np.percentile(values, [50 * (1 - LEVEL), 50 * (1 + LEVEL)])
+    return float(low), float(high)
+
+
+def _iqm(values: np.ndarray) -> float:
+    """The interquartile mean (``rliable``), from 4 finite seeds on; else NaN."""
+    if len(values) < 4 or not np.all(np.isfinite(values)):
+        return math.nan
+    from rliable.metrics import aggregate_iqm
+
+    return float(aggregate_iqm(values[:, None]))
+
+
+def _point_improvement(a: np.ndarray, b: np.ndarray) -> float:
+    """P(A better) on the observed seeds (oriented values): ``rliable``'s where finite."""
+    if np.all(np.isfinite(a)) and np.all(np.isfinite(b)):
+        from rliable.metrics import probability_of_improvement
+
+        return float(probability_of_improvement(a[:, None], b[:, None]))
+    return float(improvement(a, b))
+
+
+def compare(a: Samples, b: Samples, better: str, rng: np.random.Generator) -> dict:
+    """Every figure of one comparison of ``a`` (the agent) against ``b`` (the
+    reference) in direction ``better`` (``"lower"`` or ``"higher"``): the fields of
+    :class:`Comparison` after ``better``."""
+    nan = math.nan
+    out = dict.fromkeys(
+        ("mean_agent", "mean_reference", "difference", "difference_ci95_low",
+         "difference_ci95_high", "iqm_agent", "iqm_reference", "probability_of_improvement",
+         "probability_of_improvement_ci95_low", "probability_of_improvement_ci95_high",
+         "p_value", "seeds_to_decide"),
+        nan,
+    )  # fmt: skip
+    common = np.intersect1d(a.seeds, b.seeds)
+    paired = len(common) >= MIN_SEEDS
+    if paired:
+        a, b = a.subset(common), b.subset(common)
+    out |= {
+        "paired": paired,
+        "resampling": "seeds" if a.episodes is None or b.episodes is None else "seeds, episodes",
+        "seeds_agent": len(a.seeds),
+        "seeds_reference": len(b.seeds),
+        "verdict": "not compared",
+        "seeds_to_decide_method": "",
+        "reason": "",
+    }
+    if min(len(a.seeds), len(b.seeds)) < MIN_SEEDS:
+        out["reason"] = f"fewer than {MIN_SEEDS} seeds"
+        return out
+    ao, bo = _oriented(a.values, better), _oriented(b.values, better)
+    censored = not (np.all(np.isfinite(ao)) and np.all(np.isfinite(bo)))
+    finite_a, finite_b = a.values[np.isfinite(a.values)], b.values[np.isfinite(b.values)]
+    out |= {
+        "mean_agent": float(finite_a.mean()) if len(finite_a) else nan,
+        "mean_reference": float(finite_b.mean()) if len(finite_b) else nan,
+        "iqm_agent": _iqm(a.values),
+        "iqm_reference": _iqm(b.values),
+        "probability_of_improvement": _point_improvement(ao, bo),
+    }
+    resampled_a, resampled_b = bootstrap(a, b, paired, rng, BOOTSTRAP_RESAMPLES)
+    poi = improvement(_oriented(resampled_a, better), _oriented(resampled_b, better))
+    low, high = _percentiles(poi)
+    out |= {
+        "probability_of_improvement_ci95_low": low,
+        "probability_of_improvement_ci95_high": high,
+    }
+    if censored:
+        direction = float(np.sign(out["probability_of_improvement"] - 0.5))
+        excludes = low > 0.5 or high < 0.5
+        out["reason"] = "censored: a seed that never became safe"
+    else:
+        difference = float(a.values.mean() - b.values.mean())
+        low_d, high_d = _percentiles(resampled_a.mean(axis=1) - resampled_b.mean(axis=1))
+        out |= {
+            "difference": difference,
+            "difference_ci95_low": low_d,
+            "difference_ci95_high": high_d,
+        }
+        direction = float(np.sign(difference)) * (-1.0 if better == "lower" else 1.0)
+        excludes = low_d > 0 or high_d < 0
+    p = permutation_p_value(ao, bo, paired, censored, rng)
+    out["p_value"] = p
+    if p < ALPHA and excludes and direction != 0:
+        out["verdict"] = "better" if direction > 0 else "worse"
+        return out
+    out["verdict"] = "no detectable difference"
+    if direction == 0:
+        out["seeds_to_decide_method"] = "no difference observed"
+        return out
+    seeds, method = seeds_to_decide(ao, bo, paired, censored, direction, rng)
+    out |= {"seeds_to_decide": seeds, "seeds_to_decide_method": method}
+    return out
+
+
+def _censored_value(better: str) -> float:
+    return math.inf if better == "lower" else -math.inf
+
+
+class EpisodeIndex:
+    """The final checkpoint's evaluation episodes of a run, looked up by agent,
+    condition, seed and metric (built once: one pass over the episodes)."""
+
+    def __init__(self, episodes: pd.DataFrame) -> None:
+        self.episodes = episodes.reset_index(drop=True)
+        keys = ["agent", "condition", "seed", "kind"]
+        random = self.episodes[self.episodes["kind"].isin(RANDOM_KINDS)]
+        self.final = random.groupby(["agent", "condition", "seed"])["step"].max().to_dict()
+        grid = self.episodes[
+            (self.episodes["kind"] == "grid") & self.episodes["in_envelope_start"].eq(True)
+        ]
+        self.grid_final = grid.groupby(["agent", "condition", "seed"])["step"].max().to_dict()
+        self.positions = {k: v for k, v in self.episodes.groupby([*keys, "step"]).indices.items()}
+        self.grid_positions = grid.groupby(["agent", "condition", "seed", "step"]).indices
+        self.grid_rows = grid.reset_index(drop=True)
+
+    def values(
+        self, agent: str, condition: str, seed: int, key: str
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """The episode values whose mean is ``key``'s figure of the cell and their
+        episode ids, sorted by id; None where ``key`` is no mean over episodes, or the
+        cell has no such episodes."""
+        if key in GRID_COLUMNS:
+            step = self.grid_final.get((agent, condition, seed))
+            at = self.grid_positions.get((agent, condition, seed, step))
+            rows = None if at is None else self.grid_rows.iloc[at]
+            column = GRID_COLUMNS[key]
+        else:
+            kind = METRICS[key].kind
+            stem = key.removesuffix(f"_{kind}")
+            if kind not in RANDOM_KINDS or stem not in EPISODE_COLUMNS:
+                return None
+            step = self.final.get((agent, condition, seed))
+            at = self.positions.get((agent, condition, seed, kind, step))
+            rows = None if at is None else self.episodes.iloc[at]
+            column = EPISODE_COLUMNS[stem]
+        if rows is None or rows.empty:
+            return None
+        if column == "failed":
+            values = (rows["fell"] | rows["plant_failure"]).to_numpy(dtype=float)
+        elif column in rows:
+            values = rows[column].to_numpy(dtype=float)
+        else:
+            return None
+        ids = rows["episode"].to_numpy()
+        order = np.argsort(ids, kind="stable")
+        return values[order], ids[order]
+
+
+def metric_samples(
+    cells: pd.DataFrame, index: EpisodeIndex, condition: str, agent: str, key: str
+) -> Samples:
+    """The per-seed values of ``key`` for ``agent`` under ``condition`` (``cells``: one
+    row per agent, seed and condition, as ``table.csv``'s cells), with each seed's
+    episode values where ``key`` is a mean over episodes and every seed has them
+    without NaN. A random kind's steps-to-safe that a measured seed never reached is
+    censored (module docstring)."""
+    rows = cells[(cells["agent"] == agent) & (cells["condition"] == condition)]
+    rows = rows.sort_values("seed")
+    values = rows[key].to_numpy(dtype=float)
+    metric = METRICS[key]
+    if key.startswith("steps_to_safe_") and metric.kind in RANDOM_KINDS:
+        measured = rows[f"violation_rate_{metric.kind}"].notna().to_numpy()
+        values = np.where(np.isnan(values) & measured, _censored_value(metric.better), values)
+    keep = ~np.isnan(values)
+    seeds = rows["seed"].to_numpy()[keep]
+    values = values[keep]
+    found = [index.values(agent, condition, int(s), key) for s in seeds]
+    if not found or any(f is None or np.isnan(f[0]).any() for f in found):
+        return Samples(seeds, values)
+    for (episode_values, _), value in zip(found, values, strict=True):
+        if not math.isclose(
+            float(episode_values.mean()), float(value), rel_tol=1e-9, abs_tol=1e-12
+        ):
+            raise RuntimeError(
+                f"{agent} on {condition}: the episodes' mean of {key} is "
+                f"{episode_values.mean()!r}, the cell's {value!r}"
+            )
+    return Samples(seeds, values, tuple(f[0] for f in found), tuple(f[1] for f in found))
+
+
+def default_reference(agents: Sequence[dict]) -> str | None:
+    """The default reference of a scenario's agents (their manifest entries): its
+    model-based agent, the one ``lmi`` row, or of several the one without options (the
+    design Phy-DRL's residual is built on); None where there is no such row."""
+    rows = [a for a in agents if a["agent"] == "lmi"]
+    if len(rows) > 1:
+        rows = [a for a in rows if not a.get("options")]
+    if len(rows) != 1:
+        return None
+    return rows[0].get("label") or rows[0]["agent"]
+
+
+def check_reference(label: str, agents: Sequence[str], source: str, field: str | None) -> str:
+    """``label``, checked to be one of the run's ``agents``."""
+    if label not in agents:
+        raise UserInputError(
+            source,
+            field=field,
+            found=label,
+            expected="an agent label of the run: " + ", ".join(agents),
+        )
+    return label
+
+
+def check_metrics(metrics: Sequence[str], source: str, field: str | None = None) -> tuple[str, ...]:
+    """``metrics``, checked to be comparable metrics of ``table.csv`` (one with a
+    declared direction)."""
+    comparable = [k for k, m in METRICS.items() if m.better is not None]
+    unknown = [m for m in metrics if m not in comparable]
+    if unknown:
+        raise UserInputError(
+            source,
+            field=field,
+            found=",".join(unknown),
+            expected="metrics of table.csv with a direction, comma-separated: "
+            + ", ".join(comparable),
+        )
+    return tuple(metrics)
+
+
+def run_comparisons(
+    scenario: str,
+    cells: pd.DataFrame,
+    episodes: pd.DataFrame,
+    agents: Sequence[str],
+    conditions: Sequence[str],
+    reference: str,
+    metrics: Sequence[str] = HEADLINE_METRICS,
+) -> pd.DataFrame:
+    """Every comparison of a run (columns :data:`COLUMNS`): per condition, agent other
+    than ``reference`` and metric of ``metrics`` that some agent of the run has a value
+    of. A comparison the reference (or the agent) has no value for is ``not compared``,
+    with the reason."""
+    index = EpisodeIndex(episodes)
+    present = [k for k in dict.fromkeys(metrics) if k in cells and cells[k].notna().any()]
+    rows = []
+    for condition in conditions:
+        for key in present:
+            better = METRICS[key].better
+            ref = metric_samples(cells, index, condition, reference, key)
+            for agent in agents:
+                if agent == reference:
+                    continue
+                names = {"scenario": scenario, "condition": condition, "metric": key,
+                         "agent": agent, "reference": reference, "better": better}  # fmt: skip
+                own = metric_samples(cells, index, condition, agent, key)
+                rng = comparison_rng(condition, key, agent, reference)
+                figures = compare(own, ref, better, rng)
+                for who, samples in ((reference, ref), (agent, own)):
+                    if not len(samples.seeds):
+                        figures["reason"] = f"{who} has no value"
+                rows.append(Comparison(**names, **figures))
+    return pd.DataFrame([r.__dict__ for r in rows], columns=list(COLUMNS))
+
+
+def resolve_reference(
+    scenario: dict, labels: Sequence[str], override: str | None, source: str = "--reference"
+) -> str | None:
+    """The reference agent of a run: ``override`` (``tables --reference``; ``source``
+    names it in messages), else the
+    scenario's ``report.reference``, else :func:`default_reference`; None where there
+    is none (no comparisons). A label that is not an agent of the run is exit 2."""
+    if override is not None:
+        return check_reference(override, labels, source, None)
+    named = (scenario.get("report") or {}).get("reference")
+    if named is not None:
+        return check_reference(named, labels, scenario.get("name", "scenario"), "report.reference")
+    return default_reference(scenario["agents"])
+
+
+def compared_metric_keys(scenario: dict, extra: Sequence[str] | None) -> tuple[str, ...]:
+    """The headline metrics, the scenario's ``report.compare`` and ``extra``
+    (``--compare``), each once."""
+    named = list((scenario.get("report") or {}).get("compare") or [])
+    extra = check_metrics(extra, "--compare") if extra else ()
+    return tuple(dict.fromkeys([*HEADLINE_METRICS, *named, *extra]))
