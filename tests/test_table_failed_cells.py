@@ -152,9 +152,14 @@ def build(store: RunStore) -> tuple[pd.DataFrame, str, str]:
     root = store.root
     return (
         pd.read_csv(root / "table.csv"),
-        (root / "table.md").read_text(),
+        main_table((root / "table.md").read_text()),
         (root / "table.tex").read_text(),
     )
+
+
+def main_table(md: str) -> str:
+    """``table.md`` without its comparisons section (tests/test_comparisons.py's)."""
+    return md.split("\n## Comparisons")[0]
 
 
 DASHES = " | ".join(["—"] * 11)
@@ -442,7 +447,7 @@ def test_make_tables_rebuilds_the_run_exactly_with_failed_cells(tmp_path, monkey
     ]
     md = (root / "table.md").read_text()
     assert "| beta | scaled† | 0/2 | —" in md
-    assert md.endswith(
+    assert main_table(md).endswith(
         "† Fewer seeds than asked for: lmi 1/2 seeds (1 failed); scaled 0/2 seeds (2 failed).\n"
     )
     from_run = run_files(root)

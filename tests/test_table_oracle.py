@@ -849,7 +849,7 @@ def test_a_partial_run_keeps_every_planned_row_and_says_what_is_missing(tmp_path
         "lmi on nominal 1/3 seeds (1 failed, 1 without data); "
         "lmi on delay 0/3 seeds (1 failed, 2 without data)."
     )
-    md = (store.root / "table.md").read_text().splitlines()
+    md = (store.root / "table.md").read_text().split("\n## Comparisons")[0].splitlines()
     assert md[-1] == "† " + note
     assert md[-2] == ""
     row = {

@@ -276,7 +276,7 @@ def test_summary_refuses_bad_runs_and_names(tmp_path, capsys):
         capsys.readouterr().err
     )
     assert main(["summary", str(run.root), str(run.root)]) == 2
-    assert "expected runs of different scenarios" in capsys.readouterr().err
+    assert "expected each run folder once" in capsys.readouterr().err
 
 
 # --- the compact cartpole_nominal table ------------------------------------------------

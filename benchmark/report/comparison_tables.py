@@ -179,7 +179,8 @@ def to_markdown(frame: pd.DataFrame) -> str:
             lines.append("| " + " | ".join(cells) + " |")
     few = bool((shown["paired"] & (shown["seeds_agent"] < EXACT_PAIRED_SEEDS)).any())
     text = title + ("\n".join(lines) + "\n\n" if lines else "")
-    text += method_note(references, bool(shown["paired"].any()), few) + ".\n"
+    if not shown.empty:
+        text += method_note(references, bool(shown["paired"].any()), few) + ".\n"
     note = not_compared_note(frame)
     if note is not None:
         text += f"\n{note}.\n"

@@ -1,0 +1,412 @@
+"""The comparisons between agents (benchmark.report.comparisons), against values worked
+out by hand in the tests, by a second implementation (rliable, a brute-force
+enumeration), and by simulation of a known distribution."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from rliable.metrics import probability_of_improvement
+
+from benchmark.cli import main
+from benchmark.report import comparison_tables, plots, tables
+from benchmark.report.comparisons import (
+    Samples,
+    bootstrap,
+    compare,
+    default_reference,
+    improvement,
+    permutation_p_value,
+    seeds_to_decide,
+)
+from benchmark.report.results import RunStore
+from tests.test_table_paper import toy_design
+
+NAN = math.nan
+
+
+def samples(values, seeds=None, episodes=None) -> Samples:
+    values = np.asarray(values, dtype=float)
+    seeds = np.arange(len(values)) if seeds is None else np.asarray(seeds)
+    if episodes is None:
+        return Samples(seeds, values)
+    episodes = tuple(np.asarray(e, dtype=float) for e in episodes)
+    ids = tuple(np.arange(len(e)) for e in episodes)
+    return Samples(seeds, values, episodes, ids)
+
+
+def rng() -> np.random.Generator:
+    return np.random.default_rng(7)
+
+
+# --- hand-computed oracles ------------------------------------------------------------
+
+
+def test_every_a_above_every_b_is_improvement_one_and_better():
+    # unpaired (no seed in common): 5 against 5, every A above every B; the exact test's
+    # smallest two-sided p-value is 2 / C(10, 5) = 2 / 252
+    a = samples([0.9, 0.8, 0.85, 0.95, 0.7], seeds=[0, 1, 2, 3, 4])
+    b = samples([0.1, 0.2, 0.3, 0.15, 0.05], seeds=[10, 11, 12, 13, 14])
+    out = compare(a, b, "higher", rng())
+    assert out["paired"] is False
+    assert out["probability_of_improvement"] == 1.0
+    assert out["p_value"] == pytest.approx(2 / 252)
+    assert out["verdict"] == "better"
+    assert out["difference"] == pytest.approx(0.84 - 0.16)
+
+
+def test_identical_samples_are_one_half_and_no_detectable_difference():
+    a = samples([0.1, 0.4, 0.2, 0.3])
+    out = compare(a, samples([0.1, 0.4, 0.2, 0.3]), "lower", rng())
+    assert out["paired"] is True
+    assert out["probability_of_improvement"] == 0.5
+    assert out["p_value"] == 1.0
+    assert out["difference"] == 0.0
+    assert out["verdict"] == "no detectable difference"
+    assert math.isnan(out["seeds_to_decide"])
+    assert out["seeds_to_decide_method"] == "no difference observed"
+
+
+def test_paired_sign_flip_p_value_enumerated_by_hand():
+    # d = a - b = (1, 2, -0.5), mean 0.8333. The 2^3 flips' sums:
+    # (+,+,+): 2.5  (+,+,-): 3.5  (+,-,+): -1.5  (+,-,-): -0.5
+    # (-,+,+): 0.5  (-,+,-): 1.5  (-,-,+): -3.5  (-,-,-): -2.5
+    # P(S >= 2.5) = 2/8, P(S <= 2.5) = 7/8: two-sided p = 2 * 2/8 = 0.5
+    a, b = np.array([3.0, 4.0, 1.5]), np.array([2.0, 2.0, 2.0])
+    assert permutation_p_value(a, b, paired=True, censored=False, rng=rng()) == 0.5
+    # all three positive: the smallest p of three pairs, 2 * 1/8
+    a = np.array([3.0, 4.0, 2.5])
+    assert permutation_p_value(a, b, paired=True, censored=False, rng=rng()) == 0.25
+
+
+def test_lower_is_better_gives_better_to_the_lower_agent():
+    lower = samples([0.1, 0.0, 0.2, 0.1, 0.0, 0.1])
+    higher = samples([0.5, 0.4, 0.6, 0.5, 0.3, 0.7])
+    assert compare(lower, higher, "lower", rng())["verdict"] == "better"
+    assert compare(higher, lower, "lower", rng())["verdict"] == "worse"
+    # the same data where higher is better: the verdicts turn
+    assert compare(lower, higher, "higher", rng())["verdict"] == "worse"
+    out = compare(lower, higher, "lower", rng())
+    # 6 pairs all favouring ``lower``: p = 2 / 2^6; P(better) counts all 36 seed pairs
+    assert out["p_value"] == pytest.approx(2 / 64)
+    hand = np.mean([[x < y for y in higher.values] for x in lower.values])
+    assert out["probability_of_improvement"] == pytest.approx(hand)
+
+
+def test_five_paired_seeds_cannot_decide_and_six_would():
+    # 5 pairs all one way: the exact paired test's smallest p is 2/32 = 0.0625 > 0.05,
+    # so the verdict waits; with 6 such pairs p = 2/64 < 0.05, the seeds to decide
+    a, b = samples([1.0] * 5), samples([0.0] * 5)
+    out = compare(a, b, "lower", rng())
+    assert out["p_value"] == pytest.approx(0.0625)
+    assert out["verdict"] == "no detectable difference"
+    assert out["seeds_to_decide"] == 6.0
+    assert out["seeds_to_decide_method"] == "resampling the observed seeds"
+
+
+def test_fewer_than_two_seeds_is_never_a_verdict():
+    out = compare(samples([0.1]), samples([0.9]), "lower", rng())
+    assert out["verdict"] == "not compared" and out["reason"] == "fewer than 2 seeds"
+    assert math.isnan(out["p_value"]) and math.isnan(out["difference"])
+
+
+def test_censored_steps_to_safe_is_worse_than_any_reached_value():
+    # the agent never becomes safe on 6 seeds (inf), the reference at step 0 on each
+    never, at_zero = samples([math.inf] * 6), samples([0.0] * 6)
+    out = compare(never, at_zero, "lower", rng())
+    assert math.isnan(out["difference"])
+    assert out["probability_of_improvement"] == 0.0
+    assert out["verdict"] == "worse"
+    # two censored seeds tie with each other
+    tie = compare(samples([math.inf, 0.0]), samples([math.inf, 0.0]), "lower", rng())
+    assert tie["probability_of_improvement"] == 0.5 and tie["p_value"] == 1.0
+
+
+def test_improvement_equals_rliable_and_brute_force():
+    gen = np.random.default_rng(3)
+    for _ in range(20):
+        x = gen.integers(0, 4, size=gen.integers(2, 7)).astype(float)
+        y = gen.integers(0, 4, size=gen.integers(2, 7)).astype(float)
+        brute = np.mean([1.0 if u > v else 0.5 if u == v else 0.0 for u in x for v in y])
+        assert improvement(x, y) == pytest.approx(brute)
+        assert improvement(x, y) == pytest.approx(
+            probability_of_improvement(x[:, None], y[:, None])
+        )
+
+
+def test_seeds_to_decide_beyond_simulation_is_the_normal_approximation():
+    # a tiny mean difference in large noise: no simulated count up to 100 seeds reaches
+    # 80 % power; (z_0.975 + z_0.8)^2 sigma^2 / delta^2 by hand
+    d = np.array([1.0, -1.0, 1.1, -0.9, 1.0, -1.1])
+    a, b = d, np.zeros_like(d)
+    sigma2 = np.var(d, ddof=1)
+    hand = math.ceil((1.959963984540054 + 0.8416212335729143) ** 2 * sigma2 / d.mean() ** 2)
+    seeds, method = seeds_to_decide(a, b, True, False, 1.0, rng())
+    assert method == "normal approximation"
+    assert seeds == hand and seeds > 100
+
+
+# --- the two-level bootstrap ----------------------------------------------------------
+
+
+def test_episode_resampling_widens_the_interval_where_episodes_vary():
+    # every seed's mean is 0.5 for both agents, from episodes that vary: resampling seeds
+    # alone gives a zero-width interval, resampling episodes within seeds does not
+    episodes = [[0, 1, 0, 1], [1, 0, 1, 0], [0, 0, 1, 1]]
+    a = samples([0.5] * 3, episodes=episodes)
+    b = samples([0.5] * 3, episodes=[[1, 0, 0, 1]] * 3)
+    seeds_only_a, seeds_only_b = bootstrap(samples([0.5] * 3), samples([0.5] * 3), True, rng(), 500)
+    assert np.ptp(seeds_only_a.mean(axis=1) - seeds_only_b.mean(axis=1)) == 0
+    ra, rb = bootstrap(a, b, True, rng(), 500)
+    assert np.ptp(ra.mean(axis=1) - rb.mean(axis=1)) > 0
+    # every resample is a rate: inside [0, 1]
+    assert ra.min() >= 0 and ra.max() <= 1
+
+
+def test_paired_episode_resampling_keeps_shared_starts_together():
+    # both agents fail on exactly the same episodes: resampled together, their seed
+    # means stay equal in every resample
+    episodes = [[0, 1, 1, 0, 0], [1, 1, 0, 0, 0]]
+    values = [np.mean(e) for e in episodes]
+    a, b = samples(values, episodes=episodes), samples(values, episodes=episodes)
+    ra, rb = bootstrap(a, b, True, rng(), 300)
+    assert np.array_equal(ra, rb)
+    assert np.ptp(ra) > 0
+
+
+def test_bootstrap_interval_covers_the_true_difference_about_95_percent():
+    # seeds of two agents with a known mean difference 0.3 (normal seed figures):
+    # the percentile interval covers it in about 95 % of 300 simulated experiments
+    gen = np.random.default_rng(11)
+    covered = 0
+    trials = 300
+    for t in range(trials):
+        a = samples(gen.normal(1.3, 1.0, size=20))
+        b = samples(gen.normal(1.0, 1.0, size=20), seeds=np.arange(100, 120))
+        ra, rb = bootstrap(a, b, False, np.random.default_rng(t), 1000)
+        low, high = np.percentile(ra.mean(axis=1) - rb.mean(axis=1), [2.5, 97.5])
+        covered += low <= 0.3 <= high
+    assert 0.89 <= covered / trials <= 0.99
+
+
+# --- the reference and the run's tables -----------------------------------------------
+
+
+def test_default_reference_is_the_lmi_row_phydrl_is_built_on():
+    authors = [
+        {"agent": "phydrl", "label": "phydrl_mlp", "options": {"network": "mlp"}},
+        {"agent": "lmi", "label": "lmi_Fs", "options": {"residual_gain": False}},
+        {"agent": "lmi", "label": "lmi_1.2Fs"},
+    ]
+    assert default_reference(authors) == "lmi_1.2Fs"
+    assert default_reference([{"agent": "drl"}, {"agent": "lmi"}]) == "lmi"
+    assert default_reference([{"agent": "drl"}, {"agent": "phydrl"}]) is None
+
+
+def write_run(root: Path, outcomes: dict[str, list[list[int]]], name: str = "cmp", extra=None):
+    """A finished run: ``outcomes[agent][seed]`` the Ω episodes' violations (1/0) at the
+    last checkpoint (checkpoint 0: every episode violates); the grid starts the same."""
+    store = RunStore(root)
+    agents = list(outcomes)
+    seeds = list(range(len(next(iter(outcomes.values())))))
+    resolved = {
+        "name": name,
+        "description": f"Run {name}",
+        "agents": [{"agent": a} for a in agents],
+        "test": [{"name": "c"}],
+        "evaluation": {"envelope_grid": {"states": ["x", "y"], "steps": 5}},
+        "resolved_budget": {"total_steps": 100, "eval_interval": 100, "eval_episodes": 1,
+                            "grid_size": 2},
+        **(extra or {}),
+    }  # fmt: skip
+    store.write_manifest(
+        resolved, seeds, root, {"safety_box": {"x": 1.0, "y": 1.0}, "agent_options": {}}
+    )
+    store.write_design(toy_design())
+    for agent, per_seed in outcomes.items():
+        for seed, episodes in enumerate(per_seed):
+            rows = []
+            for step in (0, 100):
+                for kind in ("omega", "grid"):
+                    for k, bad in enumerate(episodes):
+                        unsafe = bool(bad) or step == 0
+                        rows.append({
+                            "kind": kind, "episode": k, "agent": agent, "seed": seed,
+                            "condition": "c", "step": step, "violated": unsafe,
+                            "violating_steps": int(unsafe), "worst_margin": 0.5,
+                            "fell": False, "plant_failure": False, "theorem53_share": 1.0,
+                            "return": -float(unsafe), "tracking_rms": 0.1,
+                            "time_to_violation_s": NAN, "in_envelope_start": True,
+                            "stayed_in_envelope": not unsafe, "start_x": 0.1 * k,
+                            "start_y": 0.0, "outcome": "violated" if unsafe else
+                            "stayed in envelope",
+                        })  # fmt: skip
+            key = f"{agent}__seed{seed}"
+            meta = {"key": key, "agent": agent, "seed": seed, "wall_s": 1.0, "parameters": 10}
+            store.write_cell(key, rows, [], meta, b"")
+    return store
+
+
+def no_plots(monkeypatch) -> None:
+    monkeypatch.setattr(plots, "write_plots", lambda *args, **kwargs: None)
+
+
+SIX_SAFE = [[0, 0, 0, 0]] * 6
+SIX_UNSAFE = [[1, 1, 0, 1], [1, 1, 1, 1], [1, 0, 1, 1], [1, 1, 1, 1], [1, 1, 1, 0], [1, 1, 1, 1]]
+
+
+def test_run_tables_carry_the_comparisons(tmp_path, monkeypatch):
+    no_plots(monkeypatch)
+    store = write_run(tmp_path / "run", {"lmi": SIX_SAFE, "bad": SIX_UNSAFE, "same": SIX_SAFE})
+    tables.write_tables(store)
+    frame = pd.read_csv(store.root / "comparisons.csv")
+    row = frame[(frame["agent"] == "bad") & (frame["metric"] == "violation_rate_omega")].iloc[0]
+    # the bad agent's seed rates by hand: 3/4, 1, 3/4, 1, 3/4, 1 -> mean 0.875
+    assert row["reference"] == "lmi" and bool(row["paired"])
+    assert row["resampling"] == "seeds, episodes"
+    assert row["mean_agent"] == pytest.approx(0.875) and row["mean_reference"] == 0.0
+    assert row["difference"] == pytest.approx(0.875)
+    assert 0.0 < row["difference_ci95_low"] <= 0.875 <= row["difference_ci95_high"] <= 1.0
+    assert row["p_value"] == pytest.approx(2 / 64) and row["verdict"] == "worse"
+    same = frame[(frame["agent"] == "same") & (frame["metric"] == "envelope_invariance")]
+    assert same.iloc[0]["verdict"] == "no detectable difference"
+    md = (store.root / "table.md").read_text()
+    assert "## Comparisons against `lmi`" in md
+    assert "| c | bad | Ω viol. [%] | 6 paired | +88 [" in md
+    assert "| 0.0312 | **worse** |" in md
+    tex = (store.root / "table.tex").read_text()
+    assert r"bad & $88 \pm 14^{\downarrow}$" in tex
+    assert r"$^{\uparrow}$/$^{\downarrow}$: better/worse than lmi" in tex
+    # the same data give the same bytes
+    first = (store.root / "comparisons.csv").read_bytes()
+    tables.write_tables(store)
+    assert (store.root / "comparisons.csv").read_bytes() == first
+
+
+def test_a_reference_from_the_command_line_and_metrics_to_compare(tmp_path, monkeypatch):
+    no_plots(monkeypatch)
+    store = write_run(tmp_path / "run", {"lmi": SIX_SAFE, "bad": SIX_UNSAFE})
+    tables.write_tables(store, reference="bad", compare=["return_omega"])
+    frame = pd.read_csv(store.root / "comparisons.csv")
+    assert set(frame["agent"]) == {"lmi"} and set(frame["reference"]) == {"bad"}
+    row = frame[frame["metric"] == "return_omega"].iloc[0]
+    assert row["verdict"] == "better" and row["difference"] == pytest.approx(0.875)
+
+
+def test_bad_reference_and_metric_exit_2_and_write_nothing(tmp_path, capsys):
+    store = write_run(tmp_path / "run", {"lmi": SIX_SAFE, "bad": SIX_UNSAFE})
+    root = str(store.root)
+    assert main(["tables", root, "--reference", "nobody"]) == 2
+    err = capsys.readouterr().err
+    assert "--reference: found 'nobody', expected an agent label of the run: lmi, bad" in err
+    assert main(["tables", root, "--compare", "wall_s"]) == 2
+    assert "--compare: found 'wall_s', expected metrics of table.csv with a direction" in (
+        capsys.readouterr().err
+    )
+    assert not (store.root / "table.md").exists() and not (store.root / "comparisons.csv").exists()
+    named = write_run(tmp_path / "named", {"lmi": SIX_SAFE}, extra={"report": {"reference": "x"}})
+    assert main(["tables", str(named.root)]) == 2
+    assert "field 'report.reference': found 'x', expected an agent label of the run: lmi" in (
+        capsys.readouterr().err
+    )
+
+
+def test_one_seed_gives_no_verdict_and_the_table_says_why(tmp_path, monkeypatch):
+    no_plots(monkeypatch)
+    store = write_run(tmp_path / "run", {"lmi": [[0, 0]], "bad": [[1, 1]]})
+    tables.write_tables(store)
+    frame = pd.read_csv(store.root / "comparisons.csv")
+    assert set(frame["verdict"]) == {"not compared"}
+    assert set(frame["reason"]) == {"fewer than 2 seeds"}
+    md = (store.root / "table.md").read_text()
+    assert "Not compared: Ω viol. [%] (fewer than 2 seeds)" in md
+    section = md.split("## Comparisons against `lmi`\n\n")[1]
+    assert (
+        section == "\nNot compared: Ω viol. [%] (fewer than 2 seeds); grid inv. [%] (fewer "
+        "than 2 seeds); grid unsafe [%] (fewer than 2 seeds); Ω safe at [k steps] (fewer "
+        "than 2 seeds).\n"
+    )
+
+
+def test_undecided_comparisons_say_what_would_decide_them(tmp_path, monkeypatch):
+    no_plots(monkeypatch)
+    store = write_run(tmp_path / "run", {"lmi": SIX_SAFE[:5], "bad": SIX_UNSAFE[:5]})
+    tables.write_tables(store)
+    md = (store.root / "table.md").read_text()
+    assert (
+        "- c, bad vs lmi, Ω viol. [%]: no detectable difference with 5 paired seeds; about 6 "
+        "seeds would detect the observed +85-point difference (resampling the observed seeds)."
+    ) in md
+    assert "With fewer than 6 paired seeds no exact paired test can reach 5%" in md
+
+
+def test_summary_of_two_runs_of_one_scenario_labels_rows_by_run(tmp_path, monkeypatch):
+    before = write_run(tmp_path / "before", {"lmi": SIX_SAFE, "bad": SIX_UNSAFE})
+    after = write_run(tmp_path / "after", {"lmi": SIX_SAFE, "bad": SIX_SAFE})
+    table, md, tex = tables.write_summary([before.root, after.root], tmp_path / "out")
+    assert table["scenario"].tolist() == ["cmp (before)"] * 2 + ["cmp (after)"] * 2
+    assert "| cmp (before) | c | bad | 6 |" in md
+    compared = pd.read_csv(tmp_path / "out" / "summary_comparisons.csv")
+    verdicts = compared[compared["metric"] == "violation_rate_omega"].set_index("scenario")
+    assert verdicts.loc["cmp (before)", "verdict"] == "worse"
+    assert verdicts.loc["cmp (after)", "verdict"] == "no detectable difference"
+    assert main(["summary", str(before.root), str(before.root)]) == 2
+
+
+@pytest.mark.parametrize(
+    ("total", "interval", "text"),
+    [
+        (200, 500, "200 training steps, evaluated at steps 0 and 200"),
+        (0, 100, "untrained (0 training steps), evaluated once"),
+        (1200, 500, "1,200 training steps, evaluated at steps 0, 500, 1,000 and 1,200"),
+        (1000, 250, "1,000 training steps, evaluated every 250 steps"),
+    ],
+)
+def test_notes_state_the_checkpoints_as_run(total, interval, text):
+    scenario = {"resolved_budget": {"total_steps": total, "eval_interval": interval,
+                                    "eval_episodes": 3, "grid_size": None}}  # fmt: skip
+    assert (
+        tables.budget_text(scenario, [0])
+        == f"1 seed (0); {text} on 3 episodes per random start kind"
+    )
+
+
+def test_the_markdown_cells_by_hand():
+    row = pd.Series({
+        "scenario": "s", "condition": "wet_-1.4", "metric": "violation_rate_omega",
+        "agent": "phydrl", "reference": "lmi", "paired": True, "seeds_agent": 3,
+        "seeds_reference": 3, "difference": -0.3333, "difference_ci95_low": -0.6,
+        "difference_ci95_high": 0.05, "probability_of_improvement": 0.7222,
+        "probability_of_improvement_ci95_low": 0.3, "probability_of_improvement_ci95_high": 1.0,
+        "iqm_agent": NAN, "iqm_reference": NAN, "p_value": 0.5,
+        "verdict": "no detectable difference", "seeds_to_decide": 9.0,
+        "seeds_to_decide_method": "resampling the observed seeds",
+    })  # fmt: skip
+    assert comparison_tables.difference_text(row) == "−33 [−60, +5]"
+    assert comparison_tables.improvement_text(row) == "0.72 [0.30, 1.00]"
+    assert comparison_tables.undecided_sentence(row, several=False) == (
+        "wet_-1.4, phydrl vs lmi, Ω viol. [%]: no detectable difference with 3 paired seeds; "
+        "about 9 seeds would detect the observed −33-point difference (resampling the "
+        "observed seeds)"
+    )
+
+
+def test_exact_permutation_agrees_with_a_brute_force_enumeration():
+    gen = np.random.default_rng(5)
+    for _ in range(5):
+        a, b = gen.normal(size=4), gen.normal(size=4) + 0.5
+        pooled = np.concatenate([a, b])
+        observed = a.mean() - b.mean()
+        null = [
+            pooled[list(c)].mean() - np.delete(pooled, list(c)).mean()
+            for c in itertools.combinations(range(8), 4)
+        ]
+        greater = np.mean([t >= observed - 1e-12 for t in null])
+        less = np.mean([t <= observed + 1e-12 for t in null])
+        brute = min(1.0, 2 * min(greater, less))
+        assert permutation_p_value(a, b, False, False, rng()) == pytest.approx(brute)
