@@ -10,8 +10,10 @@ disturbance is an input that no connection drives.
 
 The master. One control period is ``m = control_period / communication_step`` communication
 steps of ``h`` seconds (``plant.communication_step``, a divisor of the control period;
-default: the control period). The action and the disturbances are held over the period;
-over a communication step every component holds its inputs (zero-order hold).
+default: the control period; a whole number of the fixed internal step of each component
+that declares one, :func:`~benchmark.plants.fmu.check_internal_step`). The action and the
+disturbances are held over the period; over a communication step every component holds
+its inputs (zero-order hold).
 
 * ``gauss_seidel`` (the default) steps the components one after another. Order: the
   connection order, i.e. the order in which the components first appear in the SSD's
@@ -59,21 +61,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from benchmark.errors import PlantFailure, UserInputError
-from benchmark.plants.fmu import FMUPlant
+from benchmark.plants.fmu import FMUPlant, check_internal_step, substeps
 from benchmark.plants.interface import PlantSpec, plant_source
 from benchmark.plants.ssd import Connection, SystemStructure, read_system_structure
 
 GAUSS_SEIDEL = "gauss_seidel"
 JACOBI = "jacobi"
 MASTERS = (GAUSS_SEIDEL, JACOBI)
-
-
-def substeps(control_period: float, communication_step: float) -> int | None:
-    """``control_period / communication_step`` if it is a whole number (within 1e-9), else
-    None."""
-    ratio = control_period / communication_step
-    whole = round(ratio)
-    return whole if whole >= 1 and abs(ratio - whole) <= 1e-9 * whole else None
 
 
 def sweep_order(structure: SystemStructure) -> list[str]:
@@ -172,6 +166,11 @@ class CompositePlant:
         self._substeps = m
         structure = read_system_structure(spec.fmu_path, source)
         try:
+            if spec.options.get("internal_step") != "adaptive":
+                for component in structure.components.values():
+                    check_internal_step(
+                        component.model, h, component.fmu_path, source, "plant.communication_step"
+                    )
             components = self._route(structure)
             order = list(structure.components) if self._jacobi else sweep_order(structure)
             self._layout(components)
@@ -314,6 +313,7 @@ class CompositePlant:
                     disturbance_names=tuple(c.disturbances),
                     parameter_names=tuple(c.parameters),
                     fmu_path=structure.components[c.name].fmu_path,
+                    options={k: v for k, v in self.spec.options.items() if k == "internal_step"},
                     plant_file=self.spec.plant_file,
                 )
                 try:

@@ -14,17 +14,29 @@ rows of a batch's arrays, so that a batch writes and reads all its instances at 
 snapshot.
 
 Episodes start by an FMI reset and re-initialisation with the requested initial state
-(the ``initial_state`` parameters of the plant spec) and the current parameter values.
-An FMU without initial-state parameters that can save its state is instead restored from
-a snapshot taken right after its first initialisation.
+(the ``initial_state`` variables of the plant spec, set before initialisation: parameters,
+or, as the FMI standard also allows, outputs or locals with ``initial="exact"``, e.g. the
+state variables themselves) and the current parameter values. An FMU without
+initial-state variables that can save its state is instead restored from a snapshot
+taken right after its first initialisation.
 
 After a reset to a requested state, the state read back must equal it (within
-:data:`INITIAL_STATE_RTOL`): an FMU that ignores its initial-state parameters would
+:data:`INITIAL_STATE_RTOL`): an FMU that ignores its initial-state variables would
 otherwise start every episode at its own default, silently. A mismatch is a plant-file
 error naming the variables.
 
+An FMU that declares a fixed internal step (FMI 3.0's ``fixedInternalStepSize``) must
+be stepped at a whole number of them (:func:`check_internal_step`): else it integrates
+some periods short and others long (0.03 s and 0.04 s for 1/30 s on 0.01 s), and a
+linear model measured over one period is another period's. The plant file's
+``internal_step: adaptive`` says that the FMU ends each step at the communication point
+all the same.
+
 The FMU's log messages go to the ``benchmark.plants.fmu`` logger (FMPy prints them to
-stdout by default, through a progress bar).
+stdout by default, through a progress bar), each distinct line once while a plant is
+open: its repeats are counted and the count is logged when the plant closes
+(:class:`_LogRepeats`; an agent that returns NaN would otherwise print one line per
+episode).
 
 Every FMI status is checked. A failed step (status Discard, Error or Fatal, or a NaN or
 Inf output) raises :class:`~benchmark.errors.PlantFailure`; the next :meth:`reset`
@@ -73,16 +85,49 @@ INITIAL_STATE_RTOL = 1e-6
 """Relative tolerance (with an absolute floor of the same size) of the state read back
 after a reset against the requested one."""
 
+MAX_COUNTED_LINES = 256
+"""Distinct FMU log lines counted at once (:class:`_LogRepeats`); past them, lines are
+logged as they come."""
+
 logger = logging.getLogger(__name__)
 
 
+class _LogRepeats:
+    """Each distinct FMU log line logged once; its repeats counted, and logged as one line
+    with the count at :meth:`flush` (when a plant closes)."""
+
+    def __init__(self) -> None:
+        self._counts: dict[tuple[int, str], int] = {}
+
+    def log(self, level: int, line: str) -> None:
+        key = (level, line)
+        count = self._counts.get(key)
+        if count is not None:
+            self._counts[key] = count + 1
+            return
+        if len(self._counts) < MAX_COUNTED_LINES:
+            self._counts[key] = 1
+        logger.log(level, "%s", line)
+
+    def flush(self) -> None:
+        """Log each repeated line once more, with how often it came; start counting anew."""
+        counts, self._counts = self._counts, {}
+        for (level, line), count in counts.items():
+            if count > 1:
+                logger.log(level, "%s (%d times in all; shown once)", line, count)
+
+
+_REPEATS = _LogRepeats()
+
+
 def _log(instance: bytes | None, status: int, category: bytes | None, message: bytes) -> None:
-    """Forward one FMU log message to :data:`logger` at the level of its status."""
+    """Forward one FMU log message to :data:`logger` at the level of its status, a repeat
+    counted instead (:class:`_LogRepeats`)."""
     name = (instance or b"?").decode("utf-8", "replace")
     text = (message or b"").decode("utf-8", "replace")
     level = _LEVEL[status] if 0 <= status < len(_LEVEL) else logging.ERROR
     label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
-    logger.log(level, "FMU %s [%s] %s", name, label, text)
+    _REPEATS.log(level, f"FMU {name} [{label}] {text}")
 
 
 def _fmi3_log(environment, status, category, message) -> None:
@@ -124,9 +169,68 @@ _CAUSALITY = {
     "state": {"output", "local"},
     "action": {"input"},
     "disturbance": {"input"},
-    "initial_state": {"parameter"},
+    "initial_state": {"parameter", "output", "local"},
     "parameters": {"parameter"},
 }
+"""The causalities each plant-spec group may name; an initial-state output or local must
+also be settable before initialisation (:func:`_fits`)."""
+
+
+def _fits(variable, group: str, real_type: str) -> bool:
+    """Whether ``variable`` of the FMU may be named in the plant spec's ``group``: a
+    Float64 (Real) of the group's causality; for an initial state, a parameter or an output
+    or local with ``initial="exact"`` (FMI: settable before initialisation)."""
+    if variable.type != real_type or variable.causality not in _CAUSALITY[group]:
+        return False
+    return (
+        group != "initial_state"
+        or variable.causality == "parameter"
+        or (variable.initial == "exact")
+    )
+
+
+def _kinds(group: str, real_type: str) -> str:
+    """What ``group`` takes, in words, for messages."""
+    if group == "initial_state":
+        return f'a {real_type} parameter, or output or local with initial="exact",'
+    return f"a {real_type} {'/'.join(sorted(_CAUSALITY[group]))}"
+
+
+def substeps(period: float, step: float) -> int | None:
+    """``period / step`` if it is a whole number (within 1e-9), else None."""
+    ratio = period / step
+    whole = round(ratio)
+    return whole if whole >= 1 and abs(ratio - whole) <= 1e-9 * whole else None
+
+
+def check_internal_step(md, period: float, fmu: Path, source: str, field: str) -> None:
+    """Refuse stepping an FMU that declares a fixed internal step (FMI 3.0
+    ``fixedInternalStepSize``, seconds) at ``period`` seconds that are not a whole number
+    of them (module docstring); ``field`` names the period in the plant file."""
+    declared = getattr(md.coSimulation, "fixedInternalStepSize", None)
+    if declared is None:
+        return
+    try:
+        step = float(declared)
+    except ValueError:
+        step = math.nan
+    if not (math.isfinite(step) and step > 0.0):
+        raise UserInputError(
+            source,
+            field="plant.fmu",
+            found=f"fixedInternalStepSize {declared!r} in {fmu.name}",
+            expected="a positive number of seconds",
+        )
+    if substeps(period, step) is None:
+        raise UserInputError(
+            source,
+            field=field,
+            found=f"{period:.6g} s, {period / step:.6g} internal steps of the "
+            f"fixedInternalStepSize {step:.6g} s of {fmu.name}",
+            expected="a whole number of the FMU's internal steps (it would integrate some "
+            "periods short and others long), or plant.internal_step: adaptive for an FMU "
+            "that ends every step at the communication point",
+        )
 
 
 def _check_fmu_file(path: Path | None, source: str):
@@ -215,7 +319,7 @@ class FMUModel:
         source: how messages name the plant (its plant file).
         fmi3: FMI 3.0 (else 2.0).
         state_refs, input_refs, initial_refs: value references of the state, of the
-            inputs (actions, then disturbances) and of the initial-state parameters.
+            inputs (actions, then disturbances) and of the initial-state variables.
         parameter_refs: value reference of each tunable parameter, by name.
         defaults: each tunable parameter's start value (NaN without one), by name.
         unzip_dir: the extracted FMU (removed by :meth:`close`).
@@ -233,20 +337,17 @@ class FMUModel:
             refs = []
             for name in names:
                 var = by_name.get(name)
-                allowed = _CAUSALITY[group]
-                if var is None or var.type != real_type or var.causality not in allowed:
-                    fitting = sorted(
-                        n
-                        for n, v in by_name.items()
-                        if v.type == real_type and v.causality in allowed
-                    )
+                if var is None or not _fits(var, group, real_type):
+                    fitting = sorted(n for n, v in by_name.items() if _fits(v, group, real_type))
                     found = name if var is None else f"{name} ({var.causality}, {var.type})"
+                    if var is not None and group == "initial_state" and var.initial:
+                        found = f"{name} ({var.causality}, {var.type}, initial={var.initial!r})"
                     raise UserInputError(
                         source,
                         field=f"plant.{group}",
                         found=found,
-                        expected=f"a {real_type} {'/'.join(sorted(allowed))} of "
-                        f"{spec.fmu_path.name}: " + ", ".join(fitting),
+                        expected=f"{_kinds(group, real_type)} of {spec.fmu_path.name}: "
+                        + ", ".join(fitting),
                     )
                 if var.dimensions:
                     raise UserInputError(
@@ -269,6 +370,10 @@ class FMUModel:
             name: float(by_name[name].start) if by_name[name].start is not None else math.nan
             for name in spec.parameter_names
         }
+        if spec.options.get("internal_step") != "adaptive":
+            check_internal_step(
+                md, spec.control_period, spec.fmu_path, source, "plant.control_period"
+            )
         self.can_snapshot = bool(getattr(md.coSimulation, "canGetAndSetFMUstate", False))
         remove_stale_extractions()
         self.unzip_dir = Path(tempfile.mkdtemp(prefix=f"{EXTRACT_PREFIX}{os.getpid()}-"))
@@ -548,7 +653,7 @@ class FMUPlant:
                 self._source,
                 field="plant.initial_state",
                 found="none",
-                expected="initial-state parameters to start from a given state",
+                expected="initial-state variables to start from a given state",
             )
         try:
             if state is None and self._snapshot is not None and not self._failed:
@@ -594,7 +699,7 @@ class FMUPlant:
             self._source,
             field="plant.initial_state",
             found="; ".join(wrong),
-            expected="initial-state parameters that the FMU applies at initialisation",
+            expected="initial-state variables that the FMU applies at initialisation",
         )
 
     @property
@@ -668,7 +773,7 @@ class FMUPlant:
 
     def close(self) -> None:
         """Terminate (unless the instance failed), free it and remove the extracted FMU
-        (if it is this plant's own)."""
+        (if it is this plant's own); log the counts of repeated FMU log lines."""
         try:
             if self._instantiated:
                 self._drop_snapshot()
@@ -680,5 +785,6 @@ class FMUPlant:
                 finally:
                     self._fmu.freeInstance()
         finally:
+            _REPEATS.flush()
             if self._owns_model:
                 self._model.close()

@@ -27,6 +27,10 @@ DEGENERATE = 1e-12
 FINITE_DIFFERENCE = "finite_difference"
 """The ``design.linear_model`` name of :func:`finite_difference_model`."""
 
+RESET_TOLERANCE = 1e-4
+"""How far, as a fraction of the difference step, the state read back after each reset
+of :func:`finite_difference_model` may lie from the one asked for."""
+
 
 @dataclass(frozen=True)
 class LinearModel:
@@ -78,6 +82,12 @@ def finite_difference_model(
     ``1e-10`` for unit-scale plants (a plant that integrates in single precision would
     need a larger ``eps``).
 
+    Each reset must start the plant where it was asked to, within :data:`RESET_TOLERANCE`
+    of the step in every state: the plant's own reset check is relative to the state,
+    ``1e-6 · (1 + |s|)``, as large as the step itself near zero, so an FMU that ignores an
+    initial-state parameter whose default is the set point would pass it and give a zero
+    column of ``A``.
+
     Args:
         plant: a plant whose ``reset`` accepts any state, left reset at the set point.
         set_point: operating state, shape ``(n,)``.
@@ -105,7 +115,7 @@ def finite_difference_model(
         )
 
     def next_state(state: np.ndarray, action: np.ndarray) -> np.ndarray:
-        plant.reset(state)
+        _check_reset(spec, state, np.array(plant.reset(state)), state_step)
         return np.array(plant.step(action), dtype=np.float64)
 
     def column(direction_state: np.ndarray, direction_action: np.ndarray, h: float) -> np.ndarray:
@@ -125,6 +135,29 @@ def finite_difference_model(
         dt=spec.control_period,
         state_names=spec.state_names,
         action_names=spec.action_names,
+    )
+
+
+def _check_reset(spec: PlantSpec, asked: np.ndarray, read: np.ndarray, step: np.ndarray) -> None:
+    """The state ``read`` back after a reset to ``asked`` lies within
+    :data:`RESET_TOLERANCE` of the difference ``step`` of it, in every state (shapes
+    ``(n,)``)."""
+    off = np.abs(read - asked) > RESET_TOLERANCE * step
+    if not np.any(off):
+        return
+    through = [f" through {name}" for name in spec.initial_state_names] or [""] * spec.n_state
+    wrong = [
+        f"{name} = {read[i]:.6g} after asking {asked[i]:.6g}{through[i]}"
+        for i, name in enumerate(spec.state_names)
+        if off[i]
+    ]
+    raise UserInputError(
+        plant_source(spec),
+        field="plant.initial_state",
+        found="; ".join(wrong) + f" (a finite-difference step of {step[off][0]:.3g})",
+        expected="initial-state variables that the FMU applies at initialisation (the "
+        f"state read back within {RESET_TOLERANCE:g} of the step, for design.linear_model: "
+        f"{FINITE_DIFFERENCE})",
     )
 
 

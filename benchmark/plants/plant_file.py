@@ -66,6 +66,12 @@ class PlantSection(Strict):
         "(or a list of names, without ranges)",
     )
     options: dict[str, float | int | str | bool] = {}
+    internal_step: Literal["declared", "adaptive"] = Field(
+        "declared",
+        description="'adaptive': the FMU ends every step at the communication point although "
+        "it declares a fixedInternalStepSize that does not divide the period (default: "
+        "refused)",
+    )
 
     @model_validator(mode="after")
     def _check(self) -> PlantSection:
@@ -226,6 +232,8 @@ def _resolve(data: PlantFile, source: Path) -> PlantDefinition:
             master=p.master or "gauss_seidel",
             communication_step=p.communication_step or p.control_period,
         )
+    if p.internal_step == "adaptive":
+        options.update(internal_step=p.internal_step)
     spec = PlantSpec(
         name=data.name,
         kind=p.type,

@@ -18,8 +18,10 @@ does not read or check them:
   (``benchmark.plants.fmu._check_fmu_file``), a missing one named;
 * every declared connector and every connection's two ends resolved against the FMUs'
   model descriptions: an existing scalar Float64 (FMI 3.0) or Real (FMI 2.0) variable of the
-  matching causality, the SSD's declared type and unit agreeing with the FMU's, equal units
-  at both ends of a connection (the master converts none), one connection per input;
+  matching causality, the SSD's declared type and unit agreeing with the FMU's (a unit the
+  SSD declares for a variable the FMU gives none is that connector's implied unit), equal
+  units at both ends of a connection (the master converts none; a connector without a unit
+  agrees only with another without one), one connection per input;
 * which outputs respond directly to inputs (direct feedthrough, from the FMUs'
   ``ModelStructure``), for the master's order (:mod:`benchmark.plants.composite`).
 
@@ -76,6 +78,8 @@ class Component:
         variables: its variables by name.
         connectors: the connector names the SSD declares for it.
         parameter_values: values of its ``ParameterBindings``, by variable name.
+        implied_units: the units the SSD declares for connectors whose FMU variable has
+            none, by connector name.
     """
 
     name: str
@@ -85,6 +89,13 @@ class Component:
     variables: dict[str, ModelVariable]
     connectors: tuple[str, ...]
     parameter_values: dict[str, float] = field(default_factory=dict)
+    implied_units: dict[str, str] = field(default_factory=dict)
+
+    def unit(self, connector: str) -> tuple | None:
+        """The unit of ``connector`` (:func:`unit_of`), or the one the SSD implies for it."""
+        unit = unit_of(self.model, self.variables[connector])
+        implied = self.implied_units.get(connector)
+        return (implied, None) if unit is None and implied is not None else unit
 
     def feedthrough(self, output: str) -> bool:
         """Whether ``output`` depends directly on an input (its ``ModelStructure`` entry;
@@ -258,9 +269,9 @@ def unit_of(model: ModelDescription, variable: ModelVariable) -> tuple | None:
 
 def same_unit(a: tuple | None, b: tuple | None) -> bool:
     """Whether two :func:`unit_of` units agree: by definition where both FMUs define them,
-    else by name; a side without a unit agrees with anything."""
+    else by name; a side without a unit agrees only with another without one."""
     if a is None or b is None:
-        return True
+        return a is None and b is None
     if a[1] is not None and b[1] is not None:
         return a[1] == b[1]
     return a[0] == b[0]
@@ -298,9 +309,12 @@ def _component(
             path, field=f"{label} source", found=exc.found, expected=exc.expected, detail=exc.detail
         ) from None
     variables = {v.name: v for v in model.modelVariables}
-    connectors = []
+    connectors, implied = [], {}
     for connector in element.findall("ssd:Connectors/ssd:Connector", namespaces=ns):
-        connectors.append(_check_connector(connector, name, model, variables, path))
+        connector_name, unit = _check_connector(connector, name, model, variables, path)
+        connectors.append(connector_name)
+        if unit is not None and unit_of(model, variables[connector_name]) is None:
+            implied[connector_name] = unit
     return Component(
         name=name,
         element=label,
@@ -309,7 +323,13 @@ def _component(
         variables=variables,
         connectors=tuple(connectors),
         parameter_values=_parameter_values(element, fmpy_component, label, model, variables, path),
+        implied_units=implied,
     )
+
+
+def _an(word: str) -> str:
+    """``word`` with its indefinite article (``an input``, ``a parameter``)."""
+    return f"{'an' if word[:1] in 'aeiou' else 'a'} {word}"
 
 
 def _check_connector(
@@ -318,27 +338,41 @@ def _check_connector(
     model: ModelDescription,
     variables: dict[str, ModelVariable],
     path: Path,
-) -> str:
+) -> tuple[str, str | None]:
     """A declared connector: an FMU variable of the kind's causality, of type Real, with
-    the declared unit; return its name."""
+    the declared unit (if the FMU gives one); return its name and the declared unit."""
     name, kind = connector.get("name"), connector.get("kind")
     label = f"Connector '{name}' of Component '{component}' ({_line(connector)})"
     variable = variables.get(name)
     causality = _KIND_CAUSALITY.get(kind)
+    declared, unit = _value_type(connector)
+    real = _real_type(model)
+
+    def fits(v: ModelVariable) -> bool:
+        """What this connector could name instead and pass every check here."""
+        fmu_unit = unit_of(model, v)
+        return (
+            v.causality == causality
+            and v.type == real
+            and not v.dimensions
+            and (unit is None or fmu_unit is None or fmu_unit[0] == unit)
+        )
+
     if variable is None or causality is None or variable.causality != causality:
-        fitting = sorted(n for n, v in variables.items() if v.causality == causality)
+        fitting = sorted(n for n, v in variables.items() if fits(v))
         raise UserInputError(
             path,
             field=label,
             found=name
             if variable is None
-            else f"kind {kind}, but {name} is a {variable.causality} of the FMU",
-            expected=f"a {causality or kind} of {model.modelName}: " + ", ".join(fitting)
+            else f"kind {kind}, but {name} is {_an(variable.causality)} of the FMU",
+            expected=f"{_an(causality)} of {model.modelName}"
+            + (f" with unit {unit!r}" if unit else "")
+            + ": "
+            + (", ".join(fitting) or "(none)")
             if causality
             else f"kind one of {', '.join(_KIND_CAUSALITY)}",
         )
-    declared, unit = _value_type(connector)
-    real = _real_type(model)
     if (declared not in (None, "Real")) or variable.type != real or variable.dimensions:
         raise UserInputError(
             path,
@@ -349,15 +383,14 @@ def _check_connector(
             "64-bit floating-point values only)",
         )
     fmu_unit = unit_of(model, variable)
-    if unit is not None and (fmu_unit is None or fmu_unit[0] != unit):
+    if unit is not None and fmu_unit is not None and fmu_unit[0] != unit:
         raise UserInputError(
             path,
             field=label,
             found=f"unit {unit!r}",
-            expected=f"the unit of {model.modelName}'s {name}: "
-            + (repr(fmu_unit[0]) if fmu_unit else "none"),
+            expected=f"the unit of {model.modelName}'s {name}: {fmu_unit[0]!r}",
         )
-    return name
+    return name, unit
 
 
 def _parameter_values(
@@ -428,7 +461,7 @@ def _connection(
                 expected=f"an {causality} connector of {c.element}: "
                 + (", ".join(fitting) or "(none declared)"),
             )
-        ends[side] = unit_of(c.model, variable)
+        ends[side] = c.unit(connector)
     factor, offset = 1.0, 0.0
     transformations = [t for t in element if etree.QName(t).namespace == SSC]
     for transformation in transformations:
@@ -444,12 +477,20 @@ def _connection(
     suppressed = element.get("suppressUnitConversion", "false") in ("true", "1")
     if not (suppressed and transformations) and not same_unit(ends["start"], ends["end"]):
         names = [u[0] if u else "none" for u in (ends["start"], ends["end"])]
+        unitless = [".".join(e) for e, u in ((start, ends["start"]), (end, ends["end"])) if not u]
+        implied = (
+            f"; a unit that an FMU leaves out is implied only where the SSD declares it on "
+            f"the connector (<ssc:Real unit=...> in the Connector of {', '.join(unitless)})"
+            if unitless
+            else ""
+        )
         raise UserInputError(
             path,
             field=label,
             found=f"units {names[0]!r} and {names[1]!r}",
             expected="the same unit at both ends (the master converts no units; a "
-            'LinearTransformation with suppressUnitConversion="true" takes them as given)',
+            'LinearTransformation with suppressUnitConversion="true" takes them as given'
+            f"){implied}",
         )
     return Connection(start=start, end=end, factor=factor, offset=offset, element=label)
 

@@ -46,7 +46,7 @@ import scipy.linalg
 from benchmark.errors import DesignError, PlantFailure, UserInputError
 from benchmark.plants.bundle import linear_model_for
 from benchmark.plants.interface import Plant
-from benchmark.plants.linear_model import LinearModel
+from benchmark.plants.linear_model import DEGENERATE, LinearModel
 from benchmark.plants.plant_file import PlantDefinition
 from benchmark.plants.task import DesignSpec, FixedDesignSpec, TaskSpec
 
@@ -481,6 +481,7 @@ def design_for(
             found=f"{spec.linear_model} over {model.state_names}",
             expected=f"a model over the plant's states {definition.spec.state_names}",
         )
+    _refuse_unfelt_states(model, spec, source)
     if spec.fixed is not None:
         design = fixed_design(model, spec.fixed, spec.alpha, spec.box, task, spec.tolerance, source)
     elif spec.states is None:
@@ -490,6 +491,39 @@ def design_for(
     else:
         design = _design_on_states(model, spec, source)
     return replace(design, residual_gain=spec.residual_gain)
+
+
+def _refuse_unfelt_states(model: LinearModel, spec: DesignSpec, source: str) -> None:
+    """Refuse a state with a zero column of ``A`` (the next state does not depend on it,
+    e.g. an FMU that ignores its initial-state parameter) that the design feeds back: a
+    gain on it would be designed for a plant that is not there. A state is not fed back
+    when ``design.states`` leaves it out, or a fixed design's ``F`` has a zero column."""
+    unfelt = [
+        name
+        for name, column in zip(model.state_names, model.A.T, strict=True)
+        if np.all(np.abs(column) < DEGENERATE)
+    ]
+    if not unfelt:
+        return
+    if spec.fixed is not None:
+        gain = np.asarray(spec.fixed.F)
+        if gain.ndim != 2 or gain.shape[1] != model.n_state:
+            return  # the shape is refused by fixed_design
+        fed = {n for n, column in zip(model.state_names, gain.T, strict=True) if np.any(column)}
+        way = "a zero column of design.fixed.F for them"
+    else:
+        fed = set(spec.states or model.state_names)
+        way = "design.states without them"
+    refused = [name for name in unfelt if name in fed]
+    if refused:
+        raise UserInputError(
+            source,
+            field="design.linear_model",
+            found=f"{spec.linear_model}: A has a zero column for {', '.join(refused)} (the next "
+            "state does not depend on them: does the plant apply their initial state?)",
+            expected=f"a model in which every state fed back acts on the next state, or {way} "
+            "(states the design does not feed back)",
+        )
 
 
 def fixed_design(
