@@ -372,7 +372,7 @@ CASES: dict[str, Case] = {
             "{dir}/system.ssd",
             "Connector 'voltage' of Component 'motor'",
             "kind output, but voltage is an input of the FMU",
-            "expected an output of DCMotor with unit 'A': current",
+            "expected an output of DCMotor with unit 'A': current\n",  # not force, in N
         ),
     ),
 }

@@ -70,6 +70,7 @@ from fmpy.fmi2 import (
 )
 from fmpy.fmi3 import FMU3Slave
 from fmpy.logging import addLoggerProxy
+from fmpy.model_description import ModelDescription, ModelVariable
 
 from benchmark.errors import PlantFailure, UserInputError
 from benchmark.plants.interface import PlantSpec, plant_source
@@ -176,17 +177,14 @@ _CAUSALITY = {
 also be settable before initialisation (:func:`_fits`)."""
 
 
-def _fits(variable, group: str, real_type: str) -> bool:
+def _fits(variable: ModelVariable, group: str, real_type: str) -> bool:
     """Whether ``variable`` of the FMU may be named in the plant spec's ``group``: a
     Float64 (Real) of the group's causality; for an initial state, a parameter or an output
     or local with ``initial="exact"`` (FMI: settable before initialisation)."""
     if variable.type != real_type or variable.causality not in _CAUSALITY[group]:
         return False
-    return (
-        group != "initial_state"
-        or variable.causality == "parameter"
-        or (variable.initial == "exact")
-    )
+    exact = variable.causality == "parameter" or variable.initial == "exact"
+    return group != "initial_state" or exact
 
 
 def _kinds(group: str, real_type: str) -> str:
@@ -203,7 +201,9 @@ def substeps(period: float, step: float) -> int | None:
     return whole if whole >= 1 and abs(ratio - whole) <= 1e-9 * whole else None
 
 
-def check_internal_step(md, period: float, fmu: Path, source: str, field: str) -> None:
+def check_internal_step(
+    md: ModelDescription, period: float, fmu: Path, source: str, field: str
+) -> None:
     """Refuse stepping an FMU that declares a fixed internal step (FMI 3.0
     ``fixedInternalStepSize``, seconds) at ``period`` seconds that are not a whole number
     of them (module docstring); ``field`` names the period in the plant file."""
@@ -339,9 +339,10 @@ class FMUModel:
                 var = by_name.get(name)
                 if var is None or not _fits(var, group, real_type):
                     fitting = sorted(n for n, v in by_name.items() if _fits(v, group, real_type))
-                    found = name if var is None else f"{name} ({var.causality}, {var.type})"
-                    if var is not None and group == "initial_state" and var.initial:
-                        found = f"{name} ({var.causality}, {var.type}, initial={var.initial!r})"
+                    initial = f", initial={var.initial!r}" if group == "initial_state" else ""
+                    found = (
+                        name if var is None else f"{name} ({var.causality}, {var.type}{initial})"
+                    )
                     raise UserInputError(
                         source,
                         field=f"plant.{group}",

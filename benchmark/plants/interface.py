@@ -37,8 +37,9 @@ class PlantSpec:
         action_low, action_high: actuator range, shape ``(m,)``.
         disturbance_names: inputs that receive additive disturbance accelerations,
             shape ``(d,)``; may be empty.
-        initial_state_names: parameters that set the initial value of each state
-            (aligned with ``state_names``); empty if the plant sets its own start.
+        initial_state_names: variables that set the initial value of each state before
+            initialisation (aligned with ``state_names``): parameters, or an FMU's outputs
+            or locals with ``initial="exact"``; empty if the plant sets its own start.
         parameter_names: tunable parameters (set between episodes).
         parameter_ranges: the closed range ``(low, high)`` of each tunable parameter that
             declares one (plant file ``plant.parameters``, in the parameter's units);
