@@ -191,6 +191,7 @@ def main() -> int:
         ("agents", "benchmark.perf.agents", "measure_agents"),
         ("evaluation", "benchmark.perf.evaluation", "measure_evaluation"),
         ("composite", "benchmark.perf.composite", "measure_composite"),
+        ("comparisons", "benchmark.perf.comparisons", "measure_comparisons"),
     ):
         print(f"== {name} ==", flush=True)
         report[name] = _optional(module, function)

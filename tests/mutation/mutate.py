@@ -63,6 +63,12 @@ MODULES: dict[str, tuple[str, list[str] | None, list[str]]] = {
         None,
         ["tests/test_table_oracle.py", "tests/test_properties.py"],
     ),
+    "comparisons": ("benchmark/report/comparisons.py", None, ["tests/test_comparisons.py"]),
+    "comparison_tables": (
+        "benchmark/report/comparison_tables.py",
+        None,
+        ["tests/test_comparisons.py"],
+    ),
     "evaluation": ("benchmark/run/evaluation.py", None, FAST_TESTS["evaluation"]),
     "rewards": ("benchmark/safety/rewards.py", None, FAST_TESTS["rewards"]),
     "task": ("benchmark/plants/task.py", None, FAST_TESTS["env"] + ["tests/test_table_oracle.py"]),
