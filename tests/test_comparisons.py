@@ -410,3 +410,12 @@ def test_exact_permutation_agrees_with_a_brute_force_enumeration():
         less = np.mean([t <= observed + 1e-12 for t in null])
         brute = min(1.0, 2 * min(greater, less))
         assert permutation_p_value(a, b, False, False, rng()) == pytest.approx(brute)
+
+
+def test_the_figure_of_the_comparisons_is_written(tmp_path):
+    store = write_run(tmp_path / "run", {"lmi": SIX_SAFE, "bad": SIX_UNSAFE})
+    tables.write_tables(store)
+    assert (store.plots / "comparisons.png").stat().st_size > 0
+    pdf = (store.plots / "comparisons.pdf").read_bytes()
+    tables.write_tables(store)
+    assert (store.plots / "comparisons.pdf").read_bytes() == pdf
