@@ -200,7 +200,6 @@ def _episode_means(
     a: Samples,
     b: Samples | None,
     rng: np.random.Generator,
-    side: int,
 ) -> np.ndarray:
     """Per drawn seed (``draws``: indices into the seeds, any shape), the mean of its
     episodes resampled with replacement; shape ``draws.shape + (1 or 2,)``: ``a``'s
@@ -216,7 +215,7 @@ def _episode_means(
         rows, shares = _compress(ea, eb)
         counts = rng.multinomial(len(ea), shares, size=count)
         out[at] = counts @ rows / len(ea)
-    return out if side is None else out[..., side]
+    return out
 
 
 def _same_episodes(a: Samples, b: Samples) -> bool:
@@ -240,13 +239,15 @@ def bootstrap(
         if not episodic:
             return a.values[draws], b.values[draws]
         if _same_episodes(a, b):
-            both = _episode_means(draws, a, b, rng, None)
+            both = _episode_means(draws, a, b, rng)
             return both[..., 0], both[..., 1]
-        return _episode_means(draws, a, None, rng, 0), _episode_means(draws, b, None, rng, 0)
+        return _episode_means(draws, a, None, rng)[..., 0], _episode_means(draws, b, None, rng)[
+            ..., 0
+        ]
     out = []
     for s in (a, b):
         draws = rng.integers(len(s.seeds), size=(resamples, len(s.seeds)))
-        out.append(s.values[draws] if not episodic else _episode_means(draws, s, None, rng, 0))
+        out.append(s.values[draws] if not episodic else _episode_means(draws, s, None, rng)[..., 0])
     return out[0], out[1]
 
 
