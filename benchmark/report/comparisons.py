@@ -271,32 +271,29 @@ def permutation_p_value(
             d = _sign(a - b) if censored else a - b
         if not np.any(d):
             return 1.0
-        result = stats.permutation_test(
-            (d,),
-            lambda x, axis: np.mean(x, axis=axis),
-            permutation_type="samples",
-            vectorized=True,
-            n_resamples=PERMUTATION_RESAMPLES,
-            alternative="two-sided",
-            rng=rng,
-        )
-        return float(result.pvalue)
-    if np.array_equal(np.sort(a), np.sort(b)):
-        return 1.0
-    if censored:
+        data, kind = (d,), "samples"
 
-        def statistic(x: np.ndarray, y: np.ndarray, axis: int) -> np.ndarray:
-            return improvement(np.moveaxis(x, axis, -1), np.moveaxis(y, axis, -1))
+        def statistic(x: np.ndarray, axis: int) -> np.ndarray:
+            return np.mean(x, axis=axis)
 
     else:
+        if np.array_equal(np.sort(a), np.sort(b)):
+            return 1.0
+        data, kind = (a, b), "independent"
+        if censored:
 
-        def statistic(x: np.ndarray, y: np.ndarray, axis: int) -> np.ndarray:
-            return np.mean(x, axis=axis) - np.mean(y, axis=axis)
+            def statistic(x: np.ndarray, y: np.ndarray, axis: int) -> np.ndarray:
+                return improvement(np.moveaxis(x, axis, -1), np.moveaxis(y, axis, -1))
+
+        else:
+
+            def statistic(x: np.ndarray, y: np.ndarray, axis: int) -> np.ndarray:
+                return np.mean(x, axis=axis) - np.mean(y, axis=axis)
 
     result = stats.permutation_test(
-        (a, b),
+        data,
         statistic,
-        permutation_type="independent",
+        permutation_type=kind,
         vectorized=True,
         n_resamples=PERMUTATION_RESAMPLES,
         alternative="two-sided",
