@@ -182,11 +182,15 @@ class Agent(ABC):
     Subclasses set ``name`` (used in messages) and ``trains``, declare their options in
     :meth:`option_schema` and implement :meth:`act`. Agents that learn also implement
     :meth:`observe`, :meth:`update`, :meth:`save`, :meth:`load` and
-    :meth:`parameter_count`; the defaults here suit an agent without learned state.
+    :meth:`parameter_count`; the defaults here suit an agent without learned state. An
+    agent whose features or defaults come from the plant's knowledge (the plant file's
+    ``knowledge``: :func:`benchmark.plants.bundle.plant_knowledge`, ``agent_defaults``)
+    sets ``uses_knowledge``: the run's manifest and tables then name the knowledge it had.
     """
 
     name: ClassVar[str | None] = None
     trains: ClassVar[bool] = True
+    uses_knowledge: ClassVar[bool] = False
 
     def __init__(self, context: AgentContext) -> None:
         self.context = context

@@ -145,11 +145,13 @@ class DDPGAgentBase(Agent):
         ddpg: the DDPG core (networks, replay buffer, update).
     """
 
+    uses_knowledge = True
+
     def __init__(self, context: AgentContext) -> None:
         super().__init__(context)
         torch.set_num_threads(context.torch_threads)
         o, m = self.options, context.spec.n_action
-        self.knowledge = plant_knowledge(context.spec, context.observation_space)
+        self.knowledge = plant_knowledge(context.spec, context.task, context.observation_space)
         self.low = np.asarray(context.action_space.low, dtype=np.float64)
         self.high = np.asarray(context.action_space.high, dtype=np.float64)
         self.scale = np.broadcast_to(np.asarray(o["scale"], dtype=np.float64), (m,)).copy()

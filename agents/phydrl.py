@@ -58,7 +58,9 @@ class PhyDRLAgent(DDPGAgentBase):
             networks = network_options(
                 defaults.phyn_actor_hidden, defaults.phyn_critic_hidden, "tanh"
             )
-        symmetric = plant_knowledge(context.spec, context.observation_space).odd_symmetric
+        symmetric = plant_knowledge(
+            context.spec, context.task, context.observation_space
+        ).odd_symmetric
         return {
             **scale_option(context, 1.0 / 3.0),
             "residual": Option(True, (bool,), "add the model-based action F s"),
@@ -78,7 +80,7 @@ class PhyDRLAgent(DDPGAgentBase):
         options = super().checked_options(context)
         if options["network"] != "phyn" or not options["symmetry"]:
             return options
-        knowledge = plant_knowledge(context.spec, context.observation_space)
+        knowledge = plant_knowledge(context.spec, context.task, context.observation_space)
         if not knowledge.odd_symmetric:
             raise UserInputError(
                 cls.source(),

@@ -475,6 +475,7 @@ class SB3Agent(Agent):
     """
 
     name = "sb3"
+    uses_knowledge = True  # the default reward_scale
 
     @classmethod
     def option_schema(cls, context: AgentContext) -> dict[str, Option]:

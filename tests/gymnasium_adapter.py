@@ -232,6 +232,7 @@ def box_context(
         action_names=action_names,
         action_low=np.asarray(act_space.low, np.float64),
         action_high=np.asarray(act_space.high, np.float64),
+        knowledge="generic",
     )
     unbounded = np.full(n, np.inf)
     task = TaskSpec(

@@ -76,6 +76,7 @@ def two_action_context(options: dict) -> AgentContext:
         action_names=("u", "v"),
         action_low=np.array([-1.0, -0.5]),
         action_high=np.array([1.0, 0.5]),
+        knowledge="generic",
     )
     return AgentContext(
         spec=spec,

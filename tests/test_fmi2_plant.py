@@ -67,6 +67,7 @@ def oscillator_spec(fmu: Path) -> PlantSpec:
         action_names=("u",),
         action_low=np.array([-10.0]),
         action_high=np.array([10.0]),
+        knowledge="generic",
         disturbance_names=("d",),
         initial_state_names=("x0", "v0"),
         parameter_names=("mass", "stiffness", "damping"),

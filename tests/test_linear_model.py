@@ -40,6 +40,7 @@ class LinearPlant:
             action_names=tuple(f"a{j}" for j in range(m)),
             action_low=np.full(m, -1.0),
             action_high=np.full(m, 1.0),
+            knowledge="generic",
         )
         self.a, self.b = a, b
         self._state = np.zeros(n)

@@ -174,7 +174,9 @@ def test_a_plant_file_may_list_parameter_names_without_ranges():
 def test_a_plant_file_range_needs_low_below_high(bad, tmp_path):
     with pytest.raises(UserInputError, match="mass_cart") as caught:
         parse_plant_definition(_plant_file({"mass_cart": bad}), tmp_path / "p.yaml")
-    assert caught.value.field == "plant" and str(tmp_path / "p.yaml") in str(caught.value)
+    assert caught.value.field == "plant.parameters.mass_cart"
+    assert np.array_equal(caught.value.found, bad, equal_nan=True)
+    assert str(tmp_path / "p.yaml") in str(caught.value)
 
 
 @pytest.mark.parametrize(

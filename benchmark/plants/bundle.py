@@ -7,16 +7,18 @@ physics knowledge for PhyN, the learning agents' defaults on it, and, for a simu
 that is not an FMU, the adapter that opens it). Adding a plant is adding such a folder;
 nothing else in the harness names a plant.
 
-A plant without a bundle (a user's own plant file anywhere) gets the generic choices:
-the finite-difference linear model, :func:`~benchmark.plants.knowledge.generic_knowledge`
-and the agents' own defaults.
+Nothing is found by a plant's name: a plant file names each choice. ``plant.type`` names
+an adapter, ``design.linear_model`` a linear model, and ``knowledge`` the bundle whose
+physics knowledge and agent defaults apply (``knowledge: cartpole``), or ``generic``:
+:func:`~benchmark.plants.knowledge.generic_knowledge` and the agents' own defaults. So a
+copy of a bundled plant's file under another name keeps its knowledge by saying so.
 """
 
 from __future__ import annotations
 
 import importlib
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cache
 from pathlib import Path
 
@@ -24,9 +26,15 @@ import gymnasium
 import numpy as np
 
 from benchmark.errors import UserInputError
-from benchmark.plants.interface import Plant, PlantSpec
-from benchmark.plants.knowledge import KnowledgeSpec, generic_knowledge
+from benchmark.plants.interface import Plant, PlantSpec, plant_source
+from benchmark.plants.knowledge import (
+    GENERIC,
+    KnowledgeSpec,
+    generic_knowledge,
+    task_asymmetry,
+)
 from benchmark.plants.linear_model import FINITE_DIFFERENCE, LinearModel, finite_difference_model
+from benchmark.plants.task import TaskSpec
 
 PLANTS_DIR = Path(__file__).resolve().parent
 PLANT_FILE = "plant.yaml"
@@ -64,8 +72,9 @@ class PlantBundle:
         name: the plant's name, as in its plant file's ``name`` and the folder's name.
         linear_models: analytic linear models by the name a plant file's
             ``design.linear_model`` gives.
-        knowledge: the plant's physics knowledge for PhyN networks.
-        agent_defaults: the learning agents' defaults on this plant.
+        knowledge: the plant's physics knowledge for PhyN networks (what a plant file
+            with ``knowledge: <name>`` gets).
+        agent_defaults: the learning agents' defaults on this plant (likewise).
         adapter: opens the simulator of plant-file ``type: <name>`` (None: an FMU plant).
     """
 
@@ -94,21 +103,68 @@ def bundles() -> dict[str, PlantBundle]:
     return found
 
 
-def bundle_for(plant_name: str) -> PlantBundle | None:
-    """The bundle of the plant named ``plant_name``, or None for a plant without one."""
-    return bundles().get(plant_name)
+def knowledge_names() -> tuple[str, ...]:
+    """The values a plant file's ``knowledge`` may take: every bundle's name, and
+    :data:`GENERIC`."""
+    return (*bundles(), GENERIC)
 
 
-def plant_knowledge(spec: PlantSpec, observation_space: gymnasium.spaces.Box) -> KnowledgeSpec:
-    """The physics knowledge of ``spec``'s plant (generic for a plant without a bundle)."""
-    bundle = bundle_for(spec.name)
+def _knowledge_bundle(spec: PlantSpec) -> PlantBundle | None:
+    """The bundle ``spec.knowledge`` names, or None for :data:`GENERIC`."""
+    if spec.knowledge == GENERIC:
+        return None
+    if spec.knowledge not in bundles():
+        raise UserInputError(
+            plant_source(spec),
+            field="knowledge",
+            found=spec.knowledge,
+            expected=f"one of {knowledge_names()}",
+        )
+    return bundles()[spec.knowledge]
+
+
+def check_knowledge(spec: PlantSpec) -> None:
+    """Refuse a ``knowledge`` that does not fit ``spec``'s plant: one that names a state
+    the plant lacks (the cart-pole's ``theta``), at the plant file's ``knowledge``."""
+    bundle = _knowledge_bundle(spec)
+    if bundle is None:
+        return
+    bounds = gymnasium.spaces.Box(spec.state_low, spec.state_high, dtype=np.float64)
+    try:
+        bundle.knowledge(spec, bounds)
+    except KeyError as exc:
+        raise UserInputError(
+            plant_source(spec),
+            field="knowledge",
+            found=spec.knowledge,
+            expected=f"knowledge that fits this plant ({exc.args[0]}), or {GENERIC!r}",
+        ) from None
+
+
+def plant_knowledge(
+    spec: PlantSpec, task: TaskSpec, observation_space: gymnasium.spaces.Box
+) -> KnowledgeSpec:
+    """The physics knowledge that ``spec.knowledge`` names, on ``spec``'s plant: without
+    its odd symmetry where ``task`` or the spaces break it
+    (:func:`~benchmark.plants.knowledge.task_asymmetry`)."""
+    bundle = _knowledge_bundle(spec)
     factory = bundle.knowledge if bundle is not None else generic_knowledge
-    return factory(spec, observation_space)
+    knowledge = factory(spec, observation_space)
+    broken = task_asymmetry(spec, task, observation_space) if knowledge.odd_symmetric else None
+    if broken is None:
+        return knowledge
+    return replace(
+        knowledge,
+        odd_symmetric=False,
+        rationale=f"{broken}, so the odd symmetry of the {spec.knowledge} knowledge does not "
+        f"carry over ({knowledge.rationale})",
+    )
 
 
 def agent_defaults(spec: PlantSpec) -> AgentDefaults:
-    """The learning agents' defaults on ``spec``'s plant."""
-    bundle = bundle_for(spec.name)
+    """The learning agents' defaults of the bundle ``spec.knowledge`` names (the agents'
+    own for :data:`GENERIC`)."""
+    bundle = _knowledge_bundle(spec)
     return bundle.agent_defaults if bundle is not None else AgentDefaults()
 
 

@@ -61,6 +61,7 @@ import numpy as np
 from benchmark.errors import PlantFailure, UserInputError
 from benchmark.plants.fmu import FMUPlant
 from benchmark.plants.interface import PlantSpec, plant_source
+from benchmark.plants.knowledge import GENERIC
 from benchmark.plants.ssd import Connection, SystemStructure, read_system_structure
 
 GAUSS_SEIDEL = "gauss_seidel"
@@ -311,6 +312,7 @@ class CompositePlant:
                     action_names=tuple(c.writes),
                     action_low=np.full(len(c.writes), -np.inf),
                     action_high=np.full(len(c.writes), np.inf),
+                    knowledge=GENERIC,  # a component is stepped, never learnt on
                     disturbance_names=tuple(c.disturbances),
                     parameter_names=tuple(c.parameters),
                     fmu_path=structure.components[c.name].fmu_path,

@@ -35,6 +35,9 @@ class PlantSpec:
             outside them ends the episode as a plant failure.
         action_names: input variables forming the action, shape ``(m,)``.
         action_low, action_high: actuator range, shape ``(m,)``.
+        knowledge: whose physics knowledge and learning-agent defaults apply: a bundled
+            plant's name (``"cartpole"``) or ``"generic"`` (plant file ``knowledge``;
+            :func:`benchmark.plants.bundle.plant_knowledge`).
         disturbance_names: inputs that receive additive disturbance accelerations,
             shape ``(d,)``; may be empty.
         initial_state_names: parameters that set the initial value of each state
@@ -57,6 +60,7 @@ class PlantSpec:
     action_names: tuple[str, ...]
     action_low: np.ndarray
     action_high: np.ndarray
+    knowledge: str
     disturbance_names: tuple[str, ...] = ()
     initial_state_names: tuple[str, ...] = ()
     parameter_names: tuple[str, ...] = ()

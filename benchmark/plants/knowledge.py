@@ -10,7 +10,11 @@ in the features) and whether the plant's closed loop is odd-symmetric (invariant
 (:func:`agents.phyn.phyn_network`).
 
 Each bundled plant's folder has its own ``knowledge.py`` that documents what it assumes
-and why; a plant without one gets :func:`generic_knowledge`.
+and why; a plant file names the knowledge it gets (``knowledge: cartpole``, or
+``knowledge: generic`` for :func:`generic_knowledge`). A plant's odd symmetry is a
+symmetry of the whole problem only where the task and the spaces are symmetric too
+(:func:`task_asymmetry`): a plant file that takes the cart-pole's knowledge with a
+one-sided failure limit gets its features without the symmetry.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import gymnasium
 import numpy as np
 
 from benchmark.plants.interface import PlantSpec
+from benchmark.plants.task import TaskSpec
 
 
 @dataclass(frozen=True)
@@ -100,6 +105,11 @@ def observation_scale(low: np.ndarray, high: np.ndarray) -> np.ndarray:
     return np.maximum(np.abs(np.asarray(low, float)), np.abs(np.asarray(high, float)))
 
 
+GENERIC = "generic"
+"""The plant-file ``knowledge`` that names :func:`generic_knowledge` (and the agents' own
+defaults)."""
+
+
 def generic_knowledge(spec: PlantSpec, observation_space: gymnasium.spaces.Box) -> KnowledgeSpec:
     """Scaled state errors, no symmetry: what is sound for a plant we know nothing about."""
     return KnowledgeSpec(
@@ -108,3 +118,25 @@ def generic_knowledge(spec: PlantSpec, observation_space: gymnasium.spaces.Box) 
         scale=observation_scale(observation_space.low, observation_space.high),
         rationale="unknown plant: scaled state errors, no symmetry edits",
     )
+
+
+def task_asymmetry(
+    spec: PlantSpec, task: TaskSpec, observation_space: gymnasium.spaces.Box
+) -> str | None:
+    """What breaks ``(s, a) → (−s, −a)`` outside the dynamics, or None if nothing: the
+    safety box, the failure box, the reset range and the observation bounds (all on the
+    error ``s``) and the actuator range must each be symmetric about zero for an odd
+    plant to make the optimal critic even (an asymmetric failure limit ends episodes on
+    one side only)."""
+    boxes = [
+        ("task.safety_box", spec.state_names, task.safety_low, task.safety_high),
+        ("task.failure_box", spec.state_names, task.failure_low, task.failure_high),
+        ("task.reset", spec.state_names, task.reset_low, task.reset_high),
+        ("the observation bounds", spec.state_names, observation_space.low, observation_space.high),
+        ("plant.action", spec.action_names, spec.action_low, spec.action_high),
+    ]
+    for where, names, low, high in boxes:
+        low, high = np.asarray(low, np.float64), np.asarray(high, np.float64)
+        for i in np.flatnonzero(low != -high):
+            return f"{where} of {names[i]} is [{low[i]:g}, {high[i]:g}], not symmetric about 0"
+    return None

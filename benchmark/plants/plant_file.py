@@ -14,6 +14,10 @@ file a user writes) has three sections:
   (:class:`~benchmark.plants.task.TaskSpec`).
 * ``design``: the inputs of the LMI safety design (:class:`~benchmark.plants.task.DesignSpec`).
 
+and names its ``knowledge``: the bundled plant whose physics knowledge and learning-agent
+defaults apply (``knowledge: cartpole``), or ``generic`` (:mod:`benchmark.plants.bundle`);
+nothing is looked up by the file's ``name``.
+
 A user brings their own FMU by writing one such file; nothing in the harness changes.
 """
 
@@ -22,19 +26,40 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import AfterValidator, Field, field_validator, model_validator
 
 from benchmark.catalog import find_plant_file
 from benchmark.config_file import Strict, read_yaml, validate, vector_by_name
 from benchmark.errors import UserInputError
-from benchmark.plants.bundle import adapters
+from benchmark.plants.bundle import adapters, check_knowledge, knowledge_names
 from benchmark.plants.interface import Plant, PlantSpec, plant_source
+from benchmark.plants.knowledge import GENERIC
 from benchmark.plants.task import DesignSpec, FixedDesignSpec, TaskSpec
 
 Bounds = tuple[float, float]
+
+
+def _interval(bounds: Bounds) -> Bounds:
+    low, high = bounds
+    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+        raise ValueError("finite bounds [low, high] with low < high")
+    return bounds
+
+
+def _failure_bound(bound: float | Bounds) -> float | Bounds:
+    low, high = (-bound, bound) if isinstance(bound, float | int) else bound
+    if not low < high:  # NaN too
+        raise ValueError("a half-width > 0 or [low, high] with low < high")
+    return bound
+
+
+Interval = Annotated[Bounds, AfterValidator(_interval)]
+"""A state's or an action's ``[low, high]``: finite, ``low < high``."""
+FailureBound = Annotated[float | Bounds, AfterValidator(_failure_bound)]
+"""A failure-box entry: a half-width ``h > 0`` or ``[low, high]`` with ``low < high``."""
 
 
 class PlantSection(Strict):
@@ -56,8 +81,8 @@ class PlantSection(Strict):
         "(default: control_period)",
     )
     control_period: float = Field(gt=0, description="seconds per agent step")
-    state: dict[str, Bounds] = Field(min_length=1, description="state name -> [low, high]")
-    action: dict[str, Bounds] = Field(min_length=1, description="action name -> [low, high]")
+    state: dict[str, Interval] = Field(min_length=1, description="state name -> [low, high]")
+    action: dict[str, Interval] = Field(min_length=1, description="action name -> [low, high]")
     disturbance: list[str] = []
     initial_state: list[str] = []
     parameters: list[str] | dict[str, Bounds] = Field(
@@ -75,14 +100,6 @@ class PlantSection(Strict):
         if self.type == "fmu" and not self.fmu:
             raise ValueError("an FMU plant needs 'fmu: <path to .fmu>'")
         self._check_ssp()
-        for group in ("state", "action"):
-            for name, (low, high) in getattr(self, group).items():
-                if not (math.isfinite(low) and math.isfinite(high) and low < high):
-                    raise ValueError(f"{group} bound of {name!r} must be finite with low < high")
-        if isinstance(self.parameters, dict):
-            for name, (low, high) in self.parameters.items():
-                if not low <= high:
-                    raise ValueError(f"parameter {name!r}: a range [low, high] with low <= high")
         if self.initial_state and len(self.initial_state) != len(self.state):
             raise ValueError("initial_state must name one parameter per state, in state order")
         return self
@@ -110,22 +127,11 @@ class PlantSection(Strict):
 class TaskSection(Strict):
     set_point: dict[str, float | str] = {}
     safety_box: dict[str, float] = Field(min_length=1)
-    failure_box: dict[str, float | Bounds] = Field(
+    failure_box: dict[str, FailureBound] = Field(
         {},
         description="state -> half-width h (the fall limits ±h on the error), or [low, high] "
         "(one-sided with .inf, e.g. the authors' theta_dot > 15)",
     )
-
-    @model_validator(mode="after")
-    def _failure_bounds(self) -> TaskSection:
-        for name, bound in self.failure_box.items():
-            low, high = (-bound, bound) if isinstance(bound, float | int) else bound
-            if not low < high or math.isnan(low) or math.isnan(high):
-                raise ValueError(
-                    f"failure_box.{name}: a half-width > 0 or [low, high] with low < high"
-                )
-        return self
-
     reset: dict[str, Bounds] = {}
     episode_steps: int = Field(gt=0)
     tracked_state: str | None = None
@@ -186,9 +192,29 @@ class PlantFile(Strict):
     version: Literal[1]
     name: str
     description: str
+    knowledge: str | None = Field(
+        None,
+        validate_default=True,
+        description="the bundled plant whose physics knowledge (network features, symmetry) "
+        "and learning-agent defaults apply, or 'generic' (scaled state errors, no symmetry, "
+        "the agents' own defaults); required",
+    )
     plant: PlantSection
     task: TaskSection
     design: DesignSection
+
+    @field_validator("knowledge")
+    @classmethod
+    def _known(cls, value: str | None) -> str:
+        choices = f"one of {knowledge_names()}"
+        if value is None:
+            raise ValueError(
+                f"a required key, {choices}: the bundled plant whose network features, "
+                f"symmetry and agent defaults apply, or {GENERIC!r} for none"
+            )
+        if value not in knowledge_names():
+            raise ValueError(choices)
+        return value
 
 
 @dataclass(frozen=True)
@@ -226,6 +252,15 @@ def _resolve(data: PlantFile, source: Path) -> PlantDefinition:
             master=p.master or "gauss_seidel",
             communication_step=p.communication_step or p.control_period,
         )
+    ranges = p.parameters if isinstance(p.parameters, dict) else {}
+    for name, (low, high) in ranges.items():
+        if not low <= high:  # NaN too
+            raise UserInputError(
+                source,
+                field=f"plant.parameters.{name}",
+                found=[low, high],
+                expected="a range [low, high] with low <= high",
+            )
     spec = PlantSpec(
         name=data.name,
         kind=p.type,
@@ -236,14 +271,16 @@ def _resolve(data: PlantFile, source: Path) -> PlantDefinition:
         action_names=tuple(p.action),
         action_low=np.array([b[0] for b in p.action.values()], dtype=np.float64),
         action_high=np.array([b[1] for b in p.action.values()], dtype=np.float64),
+        knowledge=data.knowledge,
         disturbance_names=tuple(p.disturbance),
         initial_state_names=tuple(p.initial_state),
         parameter_names=tuple(p.parameters),
-        parameter_ranges=dict(p.parameters) if isinstance(p.parameters, dict) else {},
+        parameter_ranges=dict(ranges),
         fmu_path=fmu_path,
         options=options,
         plant_file=source,
     )
+    check_knowledge(spec)
     numeric = {k: v for k, v in t.set_point.items() if not isinstance(v, str)}
     linked = {k: v for k, v in t.set_point.items() if isinstance(v, str)}
     for state, param in linked.items():

@@ -3,7 +3,8 @@
 Layout of ``results/<scenario>/<run-id>/``::
 
     manifest.json          git commit, package versions, resolved scenario, seeds, command,
-                           fingerprint (benchmark.run.fingerprint), executor and its CPUs
+                           fingerprint (benchmark.run.fingerprint), executor and its CPUs,
+                           agents' options, the plant knowledge of each agent that uses it
     design.json            the safety design every agent of the run shares
     cells/<key>.parquet    per-episode metrics of one agent × seed (all checkpoints)
     cells/<key>.npz        kept evaluation trajectories of that cell

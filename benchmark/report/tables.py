@@ -742,6 +742,7 @@ class RunTables:
     kinds: frozenset[str]
     legacy: bool
     agent_options: dict[str, dict] | None
+    knowledge: dict[str, str] | None = None
 
 
 def run_tables(store: RunStore) -> RunTables | None:
@@ -767,6 +768,7 @@ def run_tables(store: RunStore) -> RunTables | None:
         kinds=frozenset(current_kinds(episodes)["kind"]),
         legacy=bool((episodes["kind"] == "random").any()),
         agent_options=manifest.get("agent_options"),
+        knowledge=manifest.get("knowledge"),
     )
 
 
@@ -801,6 +803,28 @@ def exploration_text(agent_options: dict[str, dict] | None, agents: Sequence[str
     return "exploration (Gaussian noise of std σ on the DRL action in [−1, 1]): " + "; ".join(
         parts + own
     )
+
+
+def knowledge_notes(runs: Sequence[RunTables]) -> list[tuple[str, str]]:
+    """Which plant knowledge (the plant file's ``knowledge``: network features, symmetry,
+    agent defaults) each learning agent shown used, from each run's manifest, as
+    ``(markdown, latex)`` notes; a run whose manifest predates the record says so."""
+    notes = []
+    for run in runs:
+        if run.knowledge is None:
+            text = "plant knowledge: not recorded (a run from before the manifest named it)"
+        else:
+            by_name: dict[str, list[str]] = {}
+            for agent in dict.fromkeys(run.table["agent"]):
+                if agent in run.knowledge:
+                    by_name.setdefault(run.knowledge[agent], []).append(agent)
+            if not by_name:
+                continue
+            text = "plant knowledge (the learning agents' features, symmetry and defaults): "
+            text += "; ".join(f"{name} for {', '.join(names)}" for name, names in by_name.items())
+        text = text if len(runs) == 1 else f"{run.scenario['name']}: {text}"
+        notes.append((text, _tex_escape(text)))
+    return notes
 
 
 def budget_text(scenario: dict, seeds: Sequence[int]) -> str:
@@ -859,6 +883,7 @@ def table_notes(runs: Sequence[RunTables], columns: Sequence[str]) -> list[tuple
         if text is not None:
             text = text if len(runs) == 1 else f"{run.scenario['name']}: {text}"
             notes.append((text, _tex_escape(text)))
+    notes += knowledge_notes(runs)
     legacy = [r.scenario["name"] for r in runs if r.legacy]
     if legacy and any(METRICS[key].kind == "reset" for key in columns):
         text = LEGACY_NOTE if len(runs) == 1 else f"{', '.join(legacy)}: {LEGACY_NOTE}"

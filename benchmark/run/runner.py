@@ -33,9 +33,11 @@ from functools import partial
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 from pathlib import Path
+from typing import Any
 
 from tqdm import tqdm
 
+from agents.registry import resolve_agent_class
 from benchmark.catalog import REPO_ROOT, RESULTS_ENV, results_dir
 from benchmark.errors import UserInputError
 from benchmark.report.results import RunStore
@@ -65,6 +67,25 @@ def safety_box(scenario: Scenario) -> dict[str, float]:
         for i, n in enumerate(names)
         if math.isfinite(task.safety_high[i])
     }
+
+
+def agent_knowledge(scenario: Scenario, agent_options: dict[str, dict[str, Any]]) -> dict[str, str]:
+    """The plant knowledge (the plant file's ``knowledge``) by label of each agent that
+    uses it (``uses_knowledge``, itself or an agent its checked options name, such as a
+    wrapper's inner agent): what the manifest records and the tables' notes name."""
+    used: dict[str, str] = {}
+    for entry in scenario.file.agents:
+        todo: list[Any] = [{"agent": entry.agent, "options": agent_options[entry.name]}]
+        while todo and entry.name not in used:
+            value = todo.pop()
+            if isinstance(value, dict):
+                named = value.get("agent")
+                if isinstance(named, str) and resolve_agent_class(named).uses_knowledge:
+                    used[entry.name] = scenario.plant.spec.knowledge
+                todo += list(value.values())
+            elif isinstance(value, list):
+                todo += value
+    return used
 
 
 def cells_of(scenario: Scenario) -> list[Cell]:
@@ -337,6 +358,7 @@ def run_scenario(
                     "executor": ran_on,
                     "fingerprint": fingerprint.to_json(),
                     "agent_options": agent_options,
+                    "knowledge": agent_knowledge(scenario, agent_options),
                     "safety_box": safety_box(scenario),
                     "source": str(scenario.source),
                 },

@@ -13,6 +13,10 @@
 version: 1
 name: cartpole_authors
 description: Cart-pole with the authors' task (resets, episode end) and fixed design F_s, P_s
+# The bundled cart-pole's knowledge and agent defaults: network features
+# [x/5, x_dot/20, sin theta, cos theta, theta_dot/40], PhyN 64-64. Its odd symmetry does not
+# carry over (the failure limit theta_dot > 15 is one-sided), so PhyN has no symmetry cuts here.
+knowledge: cartpole
 plant:
   type: fmu
   fmu: ../../fmus/build/cartpole.fmu

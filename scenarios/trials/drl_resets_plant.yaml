@@ -6,6 +6,7 @@
 version: 1
 name: cartpole_trial_resets
 description: Cart-pole (Barto/Florian with friction), FMI 3.0 FMU, 30 Hz control
+knowledge: cartpole           # the bundled cart-pole's features, symmetry and agent defaults
 plant:
   type: fmu
   fmu: ../../fmus/build/cartpole.fmu

@@ -8,6 +8,7 @@
 version: 1
 name: a1
 description: Unitree A1 quadruped (MuJoCo), trot, CoM-acceleration residual at 50 Hz
+knowledge: a1                 # this folder's network features, symmetry and agent defaults
 plant:
   type: a1
   control_period: 0.02

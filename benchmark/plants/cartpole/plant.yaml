@@ -5,6 +5,7 @@
 version: 1
 name: cartpole
 description: Cart-pole (Barto/Florian with friction), FMI 3.0 FMU, 30 Hz control
+knowledge: cartpole           # this folder's network features, symmetry and agent defaults
 plant:
   type: fmu
   fmu: ../../../fmus/build/cartpole.fmu

@@ -5,6 +5,7 @@
 version: 1
 name: cartpole_motor
 description: Cart-pole with a DC motor cart drive, two FMUs coupled by SSP, 30 Hz control
+knowledge: cartpole_motor     # this folder's network features, symmetry and agent defaults
 plant:
   type: ssp
   ssd: cartpole_motor.ssd
