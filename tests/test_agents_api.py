@@ -158,8 +158,10 @@ def test_ddpg_options_are_the_config_fields_with_plant_defaults(cartpole) -> Non
     assert (schema["gamma"].low, schema["gamma"].high) == (0, 1)
     assert schema["buffer_capacity"].help == "replay buffer size (transitions)"
     assert schema["reward_scale"].default == 1.0
-    a1 = ddpg_options(replace(context(cartpole), spec=replace(env.plant_spec, name="a1")))
+    a1 = ddpg_options(replace(context(cartpole), spec=replace(env.plant_spec, knowledge="a1")))
     assert a1["gamma"].default == 0.2 and a1["reward_scale"].default == 0.01
+    named = ddpg_options(replace(context(cartpole), spec=replace(env.plant_spec, name="a1")))
+    assert named["gamma"].default == 0.4  # the plant's name chooses nothing
     custom = {**SMALL, "gamma": 0.9, "policy_delay": 3, "target_noise": 0.1}
     agent = make_agent("drl", context(cartpole, custom))
     assert agent.ddpg.config == DDPGConfig(
@@ -326,16 +328,13 @@ def test_parameter_counts_of_known_architectures(cartpole) -> None:
 def test_symmetry_is_refused_on_a_plant_without_it(cartpole) -> None:
     env, design = cartpole
     base = context(cartpole, {**SMALL, "symmetry": True})
-    other = AgentContext(
-        spec=replace(env.plant_spec, name="my_cartpole"),
-        task=base.task,
-        design=design,
-        observation_space=base.observation_space,
-        action_space=base.action_space,
-        rng=np.random.default_rng(0),
-        options=base.options,
-    )
-    with pytest.raises(UserInputError) as error:
-        make_agent("phydrl", other)
-    assert error.value.field == "options.symmetry"
+    one_sided = replace(base.task, failure_low=np.full(4, -np.inf))  # the authors' θ̇ > 15
+    for spec, task, why in [
+        (replace(env.plant_spec, knowledge="generic"), base.task, "unknown plant"),
+        (env.plant_spec, one_sided, "task.failure_box of x is [-inf, 2.4], not symmetric"),
+    ]:
+        other = replace(base, spec=spec, task=task, rng=np.random.default_rng(0))
+        with pytest.raises(UserInputError) as error:
+            make_agent("phydrl", other)
+        assert error.value.field == "options.symmetry" and why in error.value.expected
     assert make_agent("phydrl", context(cartpole, {**SMALL, "symmetry": True})).options["symmetry"]

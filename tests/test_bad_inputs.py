@@ -221,7 +221,32 @@ CASES: dict[str, Case] = {
     ),
     "plant state bounds reversed": Case(
         plant_edited(lambda p: p["plant"]["state"].update(x=[5.0, -5.0])),
-        ("{dir}/plant.yaml", "plant", "bound of 'x'"),
+        ("{dir}/plant.yaml", "field 'plant.state.x'", "found [5.0, -5.0]", "low < high"),
+    ),
+    "NaN plant state bound": Case(
+        plant_edited(lambda p: p["plant"]["state"].update(x=[float("nan"), 5.0])),
+        ("{dir}/plant.yaml", "field 'plant.state.x': found [nan, 5.0]", "finite bounds"),
+    ),
+    "plant file without knowledge": Case(
+        plant_edited(lambda p: p.pop("knowledge")),
+        (
+            "{dir}/plant.yaml",
+            "field 'knowledge'",
+            "a required key",
+            "('a1', 'cartpole', 'cartpole_motor', 'generic')",
+        ),
+    ),
+    "unknown knowledge": Case(
+        plant_edited(lambda p: p.update(knowledge="cartpol")),
+        (
+            "{dir}/plant.yaml",
+            "field 'knowledge': found 'cartpol'",
+            "('a1', 'cartpole', 'cartpole_motor', 'generic')",
+        ),
+    ),
+    "knowledge that does not fit the plant": Case(
+        plant_edited(lambda p: p.update(knowledge="a1")),
+        ("{dir}/plant.yaml", "field 'knowledge': found 'a1'", "'y' is not a state"),
     ),
     "fixed design F of the wrong shape": Case(
         setting("design.fixed", {"F": [[1.0, 2.0, 3.0]], "P": np.eye(4).tolist()}),

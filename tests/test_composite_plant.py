@@ -303,6 +303,7 @@ def oscillator_plant(folder: Path, oscillator: Path) -> Path:
     )
 
     def edit(data: dict) -> None:
+        data["knowledge"] = "generic"  # not the cart-pole's states
         data["plant"].update(
             control_period=OSCILLATOR_PERIOD,
             communication_step=OSCILLATOR_PERIOD / 2,

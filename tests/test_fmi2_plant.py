@@ -189,6 +189,7 @@ def test_the_environment_and_the_safety_design_run_over_the_fmu(fmu_path, tmp_pa
                 "version": 1,
                 "name": "oscillator",
                 "description": "Damped linear oscillator, FMI 2.0 FMU",
+                "knowledge": "generic",
                 "plant": {
                     "type": "fmu",
                     "fmu": os.path.relpath(fmu_path, tmp_path),

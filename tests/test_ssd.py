@@ -119,6 +119,7 @@ def loop_plant(folder: Path, master: str) -> tuple[Path, str]:
     )
 
     def edit(data: dict) -> None:
+        data["knowledge"] = "generic"  # not the cart-pole's states
         data["plant"].update(
             master=master,
             state={"a.current": [-100.0, 100.0]},

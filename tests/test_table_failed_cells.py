@@ -130,7 +130,10 @@ def make_run(root: Path, seeds: list[int], conditions: set[str]) -> RunStore:
         "evaluation": {"envelope_grid": {"states": ["x", "y"]}},
     }
     store.write_manifest(
-        resolved, seeds, store.root, {"safety_box": {"x": 1.0, "y": 1.0}, "agent_options": {}}
+        resolved,
+        seeds,
+        store.root,
+        {"safety_box": {"x": 1.0, "y": 1.0}, "agent_options": {}, "knowledge": {}},
     )
     store.write_design(toy_design())
     write_finished_cell(store, "phydrl", 0, conditions)

@@ -213,7 +213,7 @@ def run_store(tmp_path) -> RunStore:
         "resolved_budget": {"total_steps": 200, "eval_interval": 100, "eval_episodes": 2,
                             "grid_size": 3},
     }  # fmt: skip
-    store.write_manifest(resolved, [0, 1], store.root, {"agent_options": {}})
+    store.write_manifest(resolved, [0, 1], store.root, {"agent_options": {}, "knowledge": {}})
     for (agent, seed), meta in META.items():
         key = f"{agent}__seed{seed}"
         store.write_cell(
@@ -777,7 +777,7 @@ def partial_store(root) -> RunStore:
         "agents": [{"agent": "phydrl"}, {"agent": "drl"}, {"agent": "lmi"}],
         "test": [{"name": "nominal"}, {"name": "delay"}],
     }
-    store.write_manifest(resolved, [0, 1, 2], store.root, {"agent_options": {}})
+    store.write_manifest(resolved, [0, 1, 2], store.root, {"agent_options": {}, "knowledge": {}})
 
     def cell(agent, seed, conditions):
         rows = []

@@ -146,7 +146,10 @@ def write_run(root: Path, name: str, conditions: list[str], agents: list[str], s
                             "grid_size": 2},
     }  # fmt: skip
     store.write_manifest(
-        resolved, list(seeds), root, {"safety_box": {"x": 1.0, "y": 1.0}, "agent_options": {}}
+        resolved,
+        list(seeds),
+        root,
+        {"safety_box": {"x": 1.0, "y": 1.0}, "agent_options": {}, "knowledge": {}},
     )
     store.write_design(toy_design())
     for i, agent in enumerate(agents):
