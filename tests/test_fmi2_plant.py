@@ -67,6 +67,7 @@ def oscillator_spec(fmu: Path) -> PlantSpec:
         action_names=("u",),
         action_low=np.array([-10.0]),
         action_high=np.array([10.0]),
+        knowledge="generic",
         disturbance_names=("d",),
         initial_state_names=("x0", "v0"),
         parameter_names=("mass", "stiffness", "damping"),
@@ -188,6 +189,7 @@ def test_the_environment_and_the_safety_design_run_over_the_fmu(fmu_path, tmp_pa
                 "version": 1,
                 "name": "oscillator",
                 "description": "Damped linear oscillator, FMI 2.0 FMU",
+                "knowledge": "generic",
                 "plant": {
                     "type": "fmu",
                     "fmu": os.path.relpath(fmu_path, tmp_path),

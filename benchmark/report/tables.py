@@ -684,6 +684,7 @@ class RunTables:
     kinds: frozenset[str]
     legacy: bool
     agent_options: dict[str, dict] | None
+    knowledge: dict[str, str] | None = None
     label: str | None = None
 
     @property
@@ -716,6 +717,7 @@ def run_tables(store: RunStore) -> RunTables | None:
         kinds=frozenset(current_kinds(episodes)["kind"]),
         legacy=bool((episodes["kind"] == "random").any()),
         agent_options=manifest.get("agent_options"),
+        knowledge=manifest.get("knowledge"),
     )
 
 
@@ -766,6 +768,28 @@ def _checkpoints_text(total: int, interval: int) -> str:
     return (
         f"{total:,} training steps, evaluated every {interval:,} steps and at the last, {total:,}"
     )
+
+
+def knowledge_notes(runs: Sequence[RunTables]) -> list[tuple[str, str]]:
+    """Which plant knowledge (the plant file's ``knowledge``: network features, symmetry,
+    agent defaults) each learning agent shown used, from each run's manifest, as
+    ``(markdown, latex)`` notes; a run whose manifest predates the record says so."""
+    notes = []
+    for run in runs:
+        if run.knowledge is None:
+            text = "plant knowledge: not recorded (a run from before the manifest named it)"
+        else:
+            by_name: dict[str, list[str]] = {}
+            for agent in dict.fromkeys(run.table["agent"]):
+                if agent in run.knowledge:
+                    by_name.setdefault(run.knowledge[agent], []).append(agent)
+            if not by_name:
+                continue
+            text = "plant knowledge (the learning agents' features, symmetry and defaults): "
+            text += "; ".join(f"{name} for {', '.join(names)}" for name, names in by_name.items())
+        text = text if len(runs) == 1 else f"{run.name}: {text}"
+        notes.append((text, _tex_escape(text)))
+    return notes
 
 
 def budget_text(scenario: dict, seeds: Sequence[int]) -> str:
@@ -824,6 +848,7 @@ def table_notes(runs: Sequence[RunTables], columns: Sequence[str]) -> list[tuple
         if text is not None:
             text = text if len(runs) == 1 else f"{run.name}: {text}"
             notes.append((text, _tex_escape(text)))
+    notes += knowledge_notes(runs)
     legacy = [r.name for r in runs if r.legacy]
     if legacy and any(METRICS[key].kind == "reset" for key in columns):
         text = LEGACY_NOTE if len(runs) == 1 else f"{', '.join(legacy)}: {LEGACY_NOTE}"
