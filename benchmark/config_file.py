@@ -4,16 +4,24 @@ Every configuration file (plant files, scenario files) goes through :func:`read_
 :func:`validate`,
 so a bad file always fails the same way: a :class:`~benchmark.errors.UserInputError`
 that names the file, the field, what was found and what was expected.
+
+The models are strict: an integer is an integer (not ``"3"``, ``3.0`` or ``true``), a
+number is an int or a float (not ``"0.1"`` or a bool), a bool is ``true`` or ``false``;
+a YAML list is accepted where a tuple is declared (:data:`FromList`). The declared limits
+below bound the counts that size buffers; a file is read only up to
+:data:`MAX_YAML_BYTES`.
 """
 
 from __future__ import annotations
 
 import difflib
+import re
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, TypeVar, get_args
+from typing import Annotated, Any, TypeVar, get_args
 
 import numpy as np
+import pydantic
 import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError
 
@@ -22,17 +30,56 @@ from benchmark.errors import UserInputError
 M = TypeVar("M", bound=BaseModel)
 
 
+MAX_YAML_BYTES = 2 * 2**20
+"""The largest configuration file read (2 MiB; the largest shipped one is 7 kB): parsing
+takes about 1.3 s per MB, so a bigger file is refused before it is parsed."""
+
+MAX_EPISODE_STEPS = 100_000
+"""The most steps of an episode (``task.episode_steps``, ``train.episode_steps``,
+``evaluation.episode_steps``; the longest shipped is 1,000): an evaluation batch holds
+up to 512 episodes' errors and actions, each ``steps × (n + m)`` numbers, and each
+episode's disturbance table, ``steps × d``."""
+
+MAX_GRID_SIZE = 1_000
+"""The most starts per axis of the envelope grid (``size²`` starts, 6,400 by default)."""
+
+FromList = pydantic.Strict(False)
+"""A tuple field marked so (``Annotated[tuple[...], FromList]``) accepts a YAML list; its
+items stay strict."""
+
+Pair = Annotated[tuple[float, float], FromList]
+"""``[low, high]``: two numbers."""
+
+
 class Strict(BaseModel):
-    """Base of every configuration model: unknown keys are errors, values are frozen."""
+    """Base of every configuration model: unknown keys are errors, types are strict
+    (module docstring), values are frozen."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
 
-def read_yaml(path: Path) -> dict[str, Any]:
-    """Parse a UTF-8 YAML file that must hold a mapping."""
+def _keys_of(model: type[BaseModel]) -> str:
+    """``model``'s top-level keys, the required ones first."""
+    fields = model.model_fields
+    required = [name for name, f in fields.items() if f.is_required()]
+    optional = [name for name, f in fields.items() if not f.is_required()]
+    return ", ".join(required) + (f" (and optionally {', '.join(optional)})" if optional else "")
+
+
+def read_yaml(path: Path, model: type[BaseModel] | None = None) -> dict[str, Any]:
+    """Parse a UTF-8 YAML file of at most :data:`MAX_YAML_BYTES` that must hold a mapping
+    (of ``model``'s keys, which the message of a file that does not names)."""
     if not path.is_file():
         raise UserInputError(path, found="no such file", expected="an existing YAML file")
     try:
+        size = path.stat().st_size
+        if size > MAX_YAML_BYTES:
+            raise UserInputError(
+                path,
+                found=f"a file of {size:,} bytes",
+                expected=f"a YAML file of at most {MAX_YAML_BYTES:,} bytes "
+                f"({MAX_YAML_BYTES / 2**20:g} MiB, benchmark.config_file.MAX_YAML_BYTES)",
+            )
         text = path.read_bytes().decode("utf-8")
     except UnicodeDecodeError as exc:
         raise UserInputError(
@@ -47,7 +94,12 @@ def read_yaml(path: Path) -> dict[str, Any]:
     except yaml.YAMLError as exc:
         raise UserInputError(path, expected="valid YAML", detail=str(exc)) from None
     if not isinstance(data, dict):
-        raise UserInputError(path, found=type(data).__name__, expected="a mapping at top level")
+        keys = f" with the keys {_keys_of(model)}" if model is not None else ""
+        raise UserInputError(
+            path,
+            found="an empty file" if data is None else f"a {type(data).__name__}",
+            expected=f"a mapping at top level{keys}",
+        )
     return data
 
 
@@ -83,6 +135,29 @@ def _without_prefix(err: Any) -> str:
         if err["type"] == "value_error" and message.startswith(prefix)
         else message
     )
+
+
+STRICT_TYPES = {"int_type": "an integer", "float_type": "a number", "bool_type": "true or false"}
+"""What a strict type error (pydantic's error type) expected, in the files' words."""
+
+
+def _expected(err: Any) -> str:
+    """What a schema error expected: for a strict type error, the type and why the value
+    given is not one (a string in quotes, a bool, a float for an integer)."""
+    if err["type"] not in STRICT_TYPES:
+        return _without_prefix(err)
+    value = err.get("input")
+    wanted = STRICT_TYPES[err["type"]]
+    if isinstance(value, str):
+        exponent = re.fullmatch(r"[-+]?\d+[eE][-+]?\d+", value.strip())
+        hint = (
+            f" (YAML reads {value} as a string: write it with a decimal point, as "
+            f"{value.lower().replace('e', '.0e', 1)})"
+            if exponent and err["type"] == "float_type"
+            else " (a string here: write it without quotes)"
+        )
+        return wanted + hint
+    return f"{wanted}, not a {type(value).__name__}"
 
 
 def _schema_errors(
@@ -122,9 +197,7 @@ def _schema_errors(
             )
         else:
             out.append(
-                UserInputError(
-                    source, field=field, found=err.get("input"), expected=_without_prefix(err)
-                )
+                UserInputError(source, field=field, found=err.get("input"), expected=_expected(err))
             )
     return out
 

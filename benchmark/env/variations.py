@@ -33,7 +33,7 @@ from collections.abc import Callable, Mapping, Sequence
 import numpy as np
 from pydantic import Field, field_validator
 
-from benchmark.config_file import Strict, vector_by_name
+from benchmark.config_file import Pair, Strict, vector_by_name
 from benchmark.errors import UserInputError
 from benchmark.plants.interface import PlantSpec
 
@@ -462,7 +462,7 @@ def batch_variations(copies: Sequence[Variation], one_run: bool = False) -> Vari
     return BATCHED.get(type(copies[0]), VariationBatch)(copies, one_run)
 
 
-Range = tuple[float, float]
+Range = Pair
 
 
 def _non_negative(value: float | dict[str, float], finite: bool) -> float | dict[str, float]:
@@ -548,12 +548,23 @@ class VariationConfig(Strict):
 def build_variations(
     config: VariationConfig, spec: PlantSpec, episode_steps: int, source: str = "scenario"
 ) -> list[Variation]:
-    """The variations a condition asks for, checked against the plant's interface."""
+    """The variations a condition asks for, checked against the plant's interface and
+    against ``episode_steps`` (a latency of at most that many steps)."""
     out: list[Variation] = []
     params: dict[str, float | Range] = dict(config.parameters)
     spec.check_parameters(params, source, "variations.parameters")
     if params:
         out.append(PlantParameters(params))
+    for name in ("actuation_latency", "observation_latency"):
+        latency = getattr(config, name)
+        if latency is not None and latency.steps > episode_steps:
+            raise UserInputError(
+                source,
+                field=f"variations.{name}.steps",
+                found=latency.steps,
+                expected=f"at most the episode's {episode_steps} steps (a longer delay "
+                "never shows the episode's later values; its line holds steps + 1 of them)",
+            )
     if config.actuation_latency and config.actuation_latency.steps > 0:
         out.append(
             ActuationLatency(config.actuation_latency.steps, config.actuation_latency.random)

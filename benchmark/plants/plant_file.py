@@ -28,13 +28,20 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from benchmark.catalog import find_plant_file
-from benchmark.config_file import Strict, read_yaml, validate, vector_by_name
+from benchmark.config_file import (
+    MAX_EPISODE_STEPS,
+    Pair,
+    Strict,
+    read_yaml,
+    validate,
+    vector_by_name,
+)
 from benchmark.errors import UserInputError
 from benchmark.plants.bundle import adapters
 from benchmark.plants.interface import Plant, PlantSpec, plant_source
 from benchmark.plants.task import DesignSpec, FixedDesignSpec, TaskSpec
 
-Bounds = tuple[float, float]
+Bounds = Pair
 
 
 class PlantSection(Strict):
@@ -127,7 +134,7 @@ class TaskSection(Strict):
         return self
 
     reset: dict[str, Bounds] = {}
-    episode_steps: int = Field(gt=0)
+    episode_steps: int = Field(gt=0, le=MAX_EPISODE_STEPS)
     tracked_state: str | None = None
     wrap: list[str] = Field(
         [], description="angle states whose error is wrapped into [-pi, pi) (the authors' theta)"
@@ -348,7 +355,7 @@ def parse_plant_definition(data: dict, source: Path) -> PlantDefinition:
 def load_plant_definition(name_or_path: str | Path) -> PlantDefinition:
     """Load a plant file by name (``"cartpole"``) or by path."""
     path = find_plant_file(name_or_path)
-    return parse_plant_definition(read_yaml(path), path)
+    return parse_plant_definition(read_yaml(path, PlantFile), path)
 
 
 def open_plant(spec: PlantSpec, rng: np.random.Generator | None = None) -> Plant:

@@ -26,7 +26,14 @@ from typing import Annotated, Any, Literal
 from pydantic import Field, field_validator
 
 from benchmark.catalog import find_scenario_file
-from benchmark.config_file import Strict, read_yaml, validate
+from benchmark.config_file import (
+    MAX_EPISODE_STEPS,
+    MAX_GRID_SIZE,
+    FromList,
+    Strict,
+    read_yaml,
+    validate,
+)
 from benchmark.env.variations import VariationConfig, build_variations
 from benchmark.errors import UserInputError
 from benchmark.plants.plant_file import (
@@ -56,12 +63,28 @@ class AgentEntry(Strict):
         return self.label or self.agent
 
 
+Seed = Annotated[int, Field(ge=0)]
+"""A run seed (NumPy's generators take no negative seed)."""
+
+
+def _distinct_seeds(seeds: list[int] | None) -> list[int] | None:
+    """``seeds``, if none is repeated (a repeated seed names the same cell twice)."""
+    if seeds is not None and len(set(seeds)) != len(seeds):
+        repeated = sorted({seed for seed in seeds if seeds.count(seed) > 1})
+        raise ValueError(f"distinct seeds (repeated: {repeated}): a seed names one cell")
+    return seeds
+
+
 class Budget(Strict):
     total_steps: int = Field(ge=0, description="training steps per agent and seed")
     eval_interval: int = Field(gt=0, description="training steps between evaluations")
-    seeds: list[int] | None = Field(None, description="overrides the scenario's seeds")
+    seeds: list[Seed] | None = Field(
+        None, min_length=1, description="overrides the scenario's seeds"
+    )
     eval_episodes: int | None = Field(None, gt=0)
-    grid_size: int | None = Field(None, gt=1)
+    grid_size: int | None = Field(None, gt=1, le=MAX_GRID_SIZE)
+
+    _seeds = field_validator("seeds")(_distinct_seeds)
 
 
 class BudgetSection(Budget):
@@ -71,7 +94,7 @@ class BudgetSection(Budget):
 class TrainCondition(Strict):
     variations: VariationConfig = VariationConfig()
     terminate_on_violation: bool = True
-    episode_steps: int | None = Field(None, gt=0)
+    episode_steps: int | None = Field(None, gt=0, le=MAX_EPISODE_STEPS)
 
 
 class TestCondition(Strict):
@@ -80,9 +103,13 @@ class TestCondition(Strict):
 
 
 class EnvelopeGrid(Strict):
-    states: tuple[str, str] = Field(description="the two states spanned by the grid")
-    size: int = Field(80, gt=1, description="starts per axis")
-    steps: int = Field(150, gt=0, description="rollout length per start")
+    states: Annotated[tuple[str, str], FromList] = Field(
+        description="the two states spanned by the grid"
+    )
+    size: int = Field(80, gt=1, le=MAX_GRID_SIZE, description="starts per axis")
+    steps: int = Field(
+        150, gt=0, description="rollout length per start (at most the evaluation's episode)"
+    )
     every_checkpoint: bool = Field(
         True, description="grid at every checkpoint (false: only at the last)"
     )
@@ -105,7 +132,7 @@ class Evaluation(Strict):
         description="random starts: omega (uniform in the envelope Ω of the design, within "
         "the reset range), reset (the task's reset range); each `episodes` times",
     )
-    episode_steps: int | None = Field(None, gt=0)
+    episode_steps: int | None = Field(None, gt=0, le=MAX_EPISODE_STEPS)
     envelope_grid: EnvelopeGrid | None = None
     trajectories: int = Field(
         2, ge=0, description="episodes of the first start kind whose trajectories are kept"
@@ -138,7 +165,7 @@ class ScenarioFile(Strict):
     plant: str = Field(description="a plant's name, or a plant file's path relative to this file")
     design: DesignOverride = DesignOverride()
     agents: list[AgentEntry] = Field(min_length=1)
-    seeds: list[int] = Field(min_length=1)
+    seeds: list[Seed] = Field(min_length=1)
     budget: BudgetSection
     train: TrainCondition = TrainCondition()
     test: list[TestCondition] = Field(min_length=1)
@@ -151,6 +178,8 @@ class ScenarioFile(Strict):
         if len(set(labels)) != len(labels):
             raise ValueError(f"agent labels must be unique, found {labels} (set 'label')")
         return agents
+
+    _seeds = field_validator("seeds")(_distinct_seeds)
 
     @field_validator("test")
     @classmethod
@@ -319,6 +348,19 @@ def _check_grid_states(states: tuple[str, str], plant: PlantDefinition, source: 
             )
 
 
+def _check_grid_steps(grid: EnvelopeGrid, episode_steps: int, source: Path) -> None:
+    """A grid rollout is an evaluation episode: it is cut at the episode's end, so it
+    can ask for no more steps than that."""
+    if grid.steps > episode_steps:
+        raise UserInputError(
+            source,
+            field="evaluation.envelope_grid.steps",
+            found=grid.steps,
+            expected=f"at most the evaluation's episode of {episode_steps} steps "
+            "(evaluation.episode_steps, else the plant's task.episode_steps)",
+        )
+
+
 def plant_reference(plant: str, scenario_file: Path) -> str | Path:
     """What a scenario's ``plant`` names: a path (with a ``/``, or ending in ``.yaml`` or
     ``.yml``) is relative to the scenario file's folder, as ``plant.fmu`` is relative to
@@ -335,7 +377,7 @@ def load_scenario(name_or_path: str | Path, budget: str = "full") -> Scenario:
     if budget not in ("full", "smoke"):
         raise UserInputError("--budget", found=budget, expected="'full' or 'smoke'")
     path = find_scenario_file(name_or_path)
-    file = validate(read_yaml(path), ScenarioFile, path)
+    file = validate(read_yaml(path, ScenarioFile), ScenarioFile, path)
     reference = plant_reference(file.plant, path)
     if isinstance(reference, Path) and not reference.is_file():
         raise UserInputError(
@@ -388,5 +430,6 @@ def load_scenario(name_or_path: str | Path, budget: str = "full") -> Scenario:
         )
     if grid is not None:
         _check_grid_states(grid.states, plant, path)
+        _check_grid_steps(grid, scenario.eval_episode_steps, path)
     _check_agents(file.agents, path)
     return scenario
