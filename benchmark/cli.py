@@ -6,6 +6,7 @@ Commands::
         [--ray-cpus-per-cell C]
     list                       the scenarios, with their descriptions
     validate FILE...           check scenario files (and their designs and agent options)
+                               and plant files (and their designs)
     design TARGET              the safety design (JSON) of a scenario or a plant
     tables RUN_DIR [--columns K,...] [--conditions C,...]
                                rebuild tables and plots from a run's stored data
@@ -67,11 +68,49 @@ def _list(args: argparse.Namespace) -> int:
     return 0
 
 
+def _is_plant_file(target: str) -> bool:
+    """A YAML file whose ``plant`` is a section (a plant file), where a scenario's
+    ``plant`` names one. A file that is no YAML mapping is not: it is then reported
+    as a scenario file."""
+    from benchmark.config_file import read_yaml
+
+    path = Path(target)
+    if not path.is_file():
+        return False
+    try:
+        return isinstance(read_yaml(path).get("plant"), dict)
+    except UserInputError:
+        return False
+
+
+def _validate_plant_file(path: Path) -> str:
+    """Check a plant file as ``validate`` does (schema, simulator, safety design); the
+    line it prints."""
+    from benchmark.plants.plant_file import load_plant_definition, open_plant
+    from benchmark.run.scenario import check_simulator_file
+    from benchmark.safety.design import design_for
+
+    definition = check_simulator_file(load_plant_definition(path))
+    plant = open_plant(definition.spec)
+    try:
+        design_for(definition, plant)
+    finally:
+        plant.close()
+    spec = definition.spec
+    return (
+        f"{definition.source}: ok (plant file of {definition.name}; states "
+        f"{', '.join(spec.state_names)}; actions {', '.join(spec.action_names)})"
+    )
+
+
 def _validate(args: argparse.Namespace) -> int:
     from benchmark.run.checks import check_agent_options
     from benchmark.run.scenario import load_scenario, scenario_design
 
     for name in args.files:
+        if _is_plant_file(name):
+            print(_validate_plant_file(Path(name)))
+            continue
         scenario = load_scenario(name)
         load_scenario(name, "smoke")
         check_agent_options(scenario, scenario_design(scenario))
@@ -194,7 +233,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_run)
     sub.add_parser("list", help="list the scenarios").set_defaults(func=_list)
-    val = sub.add_parser("validate", help="check scenario files without running them")
+    val = sub.add_parser(
+        "validate", help="check scenario files (or plant files) without running them"
+    )
     val.add_argument("files", nargs="+")
     val.set_defaults(func=_validate)
     des = sub.add_parser("design", help="print the safety design of a scenario or plant as JSON")

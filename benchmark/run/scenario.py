@@ -372,6 +372,24 @@ def plant_reference(plant: str, scenario_file: Path) -> str | Path:
     return plant
 
 
+def check_simulator_file(plant: PlantDefinition) -> PlantDefinition:
+    """``plant``, once its FMU file is found to exist (an FMU plant).
+
+    Raises:
+        UserInputError: at ``plant.fmu`` of the plant file.
+    """
+    if plant.spec.kind == "fmu" and (
+        plant.spec.fmu_path is None or not plant.spec.fmu_path.is_file()
+    ):
+        raise UserInputError(
+            plant.source,
+            field="plant.fmu",
+            found=str(plant.spec.fmu_path),
+            expected="an existing .fmu file (run `make fmus` for the bundled plants)",
+        )
+    return plant
+
+
 def load_scenario(name_or_path: str | Path, budget: str = "full") -> Scenario:
     """Load and check a scenario; ``budget`` is ``"full"`` or ``"smoke"``."""
     if budget not in ("full", "smoke"):
@@ -395,16 +413,7 @@ def load_scenario(name_or_path: str | Path, budget: str = "full") -> Scenario:
                 path, field="plant", found=file.plant, expected=exc.expected
             ) from None
         raise
-    if plant.spec.kind == "fmu" and (
-        plant.spec.fmu_path is None or not plant.spec.fmu_path.is_file()
-    ):
-        raise UserInputError(
-            plant.source,
-            field="plant.fmu",
-            found=str(plant.spec.fmu_path),
-            expected="an existing .fmu file (run `make fmus` for the bundled plants)",
-        )
-    plant = _plant_with_design(plant, file.design, path)
+    plant = _plant_with_design(check_simulator_file(plant), file.design, path)
     grid = file.evaluation.envelope_grid
     chosen: Budget = file.budget.smoke if budget == "smoke" else file.budget
     scenario = Scenario(

@@ -1,9 +1,10 @@
 # Issue "Faithful baselines", item 2: drl on cartpole_nominal with the authors' reset range
-# (x ±0.8, x_dot ±0.4, theta ±0.4, theta_dot ±0.5; plant file drl_resets_plant.yaml).
+# (x ±0.8, x_dot ±0.4, theta ±0.4, theta_dot ±0.5; plant file
+# scenarios/plants/cartpole_trial_resets.yaml).
 version: 1
 name: trial_drl_authors_resets
 description: drl on cartpole_nominal with the authors' reset range
-plant: drl_resets_plant.yaml
+plant: ../plants/cartpole_trial_resets.yaml
 agents:
   - agent: drl
 seeds: [0]              # one seed: CPU on the 2-core machine; see the README trials table
