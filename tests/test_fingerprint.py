@@ -241,3 +241,149 @@ def test_a_wrapper_agents_part_covers_the_inner_agent_its_options_name(tmp_path,
     module.write_text(PLUGIN.format(version="", default=0.5))
     after = fp.fingerprint_of(load_scenario(scenario)).parts["agents"]["guarded"]
     assert after != before
+
+
+PACKAGE_AGENT = '''
+"""A plug-in agent of a package, whose gain is a constant of a helper module."""
+
+import numpy as np
+
+from agents.api import Agent, AgentContext
+from {helper} import FACTOR
+
+
+class PropAgent(Agent):
+    trains = False
+
+    def __init__(self, context: AgentContext) -> None:
+        super().__init__(context)
+        self.gain = FACTOR * context.design.F
+        self.low, self.high = context.action_space.low, context.action_space.high
+
+    def act(self, observation: np.ndarray, explore: bool) -> np.ndarray:
+        return np.clip(self.gain @ observation, self.low, self.high)
+'''
+
+
+def write_package(root: Path, package: str, helper: str, factor: float) -> Path:
+    """``<root>/<package>/`` with ``prop.py`` (the agent, importing ``FACTOR`` as
+    ``from <helper> import FACTOR``) and ``gains.py``; returns ``gains.py``."""
+    folder = root / package
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "__init__.py").write_text("")
+    (folder / "prop.py").write_text(PACKAGE_AGENT.format(helper=helper))
+    gains = folder / "gains.py"
+    gains.write_text(f"FACTOR = {factor}\n")
+    return gains
+
+
+def forget(package: str, monkeypatch) -> None:
+    """Drop the package's modules, as a new command imports them afresh."""
+    for name in [n for n in sys.modules if n == package or n.startswith(package + ".")]:
+        monkeypatch.delitem(sys.modules, name)
+
+
+def test_a_plugins_helper_module_is_part_of_its_source(tmp_path, monkeypatch):
+    """An agent in ``fpkg/prop.py`` takes its gain from ``fpkg/gains.py``: a new FACTOR
+    is a new fingerprint, so the default run folder is another one and the cell runs
+    again (it ran 0 and was "already done" when only ``agents`` imports were followed)."""
+    gains = write_package(tmp_path / "plugins", "fpkg", "fpkg.gains", 1.0)
+    monkeypatch.syspath_prepend(str(tmp_path / "plugins"))
+    monkeypatch.setenv("PHYDRL_BENCH_RESULTS", str(tmp_path / "results"))
+    agent = {"agent": "fpkg.prop:PropAgent", "label": "mine"}
+    scenario = write_scenario(tmp_path / "s.yaml", agents=[agent])
+    files = fp.agent_source_files(resolve_agent_class(agent["agent"]))
+    assert {p.name for p in files} == {"prop.py", "gains.py", "api.py"}  # api: agents.api
+
+    def run_default():
+        return run_scenario(
+            load_scenario(scenario, "smoke"), workers=1, show_progress=False, build_tables=False
+        )
+
+    first = run_default()
+    assert first.ran == ["mine__seed0"]
+    before = snapshot(first.store.root)
+    gains.write_text("FACTOR = 0.0\n")
+    forget("fpkg", monkeypatch)
+    second = run_default()
+    assert second.ran == ["mine__seed0"] and second.skipped == []
+    assert second.store.root != first.store.root
+    assert snapshot(first.store.root) == before
+    with pytest.raises(UserInputError) as caught:  # and into the first folder: refused
+        run(scenario, first.store.root)
+    assert "agent 'mine' source" in str(caught.value)
+
+
+def test_a_plugins_relative_imports_are_followed(tmp_path, monkeypatch):
+    """``from .gains import FACTOR`` and ``from . import gains``, and a helper module beside
+    a plug-in module (no package): each is part of the agent's source."""
+    root = tmp_path.resolve() / "plugins"
+    monkeypatch.syspath_prepend(str(root))
+    write_package(root, "frel", ".gains", 1.0)
+    write_package(root, "fdot", ".", 1.0)
+    (root / "fdot" / "prop.py").write_text(
+        PACKAGE_AGENT.format(helper=".")
+        .replace("FACTOR * ", "gains.FACTOR * ")
+        .replace("from . import FACTOR", "from . import gains")
+    )
+    (root / "fside_gains.py").write_text("FACTOR = 1.0\n")
+    (root / "fside_agent.py").write_text(PACKAGE_AGENT.format(helper="fside_gains"))
+
+    def names(reference: str) -> set[str]:
+        files = fp.agent_source_files(resolve_agent_class(reference))
+        return {p.relative_to(root).as_posix() for p in files if p.is_relative_to(root)}
+
+    assert names("frel.prop:PropAgent") == {"frel/prop.py", "frel/gains.py"}
+    assert names("fdot.prop:PropAgent") == {"fdot/prop.py", "fdot/gains.py", "fdot/__init__.py"}
+    assert names("fside_agent:PropAgent") == {"fside_agent.py", "fside_gains.py"}
+
+
+LOADED_BY_A_CELL = """
+import json, sys
+import benchmark.run.evaluation, benchmark.run.training
+from agents.registry import BUILT_IN, resolve_agent_class
+from benchmark.plants.bundle import adapters
+for name in BUILT_IN:
+    try:
+        resolve_agent_class(name)
+    except Exception:  # an agent of an extra that is not installed
+        pass
+adapters()
+print(json.dumps({
+    name: module.__file__ for name, module in sys.modules.items()
+    if name.split(".")[0] == "benchmark" and getattr(module, "__file__", None)
+}))
+"""
+
+NOT_HASHED_BUT_LOADED = {
+    "catalog.py": "finds scenario and plant files by name; the files found are parts",
+    "errors.py": "the exception classes",
+}
+"""The reviewed allow-list: files of ``benchmark`` that a cell loads (training,
+evaluation, the agents, the plant adapters) and that ``harness_sources`` leaves out,
+each with why it cannot change a number."""
+
+
+def test_every_harness_module_a_cell_loads_is_hashed_or_reviewed():
+    """A fresh interpreter imports training and evaluation (and every built-in agent and
+    plant adapter): each ``benchmark`` module it loads is in ``harness_sources`` or on the
+    allow-list above. Adding e.g. ``run/evaluation.py`` to NOT_NUMERIC fails here."""
+    import json
+    import subprocess
+
+    root = fp.BENCHMARK_DIR.parent
+    out = subprocess.run(
+        [sys.executable, "-c", LOADED_BY_A_CELL],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    loaded = {
+        Path(file).resolve().relative_to(fp.BENCHMARK_DIR).as_posix()
+        for file in json.loads(out).values()
+    }
+    hashed = {p.relative_to(fp.BENCHMARK_DIR).as_posix() for p in fp.harness_source_files()}
+    assert {"run/training.py", "run/evaluation.py", "run/episode.py"} <= loaded
+    assert sorted(loaded - hashed - set(NOT_HASHED_BUT_LOADED)) == []
+    assert set(NOT_HASHED_BUT_LOADED) <= loaded - hashed  # no stale entry

@@ -15,7 +15,9 @@ A run folder holds the cells of one fingerprint. Its parts:
   changes with every unrelated commit, and misses uncommitted edits;
 * ``agents``: by label, each agent's ``version`` class attribute (a str or int) where
   its class declares one, else its source: the file of the module that defines the class
-  and the files of the ``agents`` package it imports, directly or through each other;
+  and the files of the modules it imports, directly or through each other, absolutely or
+  relatively: those of the ``agents`` package, and those of every other module outside
+  the standard library, site-packages and ``benchmark`` (a plug-in's own helper modules);
   for a wrapper (a class with ``agent_specs``), also every file of the ``agents``
   package and the sources of the agents its options name (:func:`_wrapped_agent_files`).
 
@@ -27,9 +29,13 @@ refused, naming what changed (:meth:`Fingerprint.changes_from`).
 from __future__ import annotations
 
 import ast
+import functools
 import hashlib
+import importlib.util
 import inspect
 import json
+import site
+import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -99,25 +105,71 @@ def harness_source_files() -> list[Path]:
     return files
 
 
-def _agents_modules_imported(path: Path) -> list[Path]:
-    """The files of ``agents`` modules that the Python file ``path`` imports by name."""
-    names: list[str] = []
+@functools.cache
+def _installed_dirs() -> tuple[Path, ...]:
+    """The folders of the standard library and of installed packages (site-packages)."""
+    paths = sysconfig.get_paths()
+    dirs = {paths[key] for key in ("stdlib", "platstdlib", "purelib", "platlib")}
+    dirs |= {*site.getsitepackages(), site.getusersitepackages()}
+    return tuple(Path(d).resolve() for d in dirs)
+
+
+def _followed(path: Path) -> bool:
+    """Whether an imported module's file is part of an agent's source: a file of the
+    ``agents`` package, or of any module outside the standard library, site-packages
+    and ``benchmark`` (whose files are ``harness_sources``)."""
+    if path.is_relative_to(AGENTS_DIR):
+        return True
+    return not any(path.is_relative_to(d) for d in (BENCHMARK_DIR, *_installed_dirs()))
+
+
+def _module_files(base: Path) -> list[Path]:
+    """The file of the module at ``base`` (a path without suffix): ``base.py``, or a
+    package's ``base/__init__.py``."""
+    return [p for p in (base.with_suffix(".py"), base / "__init__.py") if p.is_file()]
+
+
+def _roots(top: str) -> list[Path]:
+    """Where the top-level module ``top`` lives, found as an import finds it (nothing
+    is imported): a package's folders, or a module's file without its suffix."""
+    try:
+        spec = importlib.util.find_spec(top)
+    except (ImportError, ValueError):  # a module without a spec, such as __main__
+        return []
+    if spec is None:
+        return []
+    if spec.submodule_search_locations:
+        return [Path(d) for d in spec.submodule_search_locations]
+    return [Path(spec.origin).with_suffix("")] if spec.origin else []
+
+
+def _modules_imported(path: Path) -> list[Path]:
+    """The files of the modules that the Python file ``path`` imports, absolutely or
+    relatively (``import a.b``, ``from a import b``, ``from .b import c``), where
+    :func:`_followed`."""
+    found: list[Path] = []
     for node in ast.walk(ast.parse(path.read_bytes(), filename=str(path))):
         if isinstance(node, ast.Import):
-            names += [alias.name for alias in node.names]
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names += [node.module, *(f"{node.module}.{alias.name}" for alias in node.names)]
-    found = []
-    for name in names:
-        package, *parts = name.split(".")
-        if package == "agents" and parts:
-            base = AGENTS_DIR.joinpath(*parts)
-            found += [p for p in (base.with_suffix(".py"), base / "__init__.py") if p.is_file()]
-    return found
+            names = [alias.name.split(".") for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            module = node.module.split(".") if node.module else []
+            names = [module, *([*module, alias.name] for alias in node.names)]
+        else:
+            continue
+        if isinstance(node, ast.ImportFrom) and node.level > 0:
+            package = path.parents[node.level - 1]
+            bases = [package.joinpath(*parts) for parts in names]
+        else:
+            bases = [
+                root.joinpath(*parts[1:]) for parts in names if parts for root in _roots(parts[0])
+            ]
+        found += [f.resolve() for base in bases for f in _module_files(base)]
+    return [f for f in found if _followed(f)]
 
 
 def agent_source_files(cls: type) -> list[Path]:
-    """The file defining ``cls`` and the ``agents`` files it imports, transitively, sorted.
+    """The file defining ``cls`` and the files of the modules it imports, transitively,
+    that are :func:`_followed` (the ``agents`` package's, a plug-in's own), sorted.
 
     Raises:
         TypeError: ``cls`` is not defined in a Python file.
@@ -131,7 +183,7 @@ def agent_source_files(cls: type) -> list[Path]:
         path = todo.pop()
         if path not in seen:
             seen.add(path)
-            todo += _agents_modules_imported(path)
+            todo += _modules_imported(path)
     return sorted(seen)
 
 
