@@ -137,17 +137,28 @@ def _without_prefix(err: Any) -> str:
     )
 
 
-STRICT_TYPES = {"int_type": "an integer", "float_type": "a number", "bool_type": "true or false"}
-"""What a strict type error (pydantic's error type) expected, in the files' words."""
+SCALAR_TYPES = {"int_type": "an integer", "float_type": "a number", "bool_type": "true or false"}
+"""What a strict type error (pydantic's error type) of a scalar expected, in the files'
+words."""
+
+OTHER_TYPES = {
+    "string_type": "a string",
+    "list_type": "a list",
+    "tuple_type": "a list",
+    "dict_type": "a mapping",
+}
+"""The same for the other types of the files."""
 
 
 def _expected(err: Any) -> str:
-    """What a schema error expected: for a strict type error, the type and why the value
-    given is not one (a string in quotes, a bool, a float for an integer)."""
-    if err["type"] not in STRICT_TYPES:
-        return _without_prefix(err)
+    """What a schema error expected: for a type error, the type and why the value given
+    is not one (a number in quotes, a bool, a float for an integer)."""
     value = err.get("input")
-    wanted = STRICT_TYPES[err["type"]]
+    if err["type"] in OTHER_TYPES:
+        return f"{OTHER_TYPES[err['type']]}, not a {type(value).__name__}"
+    if err["type"] not in SCALAR_TYPES:
+        return _without_prefix(err)
+    wanted = SCALAR_TYPES[err["type"]]
     if isinstance(value, str):
         exponent = re.fullmatch(r"[-+]?\d+[eE][-+]?\d+", value.strip())
         hint = (
@@ -160,13 +171,45 @@ def _expected(err: Any) -> str:
     return f"{wanted}, not a {type(value).__name__}"
 
 
+def _data_loc(err: Any, data: Any) -> tuple[Any, ...]:
+    """A pydantic error's ``loc`` without the tags it inserts for the members of a union
+    (``float``, ``dict[str,float]``): the parts that are keys or indices of ``data``, and
+    a missing key."""
+    out: list[Any] = []
+    current = data
+    for i, part in enumerate(err["loc"]):
+        key = isinstance(current, dict) and part in current
+        index = isinstance(current, list) and isinstance(part, int) and 0 <= part < len(current)
+        if key or index:
+            current = current[part]
+        elif err["type"] != "missing" or i < len(err["loc"]) - 1:
+            continue  # a union member's tag
+        out.append(part)
+    return tuple(out)
+
+
+def _either(first: str, second: str) -> str:
+    """What two members of a union expected, as one text (``a number or a list, not a
+    bool``)."""
+    head, sep, tail = second.rpartition(", not a ")
+    if sep and first.endswith(sep + tail):
+        return f"{first[: -len(sep + tail)]} or {head}{sep}{tail}"
+    return f"{first}, or {second}"
+
+
 def _schema_errors(
-    exc: ValidationError, model: type[BaseModel], source: Path | str
+    exc: ValidationError, model: type[BaseModel], data: Any, source: Path | str
 ) -> list[UserInputError]:
     """One UserInputError per schema error. An unknown key names its closest valid key;
     a required key that is missing because it was misspelt is reported once, as the
-    unknown key with its "did you mean"."""
-    errors = exc.errors()
+    unknown key with its "did you mean"; a value that no member of a union takes is
+    reported once, with what each member expected."""
+    errors = [dict(err, loc=_data_loc(err, data)) for err in exc.errors()]
+    # a union member that took the value's type and failed deeper says more than the
+    # members of another type
+    containers = {e["loc"][:k] for e in errors for k in range(len(e["loc"]))}
+    typed = SCALAR_TYPES.keys() | OTHER_TYPES.keys()
+    errors = [e for e in errors if not (e["type"] in typed and e["loc"] in containers)]
     missing = {tuple(e["loc"]) for e in errors if e["type"] == "missing"}
     suggestion: dict[tuple[Any, ...], str] = {}
     for err in errors:
@@ -195,6 +238,13 @@ def _schema_errors(
                     source, field=field, found=f"unknown key {loc[-1]!r}", expected=hint + valid
                 )
             )
+        elif out and out[-1].field == field and out[-1].found is err.get("input"):
+            out[-1] = UserInputError(
+                source,
+                field=field,
+                found=err.get("input"),
+                expected=_either(str(out[-1].expected), _expected(err)),
+            )
         else:
             out.append(
                 UserInputError(source, field=field, found=err.get("input"), expected=_expected(err))
@@ -208,7 +258,7 @@ def validate(data: dict[str, Any], model: type[M], source: Path | str) -> M:
     try:
         return model.model_validate(data)
     except ValidationError as exc:
-        errors = _schema_errors(exc, model, source)
+        errors = _schema_errors(exc, model, data, source)
         first = errors[0]
         raise UserInputError(
             source, field=first.field, found=first.found, expected=first.expected, also=errors[1:]
