@@ -391,3 +391,171 @@ def test_a_bad_input_exits_2_naming_the_file_and_field(name, tmp_path, monkeypat
     for text in case.says:
         assert text.replace("{dir}", str(folder)) in message, message
     assert contents(folder / "results") == before
+
+
+# Strict types, distinct seeds, bounded buffers, plant files given to validate, empty and
+# oversized files (issue "No silent wrong result, round 2", items 6, 7, 10, 12, 17).
+from benchmark.config_file import MAX_EPISODE_STEPS, MAX_GRID_SIZE, MAX_YAML_BYTES  # noqa: E402
+
+SCENARIO_KEYS = "version, name, description, plant, agents, seeds, budget, test"
+PLANT_KEYS = "version, name, description, plant, task, design"
+PADDING = "# " + "x" * 77 + "\n"
+
+
+def plant_file_edited(change: Callable[[dict], Any]) -> Callable[[Path], list[str]]:
+    """``validate`` of the edited cart-pole plant file itself."""
+
+    def make(folder: Path) -> list[str]:
+        write_plant(folder, change)
+        return validate(folder / "plant.yaml")
+
+    return make
+
+
+def oversized(text: str) -> str:
+    """``text`` padded with comments to one byte over the size cap."""
+    size = MAX_YAML_BYTES + 1 - len(text.encode())
+    return text + PADDING * (size // len(PADDING)) + "#" * (size % len(PADDING))
+
+
+def plant_text(folder: Path, text: str) -> list[str]:
+    """``validate`` of a scenario whose plant file holds ``text``."""
+    (folder / "plant.yaml").write_text(text)
+    return validate(write_scenario(folder, lambda s: s.update(plant=str(folder / "plant.yaml"))))
+
+
+SCHEMA_CASES: dict[str, Case] = {
+    "repeated seeds": Case(
+        setting("seeds", [0, 0]), ("{dir}/bad.yaml", "field 'seeds'", "distinct seeds", "[0]")
+    ),
+    "repeated smoke seeds": Case(
+        setting("budget.smoke.seeds", [1, 2, 1]), ("budget.smoke.seeds", "repeated: [1]")
+    ),
+    "empty smoke seeds": Case(setting("budget.smoke.seeds", []), ("budget.smoke.seeds",)),
+    "negative seed": Case(
+        setting("seeds", [-1]), ("{dir}/bad.yaml", "seeds.0", "greater than or equal to 0")
+    ),
+    "seeds as strings": Case(
+        setting("seeds", ["0", "1"]),
+        ("{dir}/bad.yaml", "'seeds.0'", "found '0'", "an integer", "without quotes", "seeds.1"),
+    ),
+    "total steps as a float": Case(
+        setting("budget.total_steps", 400.0),
+        ("budget.total_steps", "found 400.0", "an integer, not a float"),
+    ),
+    "eval interval as a bool": Case(
+        setting("budget.smoke.eval_interval", True),
+        ("budget.smoke.eval_interval", "an integer, not a bool"),
+    ),
+    "episodes as a string": Case(
+        setting("evaluation.episodes", "2"), ("evaluation.episodes", "found '2'", "an integer")
+    ),
+    "grid size as a float": Case(
+        setting("evaluation.envelope_grid.size", 4.0), ("evaluation.envelope_grid.size", "float")
+    ),
+    "grid steps as a string": Case(
+        setting("evaluation.envelope_grid.steps", "30"), ("evaluation.envelope_grid.steps", "'30'")
+    ),
+    "latency steps as a string": Case(
+        setting("test.1.variations.actuation_latency.steps", "2"),
+        ("test.1.variations.actuation_latency.steps", "an integer"),
+    ),
+    "latency flag as a string": Case(
+        setting("test.1.variations.actuation_latency.random", "yes"),
+        ("test.1.variations.actuation_latency.random", "true or false"),
+    ),
+    "latency flag as an integer": Case(
+        setting("test.1.variations.actuation_latency.random", 1),
+        ("test.1.variations.actuation_latency.random", "true or false, not a int"),
+    ),
+    "alpha as a string": Case(
+        setting("design.alpha", "0.5"), ("design.alpha", "found '0.5'", "a number")
+    ),
+    "noise std in exponent notation, a string to YAML": Case(
+        edited(noise("1e-3")),
+        ("test.0.variations.observation_noise.std'", "YAML reads 1e-3 as a string", "1.0e-3"),
+    ),
+    "parameter as a bool": Case(
+        setting("test.0.variations", {"parameters": {"cart_mass": True}}),
+        ("test.0.variations.parameters.cart_mass'", "a number or a list, not a bool"),
+    ),
+    "plant episode steps as a float": Case(
+        plant_edited(lambda p: p["task"].update(episode_steps=1000.0)),
+        ("{dir}/plant.yaml", "task.episode_steps", "an integer, not a float"),
+    ),
+    "plant control period as a string": Case(
+        plant_edited(lambda p: p["plant"].update(control_period="0.03")),
+        ("{dir}/plant.yaml", "plant.control_period", "a number"),
+    ),
+    "--workers as a float": Case(
+        lambda f: run(write_scenario(f), "--workers", "1.5"), ("--workers", "'1.5'")
+    ),
+    "latency of 10^9 steps": Case(
+        setting("test.1.variations.actuation_latency.steps", 10**9),
+        (
+            "{dir}/bad.yaml: test.1 (delay)",
+            "variations.actuation_latency.steps",
+            "found 1000000000",
+            "at most the episode's 100 steps",
+        ),
+    ),
+    "observation latency longer than the training episode": Case(
+        setting("train.variations.observation_latency", {"steps": 201}),
+        ("{dir}/bad.yaml: train", "variations.observation_latency.steps", "episode's 200 steps"),
+    ),
+    "episode steps over the limit": Case(
+        setting("evaluation.episode_steps", MAX_EPISODE_STEPS + 1),
+        ("evaluation.episode_steps", f"less than or equal to {MAX_EPISODE_STEPS}"),
+    ),
+    "plant episode steps over the limit": Case(
+        plant_edited(lambda p: p["task"].update(episode_steps=10**9)),
+        ("{dir}/plant.yaml", "task.episode_steps", f"less than or equal to {MAX_EPISODE_STEPS}"),
+    ),
+    "grid size over the limit": Case(
+        setting("evaluation.envelope_grid.size", 10**5),
+        ("evaluation.envelope_grid.size", f"less than or equal to {MAX_GRID_SIZE}"),
+    ),
+    "smoke grid size over the limit": Case(
+        setting("budget.smoke.grid_size", MAX_GRID_SIZE + 1), ("budget.smoke.grid_size",)
+    ),
+    "grid rollouts longer than the episode": Case(
+        setting("evaluation.envelope_grid.steps", 101),
+        ("{dir}/bad.yaml", "evaluation.envelope_grid.steps", "episode of 100 steps"),
+    ),
+    "bad plant file given to validate": Case(
+        plant_file_edited(lambda p: p["plant"]["state"].update(x=[5.0, -5.0])),
+        ("{dir}/plant.yaml: field 'plant'", "bound of 'x'"),
+    ),
+    "plant file with a missing FMU given to validate": Case(
+        plant_file_edited(lambda p: p["plant"].update(fmu="missing.fmu")),
+        ("{dir}/plant.yaml", "plant.fmu", "{dir}/missing.fmu"),
+    ),
+    "empty scenario file": Case(
+        raw(""), ("{dir}/bad.yaml", "found 'an empty file'", SCENARIO_KEYS, "optionally design")
+    ),
+    "scenario file of comments only": Case(
+        raw("# a scenario to come\n"), ("{dir}/bad.yaml", "an empty file", SCENARIO_KEYS)
+    ),
+    "empty plant file": Case(
+        lambda f: plant_text(f, ""), ("{dir}/plant.yaml", "an empty file", PLANT_KEYS)
+    ),
+    "scenario file over the size cap": Case(
+        raw(oversized("agents: [lmi\n")),  # invalid YAML: refused before it is parsed
+        (
+            "{dir}/bad.yaml",
+            f"a file of {MAX_YAML_BYTES + 1:,} bytes",
+            f"at most {MAX_YAML_BYTES:,} bytes",
+            "MAX_YAML_BYTES",
+        ),
+    ),
+    "plant file over the size cap": Case(
+        lambda f: plant_text(f, oversized(CARTPOLE_PLANT.read_text())),
+        ("{dir}/plant.yaml", f"a file of {MAX_YAML_BYTES + 1:,} bytes"),
+    ),
+}
+CASES.update(SCHEMA_CASES)
+
+
+@pytest.mark.parametrize("name", list(SCHEMA_CASES))
+def test_a_bad_schema_input_exits_2_naming_the_file_and_field(name, tmp_path, monkeypatch, capsys):
+    test_a_bad_input_exits_2_naming_the_file_and_field(name, tmp_path, monkeypatch, capsys)

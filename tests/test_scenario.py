@@ -91,3 +91,24 @@ def test_list_shows_every_scenario(capsys):
     out = capsys.readouterr().out
     for name in SHIPPED:
         assert name in out
+
+
+def test_validate_checks_a_plant_file_among_scenarios_as_a_plant_file(capsys):
+    """``validate scenarios/trials/*.yaml scenarios/plants/*.yaml``: each plant file
+    (``plant`` a section) is checked as one, each scenario as one; every shipped plant
+    file lives in a ``plants/`` folder, so a folder's scenarios are all scenarios."""
+    plant_files = [
+        path
+        for path in sorted(SCENARIO_DIR.rglob("*.yaml"))
+        if isinstance(yaml.safe_load(path.read_text()).get("plant"), dict)
+    ]
+    assert plant_files and {p.parent.name for p in plant_files} == {"plants"}
+    trial_plant = SCENARIO_DIR / "plants" / "cartpole_trial_resets.yaml"
+    trial = SCENARIO_DIR / "trials" / "drl_resets.yaml"
+    assert main(["validate", str(trial_plant), str(trial)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines == [
+        f"{trial_plant}: ok (plant file of cartpole_trial_resets; states x, x_dot, theta, "
+        "theta_dot; actions force)",
+        f"{trial}: ok (cartpole_trial_resets; agents drl; test beta_disturbance)",
+    ]
