@@ -31,8 +31,9 @@ M = TypeVar("M", bound=BaseModel)
 
 
 MAX_YAML_BYTES = 2 * 2**20
-"""The largest configuration file read (2 MiB; the largest shipped one is 7 kB): parsing
-takes about 1.3 s per MB, so a bigger file is refused before it is parsed."""
+"""The largest configuration file read (2 MiB; the largest shipped one is 7 kB), refused
+before it is parsed: libyaml takes up to 6 s per MB of dense YAML (a list of 700,000
+numbers in 2 MB: 13 s on the 2-core machine; PyYAML's own parser 71 s)."""
 
 MAX_EPISODE_STEPS = 100_000
 """The most steps of an episode (``task.episode_steps``, ``train.episode_steps``,
@@ -66,6 +67,16 @@ def _keys_of(model: type[BaseModel]) -> str:
     return ", ".join(required) + (f" (and optionally {', '.join(optional)})" if optional else "")
 
 
+def _load(text: str) -> Any:
+    """The YAML document in ``text``, parsed by libyaml where PyYAML has it (5 times as
+    fast); a text it refuses is parsed again by PyYAML's own parser, whose error shows
+    the line."""
+    try:
+        return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+    except yaml.YAMLError:
+        return yaml.safe_load(text)
+
+
 def read_yaml(path: Path, model: type[BaseModel] | None = None) -> dict[str, Any]:
     """Parse a UTF-8 YAML file of at most :data:`MAX_YAML_BYTES` that must hold a mapping
     (of ``model``'s keys, which the message of a file that does not names)."""
@@ -90,7 +101,7 @@ def read_yaml(path: Path, model: type[BaseModel] | None = None) -> dict[str, Any
     except OSError as exc:
         raise UserInputError(path, found=exc.strerror, expected="a readable file") from None
     try:
-        data = yaml.safe_load(text)
+        data = _load(text)
     except yaml.YAMLError as exc:
         raise UserInputError(path, expected="valid YAML", detail=str(exc)) from None
     if not isinstance(data, dict):
