@@ -55,6 +55,17 @@ NOISE_TABLE_UPDATES = 1000
 operations per update)."""
 
 
+MAX_BUFFER_CAPACITY = 10_000_000
+"""The most transitions a replay buffer holds (a declared limit of the options
+``buffer_capacity`` and ``model_buffer_capacity``): its memory is committed at
+construction, ``capacity × (2d + m + 2) × 4`` bytes (0.9 GB for 10 features, 1 action)."""
+
+MAX_BATCH_SIZE = 65_536
+"""The most transitions per update (a declared limit of ``batch_size``): the noise of
+:data:`NOISE_TABLE_UPDATES` updates is held at once, ``1000 × batch × m × 4`` bytes
+(0.26 GB per action)."""
+
+
 def _setting(default: Any, help: str, low: float | None = None, high: float | None = None) -> Any:
     """A :class:`DDPGConfig` field whose metadata is its agent option's help and bounds
     (:func:`agents.ddpg_agent.ddpg_options` makes the options from them)."""
@@ -73,8 +84,10 @@ class DDPGConfig:
     tau: float = _setting(0.005, "soft target update rate", low=0, high=1)
     actor_lr: float = _setting(3e-4, "actor Adam learning rate", low=0)
     critic_lr: float = _setting(3e-4, "critic Adam learning rate", low=0)
-    batch_size: int = _setting(128, "transitions per update", low=1)
-    buffer_capacity: int = _setting(1_000_000, "replay buffer size (transitions)", low=1)
+    batch_size: int = _setting(128, "transitions per update", low=1, high=MAX_BATCH_SIZE)
+    buffer_capacity: int = _setting(
+        1_000_000, "replay buffer size (transitions)", low=1, high=MAX_BUFFER_CAPACITY
+    )
     prefill: int = _setting(128, "transitions before the first update", low=1)
     target_noise: float = _setting(0.3, "target smoothing noise std", low=0)
     target_noise_clip: float = _setting(0.5, "target smoothing noise clip", low=0)

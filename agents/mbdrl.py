@@ -32,7 +32,7 @@ import torch
 from torch import nn
 
 from agents.api import AgentContext, Option
-from agents.ddpg import FlatAdam, ReplayBuffer, flatten_parameters
+from agents.ddpg import MAX_BUFFER_CAPACITY, FlatAdam, ReplayBuffer, flatten_parameters
 from agents.ddpg_agent import DDPGAgentBase
 from agents.drl import DRLAgent
 from agents.phydrl import PhyDRLAgent
@@ -170,7 +170,11 @@ class MBDRLAgent(DDPGAgentBase):
                 0.5, (float,), "share of each batch from the model", low=0, high=1
             ),
             "model_buffer_capacity": Option(
-                100_000, (int,), "model buffer size (transitions)", low=1
+                100_000,
+                (int,),
+                "model buffer size (transitions)",
+                low=1,
+                high=MAX_BUFFER_CAPACITY,
             ),
         }
 

@@ -522,6 +522,18 @@ SCHEMA_CASES: dict[str, Case] = {
         setting("evaluation.envelope_grid.steps", 101),
         ("{dir}/bad.yaml", "evaluation.envelope_grid.steps", "episode of 100 steps"),
     ),
+    "replay buffer over the limit": Case(
+        with_agent({"agent": "drl", "options": {"buffer_capacity": 10**9}}),
+        ("{dir}/bad.yaml", "agents.0.options.buffer_capacity", "int in [1, 1e+07]"),
+    ),
+    "model buffer over the limit": Case(
+        with_agent({"agent": "mbdrl", "options": {"model_buffer_capacity": 10**9}}),
+        ("agents.0.options.model_buffer_capacity", "int in [1, 1e+07]"),
+    ),
+    "batch over the limit": Case(
+        with_agent({"agent": "phydrl", "options": {"batch_size": 2**20}}),
+        ("agents.0.options.batch_size", "int in [1, 65536]"),
+    ),
     "bad plant file given to validate": Case(
         plant_file_edited(lambda p: p["plant"]["state"].update(x=[5.0, -5.0])),
         ("{dir}/plant.yaml: field 'plant'", "bound of 'x'"),
