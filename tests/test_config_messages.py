@@ -77,3 +77,17 @@ def test_a_validator_message_is_given_without_pydantics_prefix():
     with pytest.raises(UserInputError) as caught:
         validate(data, ScenarioFile, "s.yaml")
     assert caught.value.expected.startswith("agent labels must be unique")
+
+
+def test_every_shipped_file_reads_as_pyyamls_own_parser_reads_it():
+    """The files are parsed by libyaml (benchmark.config_file._load): each shipped YAML
+    gives the same data as yaml.safe_load, so a fingerprint's plant-file part is the same."""
+    root = TINY.parents[2]
+    files = [
+        *root.glob("scenarios/**/*.yaml"),
+        *root.glob("benchmark/plants/*/plant.yaml"),
+        *root.glob("tests/data/*.yaml"),
+    ]
+    assert len(files) > 20
+    for path in files:
+        assert read_yaml(path) == yaml.safe_load(path.read_text()), path
