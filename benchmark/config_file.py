@@ -4,16 +4,24 @@ Every configuration file (plant files, scenario files) goes through :func:`read_
 :func:`validate`,
 so a bad file always fails the same way: a :class:`~benchmark.errors.UserInputError`
 that names the file, the field, what was found and what was expected.
+
+The models are strict: an integer is an integer (not ``"3"``, ``3.0`` or ``true``), a
+number is an int or a float (not ``"0.1"`` or a bool), a bool is ``true`` or ``false``;
+a YAML list is accepted where a tuple is declared (:data:`FromList`). The declared limits
+below bound the counts that size buffers; a file is read only up to
+:data:`MAX_YAML_BYTES`.
 """
 
 from __future__ import annotations
 
 import difflib
+import re
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, TypeVar, get_args
+from typing import Annotated, Any, TypeVar, get_args
 
 import numpy as np
+import pydantic
 import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError
 
@@ -22,17 +30,67 @@ from benchmark.errors import UserInputError
 M = TypeVar("M", bound=BaseModel)
 
 
+MAX_YAML_BYTES = 2 * 2**20
+"""The largest configuration file read (2 MiB; the largest shipped one is 7 kB), refused
+before it is parsed: libyaml takes up to 6 s per MB of dense YAML (a list of 700,000
+numbers in 2 MB: 13 s on the 2-core machine; PyYAML's own parser 71 s)."""
+
+MAX_EPISODE_STEPS = 100_000
+"""The most steps of an episode (``task.episode_steps``, ``train.episode_steps``,
+``evaluation.episode_steps``; the longest shipped is 1,000): an evaluation batch holds
+up to 512 episodes' errors and actions, each ``steps × (n + m)`` numbers, and each
+episode's disturbance table, ``steps × d``."""
+
+MAX_GRID_SIZE = 1_000
+"""The most starts per axis of the envelope grid (``size²`` starts, 6,400 by default)."""
+
+FromList = pydantic.Strict(False)
+"""A tuple field marked so (``Annotated[tuple[...], FromList]``) accepts a YAML list; its
+items stay strict."""
+
+Pair = Annotated[tuple[float, float], FromList]
+"""``[low, high]``: two numbers."""
+
+
 class Strict(BaseModel):
-    """Base of every configuration model: unknown keys are errors, values are frozen."""
+    """Base of every configuration model: unknown keys are errors, types are strict
+    (module docstring), values are frozen."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
 
-def read_yaml(path: Path) -> dict[str, Any]:
-    """Parse a UTF-8 YAML file that must hold a mapping."""
+def _keys_of(model: type[BaseModel]) -> str:
+    """``model``'s top-level keys, the required ones first."""
+    fields = model.model_fields
+    required = [name for name, f in fields.items() if f.is_required()]
+    optional = [name for name, f in fields.items() if not f.is_required()]
+    return ", ".join(required) + (f" (and optionally {', '.join(optional)})" if optional else "")
+
+
+def _load(text: str) -> Any:
+    """The YAML document in ``text``, parsed by libyaml where PyYAML has it (5 times as
+    fast); a text it refuses is parsed again by PyYAML's own parser, whose error shows
+    the line."""
+    try:
+        return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+    except yaml.YAMLError:
+        return yaml.safe_load(text)
+
+
+def read_yaml(path: Path, model: type[BaseModel] | None = None) -> dict[str, Any]:
+    """Parse a UTF-8 YAML file of at most :data:`MAX_YAML_BYTES` that must hold a mapping
+    (of ``model``'s keys, which the message of a file that does not names)."""
     if not path.is_file():
         raise UserInputError(path, found="no such file", expected="an existing YAML file")
     try:
+        size = path.stat().st_size
+        if size > MAX_YAML_BYTES:
+            raise UserInputError(
+                path,
+                found=f"a file of {size:,} bytes",
+                expected=f"a YAML file of at most {MAX_YAML_BYTES:,} bytes "
+                f"({MAX_YAML_BYTES / 2**20:g} MiB, benchmark.config_file.MAX_YAML_BYTES)",
+            )
         text = path.read_bytes().decode("utf-8")
     except UnicodeDecodeError as exc:
         raise UserInputError(
@@ -43,11 +101,16 @@ def read_yaml(path: Path) -> dict[str, Any]:
     except OSError as exc:
         raise UserInputError(path, found=exc.strerror, expected="a readable file") from None
     try:
-        data = yaml.safe_load(text)
+        data = _load(text)
     except yaml.YAMLError as exc:
         raise UserInputError(path, expected="valid YAML", detail=str(exc)) from None
     if not isinstance(data, dict):
-        raise UserInputError(path, found=type(data).__name__, expected="a mapping at top level")
+        keys = f" with the keys {_keys_of(model)}" if model is not None else ""
+        raise UserInputError(
+            path,
+            found="an empty file" if data is None else f"a {type(data).__name__}",
+            expected=f"a mapping at top level{keys}",
+        )
     return data
 
 
@@ -85,13 +148,79 @@ def _without_prefix(err: Any) -> str:
     )
 
 
+SCALAR_TYPES = {"int_type": "an integer", "float_type": "a number", "bool_type": "true or false"}
+"""What a strict type error (pydantic's error type) of a scalar expected, in the files'
+words."""
+
+OTHER_TYPES = {
+    "string_type": "a string",
+    "list_type": "a list",
+    "tuple_type": "a list",
+    "dict_type": "a mapping",
+}
+"""The same for the other types of the files."""
+
+
+def _expected(err: Any) -> str:
+    """What a schema error expected: for a type error, the type and why the value given
+    is not one (a number in quotes, a bool, a float for an integer)."""
+    value = err.get("input")
+    if err["type"] in OTHER_TYPES:
+        return f"{OTHER_TYPES[err['type']]}, not a {type(value).__name__}"
+    if err["type"] not in SCALAR_TYPES:
+        return _without_prefix(err)
+    wanted = SCALAR_TYPES[err["type"]]
+    if isinstance(value, str):
+        exponent = re.fullmatch(r"[-+]?\d+[eE][-+]?\d+", value.strip())
+        hint = (
+            f" (YAML reads {value} as a string: write it with a decimal point, as "
+            f"{value.lower().replace('e', '.0e', 1)})"
+            if exponent and err["type"] == "float_type"
+            else " (a string here: write it without quotes)"
+        )
+        return wanted + hint
+    return f"{wanted}, not a {type(value).__name__}"
+
+
+def _data_loc(err: Any, data: Any) -> tuple[Any, ...]:
+    """A pydantic error's ``loc`` without the tags it inserts for the members of a union
+    (``float``, ``dict[str,float]``): the parts that are keys or indices of ``data``, and
+    a missing key."""
+    out: list[Any] = []
+    current = data
+    for i, part in enumerate(err["loc"]):
+        key = isinstance(current, dict) and part in current
+        index = isinstance(current, list) and isinstance(part, int) and 0 <= part < len(current)
+        if key or index:
+            current = current[part]
+        elif err["type"] != "missing" or i < len(err["loc"]) - 1:
+            continue  # a union member's tag
+        out.append(part)
+    return tuple(out)
+
+
+def _either(first: str, second: str) -> str:
+    """What two members of a union expected, as one text (``a number or a list, not a
+    bool``)."""
+    head, sep, tail = second.rpartition(", not a ")
+    if sep and first.endswith(sep + tail):
+        return f"{first[: -len(sep + tail)]} or {head}{sep}{tail}"
+    return f"{first}, or {second}"
+
+
 def _schema_errors(
-    exc: ValidationError, model: type[BaseModel], source: Path | str
+    exc: ValidationError, model: type[BaseModel], data: Any, source: Path | str
 ) -> list[UserInputError]:
     """One UserInputError per schema error. An unknown key names its closest valid key;
     a required key that is missing because it was misspelt is reported once, as the
-    unknown key with its "did you mean"."""
-    errors = exc.errors()
+    unknown key with its "did you mean"; a value that no member of a union takes is
+    reported once, with what each member expected."""
+    errors = [dict(err, loc=_data_loc(err, data)) for err in exc.errors()]
+    # a union member that took the value's type and failed deeper says more than the
+    # members of another type
+    containers = {e["loc"][:k] for e in errors for k in range(len(e["loc"]))}
+    typed = SCALAR_TYPES.keys() | OTHER_TYPES.keys()
+    errors = [e for e in errors if not (e["type"] in typed and e["loc"] in containers)]
     missing = {tuple(e["loc"]) for e in errors if e["type"] == "missing"}
     suggestion: dict[tuple[Any, ...], str] = {}
     for err in errors:
@@ -120,11 +249,16 @@ def _schema_errors(
                     source, field=field, found=f"unknown key {loc[-1]!r}", expected=hint + valid
                 )
             )
+        elif out and out[-1].field == field and out[-1].found is err.get("input"):
+            out[-1] = UserInputError(
+                source,
+                field=field,
+                found=err.get("input"),
+                expected=_either(str(out[-1].expected), _expected(err)),
+            )
         else:
             out.append(
-                UserInputError(
-                    source, field=field, found=err.get("input"), expected=_without_prefix(err)
-                )
+                UserInputError(source, field=field, found=err.get("input"), expected=_expected(err))
             )
     return out
 
@@ -135,7 +269,7 @@ def validate(data: dict[str, Any], model: type[M], source: Path | str) -> M:
     try:
         return model.model_validate(data)
     except ValidationError as exc:
-        errors = _schema_errors(exc, model, source)
+        errors = _schema_errors(exc, model, data, source)
         first = errors[0]
         raise UserInputError(
             source, field=first.field, found=first.found, expected=first.expected, also=errors[1:]
