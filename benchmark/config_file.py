@@ -182,18 +182,22 @@ def _expected(err: Any) -> str:
     return f"{wanted}, not a {type(value).__name__}"
 
 
-def _data_loc(err: Any, data: Any) -> tuple[Any, ...]:
+def _data_loc(err: Any, data: Any, model: type[BaseModel]) -> tuple[Any, ...]:
     """A pydantic error's ``loc`` without the tags it inserts for the members of a union
-    (``float``, ``dict[str,float]``): the parts that are keys or indices of ``data``, and
-    a missing key."""
+    (``float``, ``dict[str,float]``): the parts that are keys or indices of ``data``, a
+    missing key, and a key ``model`` declares there that ``data`` leaves out (a default
+    that a validator refuses)."""
     out: list[Any] = []
     current = data
     for i, part in enumerate(err["loc"]):
         key = isinstance(current, dict) and part in current
         index = isinstance(current, list) and isinstance(part, int) and 0 <= part < len(current)
+        last = i == len(err["loc"]) - 1
         if key or index:
             current = current[part]
-        elif err["type"] != "missing" or i < len(err["loc"]) - 1:
+        elif not (
+            last and (err["type"] == "missing" or part in (_keys_at(model, tuple(out)) or []))
+        ):
             continue  # a union member's tag
         out.append(part)
     return tuple(out)
@@ -215,7 +219,7 @@ def _schema_errors(
     a required key that is missing because it was misspelt is reported once, as the
     unknown key with its "did you mean"; a value that no member of a union takes is
     reported once, with what each member expected."""
-    errors = [dict(err, loc=_data_loc(err, data)) for err in exc.errors()]
+    errors = [dict(err, loc=_data_loc(err, data, model)) for err in exc.errors()]
     # a union member that took the value's type and failed deeper says more than the
     # members of another type
     containers = {e["loc"][:k] for e in errors for k in range(len(e["loc"]))}

@@ -561,7 +561,7 @@ SCHEMA_CASES: dict[str, Case] = {
     ),
     "bad plant file given to validate": Case(
         plant_file_edited(lambda p: p["plant"]["state"].update(x=[5.0, -5.0])),
-        ("{dir}/plant.yaml: field 'plant'", "bound of 'x'"),
+        ("{dir}/plant.yaml: field 'plant.state.x'", "found [5.0, -5.0]", "low < high"),
     ),
     "plant file with a missing FMU given to validate": Case(
         plant_file_edited(lambda p: p["plant"].update(fmu="missing.fmu")),
