@@ -25,7 +25,9 @@ agents:
     options: {residual_gain: false}
   - agent: lmi                    # Phy-DRL's model-based part, 1.2 F_s s
     label: lmi_1.2Fs
-seeds: [0, 1, 2, 3, 4]
+# 6 seeds: with fewer, no paired comparison can reach the 5 % level (README "Comparisons
+# between agents": the smallest p of n paired seeds is 2/2^n)
+seeds: [0, 1, 2, 3, 4, 5]
 budget:
   total_steps: 50000
   eval_interval: 5000
