@@ -1,4 +1,4 @@
-"""The two kinds of error the harness distinguishes.
+"""The kinds of error the harness distinguishes.
 
 * :class:`UserInputError`: something a user gave (a scenario file, an FMU, an agent spec,
   a command-line option) is wrong. The command line turns it into exit code 2 and a
@@ -6,6 +6,10 @@
 * :class:`PlantFailure`: a plant could not advance (FMI error status, NaN or Inf in an
   output, a MuJoCo instability). It ends the current episode, which is counted as a
   plant failure; it never ends the run.
+* :data:`NONFINITE_ACTION`: the agent's numerical failure, an action with a NaN or an
+  inf. The environment does not pass it to the plant: the episode ends before that step,
+  by the agent's failure, never the plant's, and the cell counts it among its
+  ``numerical_failures``.
 """
 
 from __future__ import annotations
@@ -13,6 +17,9 @@ from __future__ import annotations
 from typing import Any
 
 EXIT_USER_ERROR = 2
+NONFINITE_ACTION = "non-finite action"
+"""``info["failure"]`` of an episode that the agent ended with a non-finite action (the
+step it asked for was not taken)."""
 
 
 class UserInputError(Exception):

@@ -1,10 +1,11 @@
 """Faults injected into whole runs, with nothing lost: the driver killed by SIGKILL at up
 to five random moments (fewer if the run completes first), and an agent that returns NaN.
 Each ends in a complete table: equal to an uninterrupted run's (the kills), or counting
-the NaN episodes as plant failures (the NaN agent)."""
+the NaN episodes as the agent's numerical failures (the NaN agent)."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -72,7 +73,7 @@ def test_five_kills_of_the_driver_at_random_moments_lose_nothing(tmp_path):
     assert not [p for p in killed.rglob("*") if p.name.endswith(".tmp")]
 
 
-def test_an_agent_that_returns_nan_gives_counted_plant_failures(tmp_path):
+def test_an_agent_that_returns_nan_fails_numerically_never_the_plant(tmp_path):
     data = yaml.safe_load(TINY.read_text())
     data["agents"] = [{"agent": "tests.plugin_example.nan_agent:NaNAgent", "label": "nan"}]
     scenario = tmp_path / "nan_agent.yaml"
@@ -83,11 +84,26 @@ def test_an_agent_that_returns_nan_gives_counted_plant_failures(tmp_path):
         run_command(scenario, run_dir), cwd=ROOT, env=env, capture_output=True, text=True
     )
     assert out.returncode == 0, out.stderr
+    assert "FMI status" not in out.stderr  # the plant never saw a NaN
     rows = pd.concat(pd.read_parquet(p) for p in (run_dir / "cells").glob("*.parquet"))
     nan_seed, sane_seed = rows[rows["seed"] == 1], rows[rows["seed"] == 0]
-    # every NaN episode ends at its first step as a plant failure; none of the LMI's does
-    assert len(nan_seed) > 0 and nan_seed["plant_failure"].all()
-    assert (nan_seed["length"] == 1).all()
-    assert not sane_seed["plant_failure"].any() and len(sane_seed) == len(nan_seed)
+    # every NaN episode ends before its first step, the agent's failure, not the plant's
+    assert len(nan_seed) > 0 and nan_seed["numerical_failure"].all()
+    assert (nan_seed["length"] == 0).all() and nan_seed["violated"].all()
+    assert not nan_seed["plant_failure"].any()
+    # no transition: no Theorem 5.3 share and no return (not 100 % and 0)
+    assert nan_seed["theorem53_share"].isna().all() and nan_seed["return"].isna().all()
+    assert not sane_seed["numerical_failure"].any() and len(sane_seed) == len(nan_seed)
+    assert sane_seed["theorem53_share"].notna().all()
+    # counted once per episode run: the evaluations at the first and the last checkpoint
+    # (the agent does not train; the checkpoint between repeats the first one's rows):
+    # each on 2 conditions, 2 kinds × 2 episodes and the 4 × 4 grid
+    meta = json.loads((run_dir / "cells" / "nan__seed1.json").read_text())
+    evaluated = nan_seed[nan_seed["step"].isin([0, 400])]
+    assert meta["numerical_failures"] == len(evaluated) == 2 * 2 * (2 * 2 + 4 * 4)
+    assert meta["nonfinite_actions"] == {"training": 0, "evaluation": len(evaluated)}
+    sane_meta = json.loads((run_dir / "cells" / "nan__seed0.json").read_text())
+    assert sane_meta["numerical_failures"] == 0
     result = table(run_dir)
     assert (result["failed_cells"] == 0).all() and (result["seeds_finished"] == 2).all()
+    assert (result["numerical_failures_mean"] == len(evaluated) / 2).all()

@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from benchmark.errors import NONFINITE_ACTION
 from benchmark.report.metrics import episode_metrics, safety_margins, steps_to_safe, violation_auc
 from tests.toy_problem import toy_design, toy_task
 
@@ -35,11 +36,20 @@ def test_an_episode_of_zero_steps():
     failure = "FMU toy: doStep returned FMI status 3"
     m = episode_metrics(np.array([[0.1, 0.0]]), toy_task(), failure, toy_design(), 0.1, 0)
     assert m["length"] == 0 and m["violating_steps"] == 0
-    assert m["return"] == 0.0
+    # no transition, no sum of rewards: NaN, not a return of 0 above every real one
+    assert math.isnan(m["return"])
     assert math.isnan(m["theorem53_share"]) and math.isnan(m["worst_margin"])
     assert math.isnan(m["tracking_rms"]) and math.isnan(m["time_to_violation_s"])
     assert m["violated"] and m["plant_failure"] and not m["fell"]
+    assert not m["numerical_failure"]
     assert m["failure"] == failure and m["outcome"] == "violated"
+
+
+def test_an_episode_the_agent_ended_with_a_nonfinite_action_is_its_numerical_failure():
+    errors = np.array([[0.1, 0.0], [0.2, 0.1]])
+    m = episode_metrics(errors, toy_task(), NONFINITE_ACTION, toy_design(), 0.1, 0)
+    assert m["numerical_failure"] and not m["plant_failure"] and not m["fell"]
+    assert m["violated"] and m["outcome"] == "violated" and m["length"] == 1
 
 
 def test_untracked_task_has_no_tracking_error_and_the_failure_is_kept():

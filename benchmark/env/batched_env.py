@@ -39,6 +39,7 @@ from benchmark.env.variations import (
     build_variations,
     overrides,
 )
+from benchmark.errors import NONFINITE_ACTION
 from benchmark.plants.batched import PlantBatch, open_plant_batch
 from benchmark.plants.plant_file import PlantDefinition, load_plant_definition
 from benchmark.plants.task import TaskSpec
@@ -52,7 +53,10 @@ class BatchStep(NamedTuple):
         rewards: ``(k,)``: 1 for a step that ends inside the safety box, else 0.
         terminated, truncated: ``(k,)`` bool.
         violations: ``(k,)`` bool, ``info["violation"]``.
-        failures: ``(k,)`` ``info["failure"]``: None, ``"fall"`` or the plant's reason.
+        failures: ``(k,)`` ``info["failure"]``: None, ``"fall"``, the plant's reason, or
+            :data:`~benchmark.errors.NONFINITE_ACTION`.
+        refused: ``(k,)`` bool: the row's action was not finite, so its step was not
+            taken (:meth:`PlantEnv.step`): its episode ended by the agent's failure.
     """
 
     observations: np.ndarray
@@ -61,6 +65,7 @@ class BatchStep(NamedTuple):
     truncated: np.ndarray
     violations: np.ndarray
     failures: list[str | None]
+    refused: np.ndarray
 
 
 def _outside(errors: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
@@ -201,9 +206,13 @@ class PlantEnvBatch:
 
     def step(self, rows: np.ndarray, actions: np.ndarray) -> BatchStep:
         """One control period of the slots ``rows`` (``(k,)`` distinct indices of running
-        episodes) with actions ``(k, m)``; :meth:`PlantEnv.step` for each, at once."""
+        episodes) with actions ``(k, m)``; :meth:`PlantEnv.step` for each, at once (a row
+        with a non-finite action is refused, :meth:`_refusing`)."""
         rows = np.asarray(rows, dtype=np.int64)
         applied = np.asarray(actions, dtype=np.float64)
+        refused = ~np.isfinite(applied).all(axis=1)
+        if refused.any():
+            return self._refusing(rows, applied, refused)
         for variation in self._action_hooks:
             applied = variation.action(rows, applied)
         disturbances = None
@@ -246,7 +255,33 @@ class PlantEnvBatch:
                 seen, self._error_low[stepped], self._error_high[stepped]
             )
         rewards = np.where(violations, 0.0, 1.0)
-        return BatchStep(observations, rewards, terminated, truncated, violations, failures)
+        refused = np.zeros(len(rows), dtype=bool)
+        return BatchStep(
+            observations, rewards, terminated, truncated, violations, failures, refused
+        )
+
+    def _refusing(self, rows: np.ndarray, actions: np.ndarray, refused: np.ndarray) -> BatchStep:
+        """:meth:`step` of the rows whose action is finite; each refused row (``(k,)``
+        mask) ends unstepped, as :meth:`PlantEnv.step` ends it: its current error
+        observed, reward 0, terminated, no violation,
+        :data:`~benchmark.errors.NONFINITE_ACTION`."""
+        k = len(rows)
+        observations = self.errors[rows].copy()
+        rewards = np.zeros(k)
+        terminated, truncated = refused.copy(), np.zeros(k, dtype=bool)
+        violations = np.zeros(k, dtype=bool)
+        failures: list[str | None] = [NONFINITE_ACTION] * k
+        taken = np.flatnonzero(~refused)
+        if len(taken):
+            part = self.step(rows[taken], actions[taken])
+            observations[taken], rewards[taken] = part.observations, part.rewards
+            terminated[taken], truncated[taken] = part.terminated, part.truncated
+            violations[taken] = part.violations
+            for j, failure in zip(taken.tolist(), part.failures, strict=True):
+                failures[j] = failure
+        return BatchStep(
+            observations, rewards, terminated, truncated, violations, failures, refused
+        )
 
     def close(self) -> None:
         """Close the batched plant (every slot's instance)."""

@@ -15,7 +15,11 @@ otherwise. Learning agents compute their own training rewards (METHOD §1.2, §4
 An episode terminates on a fall (the error leaves the task's failure box), a plant
 failure (FMI error, NaN, a state outside its declared bounds), or, if asked, on the
 first safety violation; it is truncated after ``episode_steps``. ``info`` carries
-``violation`` (bool) and ``failure`` (None, ``"fall"`` or the plant's reason). A plant
+``violation`` (bool) and ``failure`` (None, ``"fall"`` or the plant's reason). An action
+with a NaN or an inf is the agent's numerical failure, not passed to the plant: the step
+is not taken (the state and the step count stay; the observation is the current error),
+and the episode ends with ``failure`` = :data:`~benchmark.errors.NONFINITE_ACTION`
+(reward 0, no violation). A plant
 failure at the start of an episode (the plant's reset) ends it at once: :meth:`PlantEnv.reset`
 says so in its ``info`` (``failure`` = ``"reset: <reason>"``), and the episode counts as
 ended by a plant failure. The failure box and the declared bounds are assumed to contain
@@ -45,7 +49,7 @@ from benchmark.env.variations import (
     build_variations,
     overrides,
 )
-from benchmark.errors import PlantFailure
+from benchmark.errors import NONFINITE_ACTION, PlantFailure
 from benchmark.plants.interface import Plant
 from benchmark.plants.plant_file import PlantDefinition, load_plant_definition, open_plant
 from benchmark.plants.task import TaskSpec
@@ -218,6 +222,9 @@ class PlantEnv(gym.Env):
         return np.clip(obs, self.task.error_low, self.task.error_high)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if not np.isfinite(action).all():  # the agent's failure: the plant never sees it
+            info = {"violation": False, "failure": NONFINITE_ACTION}
+            return self.error.copy(), 0.0, True, False, info
         applied = action
         for hook in self._action_hooks:
             applied = hook(applied)

@@ -13,7 +13,14 @@ trajectory (shape ``(T+1, n)``, the start included), the task and the episode's 
 * ``return``: the sum of the safety-embedded reward (METHOD §1.2) under the scenario's
   design, the reward the paper reports, comparable across agents;
 * ``tracking_rms``: RMS of the tracked state's error (NaN if the task tracks none);
-* ``fell`` / ``plant_failure``: the episode ended by a fall or by a plant failure.
+* ``fell`` / ``plant_failure`` / ``numerical_failure``: the episode ended by a fall, by a
+  plant failure, or by the agent's non-finite action
+  (:data:`~benchmark.errors.NONFINITE_ACTION`, never passed to the plant).
+
+A metric over the transitions (``theorem53_share``, ``return``, ``worst_margin``,
+``tracking_rms``) is NaN for an episode of none (a failed reset, a non-finite first
+action): no value, never a perfect one. Every episode that ended by a failure counts as
+violated.
 
 Evaluation kinds (:data:`EVALUATION_KINDS`): ``omega``, random starts inside Ω (where
 Theorem 5.3 promises safety); ``reset``, random starts from the task's reset range;
@@ -54,6 +61,7 @@ from typing import Literal
 import numpy as np
 from scipy import stats
 
+from benchmark.errors import NONFINITE_ACTION
 from benchmark.plants.task import TaskSpec
 from benchmark.safety.design import SafetyDesign
 from benchmark.safety.rewards import safety_embedded_reward, theorem53_holds
@@ -86,7 +94,8 @@ def episode_metrics(
     Args:
         errors: true state errors, shape ``(T+1, n)``, row 0 the start.
         task: the task whose safety box (:meth:`TaskSpec.classify`) the errors are judged by.
-        failure: ``None``, ``"fall"`` or the plant's failure reason.
+        failure: ``None``, ``"fall"``, the plant's failure reason or
+            :data:`~benchmark.errors.NONFINITE_ACTION`.
         design: the scenario's safety design (P, Ā, α).
         control_period: seconds per step.
         tracked_index: index of the tracked state, or None.
@@ -103,7 +112,7 @@ def episode_metrics(
         holds = theorem53_holds(design, errors[:-1], errors[1:])
         ret, share = float(rewards.sum()), float(holds.mean())
     else:
-        ret, share = 0.0, math.nan
+        ret, share = math.nan, math.nan
     tracking = (
         float(np.sqrt(np.mean(errors[1:, tracked_index] ** 2)))
         if tracked_index is not None and steps
@@ -123,9 +132,18 @@ def episode_metrics(
         "theorem53_share": share,
         "return": ret,
         "tracking_rms": tracking,
-        "fell": failure == "fall",
-        "plant_failure": failure is not None and failure != "fall",
+        **failure_kind(failure),
         "failure": failure,
+    }
+
+
+def failure_kind(failure: str | None) -> dict[str, bool]:
+    """Which failure ended an episode: ``fell``, ``plant_failure`` (a plant's reason)
+    and ``numerical_failure`` (the agent's non-finite action); all False for None."""
+    return {
+        "fell": failure == "fall",
+        "plant_failure": failure not in (None, "fall", NONFINITE_ACTION),
+        "numerical_failure": failure == NONFINITE_ACTION,
     }
 
 
@@ -309,7 +327,8 @@ def _metrics() -> tuple[Metric, ...]:
         Metric("wall_s", "wall", "s", None, "cell", "wall time of the cell"),
         Metric("parameters", "params", "", None, "cell", "trainable parameters"),
         Metric("numerical_failures", "NaN", "", "lower", "cell", "non-finite losses or "
-               "model predictions during training"),
+               "model predictions during training, and episodes (of training and of every "
+               "evaluation) ended by a non-finite action"),
     ]  # fmt: skip
     return tuple(out)
 
@@ -388,8 +407,7 @@ def episode_metrics_batch(
                 "theorem53_share": shares[j],
                 "return": returns[j],
                 "tracking_rms": tracking[j],
-                "fell": failure == "fall",
-                "plant_failure": failure is not None and failure != "fall",
+                **failure_kind(failure),
                 "failure": failure,
             }
     return out

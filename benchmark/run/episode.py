@@ -15,6 +15,10 @@ step is::
     learner.update()
     on_step(t, action)                                                   # if given
 
+A non-finite action (:data:`~benchmark.errors.NONFINITE_ACTION`, which the environment
+refuses) ends the episode by the agent's numerical failure before its step: no
+transition is observed or counted, and no ``on_step`` call is made.
+
 The caller resets the environment (so that it can read the start, or build an agent
 from the reset environment) and passes the first observation. A reset that fails with a
 plant failure (``info["failure"]`` set) is an episode that ended by a plant failure
@@ -32,6 +36,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from benchmark.env.plant_env import PlantEnv
+from benchmark.errors import NONFINITE_ACTION
 
 if TYPE_CHECKING:
     from agents.api import Agent
@@ -53,13 +58,15 @@ class EpisodePart:
 
     Attributes:
         observation: the last observation (after the last step).
-        steps: steps taken.
+        steps: steps taken (a refused non-finite action is none).
         ended: whether the episode ended (terminated or truncated) in this call.
-        failure: at an end, ``None``, ``"fall"`` or the plant's failure reason.
+        failure: at an end, ``None``, ``"fall"``, the plant's failure reason or
+            :data:`~benchmark.errors.NONFINITE_ACTION`.
         violations: steps whose error left the safety box.
         losses: what the learner's last ``update()`` returned (empty without learning).
-        terminated: whether the episode was terminated (a fall, a plant failure, or a
-            violation where the environment ends episodes on one), not only truncated.
+        terminated: whether the episode was terminated (a fall, a plant failure, a
+            non-finite action, or a violation where the environment ends episodes on
+            one), not only truncated.
     """
 
     observation: np.ndarray
@@ -95,6 +102,8 @@ def run_episode(
     for t in range(max_steps):
         action = act(observation)
         next_observation, _, terminated, truncated, info = env.step(action)
+        if info["failure"] == NONFINITE_ACTION:  # refused: no step was taken
+            return EpisodePart(observation, t, True, NONFINITE_ACTION, violations, losses, True)
         if learner is not None:
             learner.observe(observation, action, next_observation, terminated)
             losses = learner.update()
@@ -119,8 +128,10 @@ class TrainingStats:
         plant_failures: episodes ended by a plant failure.
         falls: episodes ended by a fall.
         violation_episodes: episodes ended by a violation: terminated by a fall, a plant
-            failure (at a reset too) or, where training ends episodes on one, by leaving
-            the safety box.
+            failure (at a reset too), the agent's non-finite action or, where training
+            ends episodes on one, by leaving the safety box.
+        nonfinite_actions: episodes ended by the agent's non-finite action (the
+            agent's numerical failures, counted apart from the plant's).
         losses: the last update's losses.
     """
 
@@ -129,6 +140,7 @@ class TrainingStats:
     plant_failures: int = 0
     falls: int = 0
     violation_episodes: int = 0
+    nonfinite_actions: int = 0
     losses: dict[str, float] = field(default_factory=dict)
 
 
@@ -165,7 +177,9 @@ def train(
 ) -> np.ndarray:
     """Train ``agent`` for ``steps`` environment steps, exploring, from ``observation``;
     an ended episode is followed by :func:`start_episode`. Returns the observation to
-    continue from (an episode may go on in the next call).
+    continue from (an episode may go on in the next call). A refused non-finite action
+    counts against ``steps`` as the step it asked for, so that an agent that only
+    returns non-finite actions ends its training.
 
     Args:
         stats: updated in place.
@@ -175,17 +189,19 @@ def train(
     left = steps
     while left > 0:
         part = run_episode(env, act, observation, min(left, PROGRESS_EVERY), learner=agent)
-        left -= part.steps
+        refused = part.failure == NONFINITE_ACTION
+        left -= part.steps + refused
         stats.violations += part.violations
         if part.steps:
             stats.losses = part.losses
         observation = part.observation
         if part.ended:
             stats.episodes += 1
-            stats.plant_failures += part.failure not in (None, "fall")
+            stats.plant_failures += part.failure not in (None, "fall", NONFINITE_ACTION)
             stats.falls += part.failure == "fall"
+            stats.nonfinite_actions += refused
             stats.violation_episodes += part.terminated
             observation = start_episode(env, stats)
         if progress is not None:
-            progress(part.steps)
+            progress(part.steps + refused)
     return observation

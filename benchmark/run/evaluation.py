@@ -68,8 +68,10 @@ EpisodeStart = Callable[[int], None]
 ``start_episode``)."""
 Rollout = tuple[np.ndarray, np.ndarray, str | None]
 """An episode: true errors ``(T+1, n)`` (start included), actions ``(T, m)``, and its
-failure (None, ``"fall"`` or the plant's reason). A plant failure at the reset is an
-episode of no step (``T = 0``, the requested start) with that failure."""
+failure (None, ``"fall"``, the plant's reason or
+:data:`~benchmark.errors.NONFINITE_ACTION`). A plant failure at the reset is an episode
+of no step (``T = 0``, the requested start) with that failure; an episode the agent ended
+with a non-finite action has the steps before it."""
 
 METRICS_BATCH = 512
 """Episodes whose metrics a batched evaluation measures at once
@@ -345,7 +347,7 @@ def rollouts_batched(
         result = envs.step(rows, commanded)
         errors[rows, t + 1] = envs.errors[rows]
         actions[rows, t] = commanded
-        taken[rows] = t + 1
+        taken[rows] = t + 1 - result.refused  # a refused non-finite action is no step
         observations[rows] = result.observations
         ended = result.terminated | result.truncated
         finished = ended | (t + 1 >= limit[rows])

@@ -131,6 +131,7 @@ def run_cell(
         agent = make_agent(cell.agent.agent, context)
         done = 0
         first_rows: list[dict] | None = None
+        eval_nonfinite = 0  # evaluation episodes ended by a non-finite action (run, not repeated)
         train_curve: list[dict] = []  # cumulative training counts at each checkpoint
         for index, checkpoint in enumerate(checkpoints):
             last = index == len(checkpoints) - 1
@@ -174,6 +175,7 @@ def run_cell(
                 )
                 for r in cond_rows:
                     r.update(condition=cond.name, step=checkpoint)
+                    eval_nonfinite += r["numerical_failure"]
                 rollout_wall += rollout_s
                 rows.extend(cond_rows)
                 trajectories.extend({**t, "condition": cond.name} for t in kept)
@@ -201,10 +203,14 @@ def run_cell(
         "train_falls": stats.falls,
         "train_violation_episodes": stats.violation_episodes,
         "train_curve": train_curve,
-        # the agents' own counts of non-finite losses or model predictions (cumulative)
+        # the agents' own counts of non-finite losses or model predictions (cumulative),
+        # and the episodes the agent ended with a non-finite action
         "numerical_failures": int(
             sum(v for k, v in stats.losses.items() if k.startswith("nonfinite"))
-        ),
+        )
+        + stats.nonfinite_actions
+        + eval_nonfinite,
+        "nonfinite_actions": {"training": stats.nonfinite_actions, "evaluation": eval_nonfinite},
     }
     return CellResult(rows=rows, trajectories=trajectories, meta=meta, agent_state=agent_state)
 
