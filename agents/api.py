@@ -28,16 +28,19 @@ before, from :meth:`Agent.checked_options`).
 from __future__ import annotations
 
 import json
+import random
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import gymnasium
 import numpy as np
+import torch
 
-from benchmark.errors import UserInputError
+from benchmark.errors import ActionShapeError, UserInputError
 from benchmark.plants.interface import PlantSpec
 from benchmark.plants.task import TaskSpec
 from benchmark.safety.design import SafetyDesign
@@ -115,6 +118,19 @@ class Option:
     low: float | None = None
     high: float | None = None
     item: type | None = None
+
+
+@contextmanager
+def global_generators_kept() -> Iterator[None]:
+    """Put the states of Python's, NumPy's and torch's global generators back on exit
+    (around an agent built only to be checked: a cell's draws stay its own)."""
+    states = random.getstate(), np.random.get_state()  # noqa: NPY002 (the global generator)
+    with torch.random.fork_rng(devices=[]):
+        try:
+            yield
+        finally:
+            random.setstate(states[0])
+            np.random.set_state(states[1])  # noqa: NPY002
 
 
 def _type_ok(value: Any, types: tuple[type, ...]) -> bool:
@@ -225,10 +241,18 @@ class Agent(ABC):
         evaluation, the slot whose episode each row continues (see :meth:`start_episode`),
         for an agent whose action depends on its episode so far; None elsewhere. This
         default calls :meth:`act` on each row in order, so it makes the same draws as
-        ``N`` calls; an agent that can act on the batch at once overrides it."""
+        ``N`` calls; an agent that can act on the batch at once overrides it.
+
+        Raises:
+            ActionShapeError: an action of ``act`` not of shape ``(m,)``.
+        """
+        shape = (self.context.spec.n_action,)
         actions = [np.asarray(self.act(o, explore), dtype=np.float64) for o in observations]
+        for action in actions:
+            if action.shape != shape:
+                raise ActionShapeError(self.source(), "act", action.shape, shape)
         if not actions:
-            return np.empty((0, self.context.spec.n_action))
+            return np.empty((0, *shape))
         return np.stack(actions)
 
     def start_episode(self, slot: int = 0) -> None:  # noqa: B027 (a no-op default)

@@ -46,9 +46,7 @@ from __future__ import annotations
 
 import inspect
 import io
-import random
 from collections.abc import Mapping
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -57,7 +55,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from agents.api import Agent, AgentContext, Option
+from agents.api import Agent, AgentContext, Option, global_generators_kept
 from agents.saved import read_agent_save, write_agent_save
 from benchmark.errors import UserInputError
 from benchmark.plants.bundle import agent_defaults
@@ -128,18 +126,6 @@ class SpacesEnv(gymnasium.Env):
 
     def step(self, action: np.ndarray):
         raise RuntimeError("the sb3 agent's model is driven by the harness, not by learn()")
-
-
-@contextmanager
-def global_generators_kept():
-    """Put the states of Python's, NumPy's and torch's global generators back on exit."""
-    states = random.getstate(), np.random.get_state()  # noqa: NPY002 (SB3's generator)
-    with torch.random.fork_rng(devices=[]):
-        try:
-            yield
-        finally:
-            random.setstate(states[0])
-            np.random.set_state(states[1])  # noqa: NPY002
 
 
 def _algorithm(name: str) -> type[BaseAlgorithm]:

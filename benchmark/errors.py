@@ -79,5 +79,27 @@ class PlantFall(PlantFailure):
         self.args = (detail,)
 
 
+class ActionShapeError(ValueError):
+    """An agent's ``act`` or ``act_batch`` returned actions of the wrong shape: a bug of
+    the agent, found before any plant sees them; it fails the agent's cell (found before
+    a run, it is the scenario's :class:`UserInputError`).
+
+    Attributes:
+        who: the agent, as messages name it (``agent 'noisy' (drl)``).
+        method: ``"act"`` or ``"act_batch"``.
+        found, expected: the shapes.
+    """
+
+    def __init__(
+        self, who: str, method: str, found: tuple[int, ...], expected: tuple[int, ...]
+    ) -> None:
+        self.who, self.method, self.found, self.expected = who, method, found, expected
+        rows = "one row per observation, " if method == "act_batch" else ""
+        super().__init__(
+            f"{who}: {method} returned actions of shape {found}, expected {expected} "
+            f"({rows}one value per plant action)"
+        )
+
+
 class DesignError(Exception):
     """The safety design (LMI) is infeasible or its solution fails its checks."""

@@ -1,7 +1,8 @@
 """The checks made before a run beyond those of :func:`~benchmark.run.scenario.load_scenario`:
-every parameter value the scenario sets against what the plant accepts, and every agent's
+every parameter value the scenario sets against what the plant accepts, every agent's
 options against its schema, on the context a cell will give the agent (which needs the
-scenario's safety design, so it comes after the design is solved)."""
+scenario's safety design, so it comes after the design is solved), and the shapes of the
+agent's first actions."""
 
 from __future__ import annotations
 
@@ -9,14 +10,19 @@ import logging
 import math
 from collections.abc import Iterator
 from contextlib import contextmanager
+from functools import partial
 from typing import Any
 
+import numpy as np
+
+from agents.api import Agent, AgentContext, global_generators_kept
 from agents.registry import resolve_agent_class
 from benchmark.env.plant_env import PlantEnv
-from benchmark.errors import PlantFailure, UserInputError
+from benchmark.errors import ActionShapeError, PlantFailure, UserInputError
 from benchmark.plants.plant_file import open_plant
+from benchmark.run.episode import shape_checked
 from benchmark.run.scenario import Scenario
-from benchmark.run.training import agent_context
+from benchmark.run.training import agent_context, agent_name
 from benchmark.safety.design import SafetyDesign
 
 FMU_LOGGER = "benchmark.plants.fmu"
@@ -124,25 +130,68 @@ def check_agent_options(scenario: Scenario, design: SafetyDesign) -> dict[str, d
         exploration noise, are stated).
 
     Raises:
-        UserInputError: at ``agents.<i>.<option>`` of the scenario file.
+        UserInputError: at ``agents.<i>.<option>`` of the scenario file, or at
+            ``agents.<i>`` for an agent whose actions have the wrong shape
+            (:func:`check_action_shapes`).
     """
     check_parameter_values(scenario)
     env = PlantEnv(scenario.plant, scenario.file.train.variations)
     resolved: dict[str, dict[str, Any]] = {}
     try:
-        env.reset(seed=0)
+        observation, _ = env.reset(seed=0)
         for i, entry in enumerate(scenario.file.agents):
             cls = resolve_agent_class(entry.agent)
             context = agent_context(env, design, entry, 0, 1)
             try:
                 resolved[entry.name] = cls.checked_options(context)
+                check_action_shapes(cls, context, observation, agent_name(entry))
             except UserInputError as exc:
                 raise UserInputError(
                     scenario.source,
-                    field=f"agents.{i}.{exc.field}",
+                    field=f"agents.{i}" + (f".{exc.field}" if exc.field else ""),
                     found=exc.found,
                     expected=exc.expected,
+                    detail=exc.detail,
+                ) from None
+            except ActionShapeError as exc:
+                raise UserInputError(
+                    scenario.source,
+                    field=f"agents.{i}",
+                    found=f"{exc.method} returning shape {exc.found}",
+                    expected=f"shape {exc.expected}",
+                    detail=str(exc),
                 ) from None
     finally:
         env.close()
     return resolved
+
+
+def check_action_shapes(
+    cls: type[Agent], context: AgentContext, observation: np.ndarray, who: str
+) -> None:
+    """Build the agent once (the global generators' states put back afterwards) and check
+    the shapes of its first actions on ``observation`` ``(n,)``: ``act`` as training
+    calls it (exploring, for an agent that trains), and ``act_batch`` as evaluation
+    calls it, on two rows in two slots. A plug-in's wrong shape is then found before any
+    work starts; the cells check every action again (:func:`shape_checked`). Any other
+    error of the agent's is left to the cells, which meet and report it as before.
+
+    Raises:
+        ActionShapeError: an action of the wrong shape.
+        UserInputError: the agent refused its context when built.
+    """
+    m = context.spec.n_action
+    rows = np.stack([observation, observation])
+    with global_generators_kept():
+        try:
+            agent = cls(context)
+            act = shape_checked(partial(agent.act, explore=agent.trains), who, "act", m)
+            act(observation)
+            for slot in (0, 1):
+                agent.start_episode(slot)
+            act_batch = shape_checked(partial(agent.act_batch, explore=False), who, "act_batch", m)
+            act_batch(rows, slots=np.arange(2))
+        except (ActionShapeError, UserInputError):
+            raise
+        except Exception:  # noqa: BLE001, S110 (the cells meet and report it)
+            return

@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from benchmark.env.plant_env import PlantEnv
-from benchmark.errors import NONFINITE_ACTION
+from benchmark.errors import NONFINITE_ACTION, ActionShapeError
 
 if TYPE_CHECKING:
     from agents.api import Agent
@@ -46,10 +46,46 @@ Policy = Callable[[np.ndarray], np.ndarray]
 StepHook = Callable[[int, np.ndarray], None]
 """Called after step ``t`` (0-based) of a segment with the action it applied."""
 
+BatchPolicy = Callable[..., np.ndarray]
+"""``act(observations, slots=...)``: observations ``(k, n)`` and the slot of each row
+``(k,)`` -> plant actions ``(k, m)``, row by row (e.g. an agent's ``act_batch``)."""
+
 PROGRESS_EVERY = 500
 """Training steps between progress reports."""
 MAX_FAILED_RESETS = 100
 """Failed resets in a row after which training gives up (:func:`start_episode`)."""
+
+
+def shape_checked(act: Callable, who: str, method: str, n_action: int) -> Callable:
+    """``act`` with the shape of every output checked: an agent's ``act`` (``method``
+    ``"act"``, a :data:`Policy`: ``(m,)`` for ``m = n_action``) or its ``act_batch``
+    (``"act_batch"``, a :data:`BatchPolicy`: ``(k, m)`` for ``k`` observations).
+    ``who`` names the agent in the error (e.g. ``agent 'noisy' (drl)``).
+
+    Raises:
+        ActionShapeError: at the first output of another shape, before any plant sees it.
+    """
+    if method == "act":
+        expected = (n_action,)
+
+        def checked(observation: np.ndarray) -> np.ndarray:
+            action = act(observation)
+            if np.shape(action) != expected:
+                raise ActionShapeError(who, method, np.shape(action), expected)
+            return action
+
+        return checked
+
+    def checked_batch(observations: np.ndarray, **kwargs) -> np.ndarray:
+        try:
+            actions = act(observations, **kwargs)
+        except ActionShapeError as exc:  # found by the default act_batch, row by row
+            raise ActionShapeError(who, exc.method, exc.found, exc.expected) from None
+        if np.shape(actions) != (len(observations), n_action):
+            raise ActionShapeError(who, method, np.shape(actions), (len(observations), n_action))
+        return actions
+
+    return checked_batch
 
 
 @dataclass(frozen=True)
@@ -174,6 +210,7 @@ def train(
     steps: int,
     stats: TrainingStats,
     progress: Callable[[int], None] | None = None,
+    who: str = "the agent",
 ) -> np.ndarray:
     """Train ``agent`` for ``steps`` environment steps, exploring, from ``observation``;
     an ended episode is followed by :func:`start_episode`. Returns the observation to
@@ -184,8 +221,10 @@ def train(
     Args:
         stats: updated in place.
         progress: called with the steps done, at least every :data:`PROGRESS_EVERY`.
+        who: the agent as an action of the wrong shape names it
+            (:func:`shape_checked`, which checks every one).
     """
-    act = partial(agent.act, explore=True)
+    act = shape_checked(partial(agent.act, explore=True), who, "act", env.plant_spec.n_action)
     left = steps
     while left > 0:
         part = run_episode(env, act, observation, min(left, PROGRESS_EVERY), learner=agent)

@@ -54,15 +54,12 @@ from benchmark.plants.batched import batch_size_limit
 from benchmark.plants.interface import PlantSpec
 from benchmark.plants.task import TaskSpec
 from benchmark.report.metrics import episode_metrics, episode_metrics_batch
-from benchmark.run.episode import Policy, run_episode
+from benchmark.run.episode import BatchPolicy, Policy, run_episode
 from benchmark.safety.design import SafetyDesign
 
 START_KINDS = ("omega", "reset")
 """The random-start kinds (module docstring), in the default order of the scenario's
 ``evaluation.start_kinds``."""
-BatchPolicy = Callable[..., np.ndarray]
-"""``act(observations, slots=...)``: observations ``(k, n)`` and the slot of each row
-``(k,)`` -> plant actions ``(k, m)``, row by row (e.g. an agent's ``act_batch``)."""
 EpisodeStart = Callable[[int], None]
 """Called with the slot (0 one at a time) when an episode starts (an agent's
 ``start_episode``)."""

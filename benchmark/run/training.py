@@ -27,7 +27,7 @@ from agents.api import AgentContext
 from agents.registry import make_agent
 from benchmark.env.batched_env import PlantEnvBatch
 from benchmark.env.plant_env import PlantEnv
-from benchmark.run.episode import TrainingStats, start_episode, train
+from benchmark.run.episode import TrainingStats, shape_checked, start_episode, train
 from benchmark.run.evaluation import evaluate, evaluation_batch_size
 from benchmark.run.scenario import AgentEntry, Scenario
 from benchmark.safety.design import SafetyDesign
@@ -58,6 +58,12 @@ class CellResult:
     trajectories: list[dict]
     meta: dict
     agent_state: bytes
+
+
+def agent_name(entry: AgentEntry) -> str:
+    """How messages name a scenario's agent: ``agent 'noisy' (drl)``, its label and,
+    where the label is another, what it is."""
+    return f"agent {entry.name!r}" + (f" ({entry.agent})" if entry.name != entry.agent else "")
 
 
 def agent_context(
@@ -129,6 +135,10 @@ def run_cell(
         obs = start_episode(train_env, stats, seed=cell.seed)
         context = agent_context(train_env, design, cell.agent, cell.seed, torch_threads)
         agent = make_agent(cell.agent.agent, context)
+        who = agent_name(cell.agent)
+        act_batch = shape_checked(
+            partial(agent.act_batch, explore=False), who, "act_batch", scenario.plant.spec.n_action
+        )
         done = 0
         first_rows: list[dict] | None = None
         eval_nonfinite = 0  # evaluation episodes ended by a non-finite action (run, not repeated)
@@ -137,7 +147,7 @@ def run_cell(
             last = index == len(checkpoints) - 1
             if agent.trains and checkpoint > done:
                 t0 = time.perf_counter()
-                obs = train(train_env, agent, obs, checkpoint - done, stats, progress)
+                obs = train(train_env, agent, obs, checkpoint - done, stats, progress, who)
                 train_wall += time.perf_counter() - t0
             done = checkpoint
             if agent.trains:
@@ -160,7 +170,7 @@ def run_cell(
             for c_index, (cond, env) in enumerate(zip(spec.test, test_envs, strict=True)):
                 cond_rows, kept, rollout_s = evaluate(
                     env,
-                    partial(agent.act_batch, explore=False),
+                    act_batch,
                     design,
                     cell.seed,
                     c_index,

@@ -32,11 +32,11 @@ def render_run(
 
     from agents.registry import make_agent
     from benchmark.env.plant_env import PlantEnv
-    from benchmark.run.episode import run_episode
+    from benchmark.run.episode import run_episode, shape_checked
     from benchmark.run.evaluation import episode_seed
     from benchmark.run.fingerprint import fingerprint_of
     from benchmark.run.scenario import load_scenario
-    from benchmark.run.training import agent_context
+    from benchmark.run.training import agent_context, agent_name
 
     store = RunStore(run_dir)
     if not (store.root / "manifest.json").is_file():
@@ -88,9 +88,10 @@ def render_run(
             renderer.update_scene(plant.data, camera=camera)
             frames.append(Image.fromarray(np.asarray(renderer.render())))
 
-    run_episode(
-        env, partial(agent.act, explore=False), obs, scenario.eval_episode_steps, on_step=render
+    act = shape_checked(
+        partial(agent.act, explore=False), agent_name(entry), "act", scenario.plant.spec.n_action
     )
+    run_episode(env, act, obs, scenario.eval_episode_steps, on_step=render)
     renderer.close()
     env.close()
     target = out or store.root / "videos" / f"{key}_{cond_name}.gif"
