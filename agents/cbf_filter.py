@@ -29,9 +29,20 @@ program is feasible there whenever ``F s`` lies inside the bounds. When the clip
   holds this one to it.
 
 When no bounded action meets the condition (the interval misses the bounds, or Clarabel
-finds the program infeasible), the filter applies the nearest bounded action, ``u_a``
-clipped to the bounds, and counts the step as infeasible; a solver failure (any other
-status, or a solution that misses the condition) does the same and is counted apart.
+finds the program infeasible), the step counts as infeasible and the filter applies, by
+its ``when_infeasible`` option:
+
+* ``least_violation`` (the default): the bounded action that violates the condition
+  least, ``argmin_{low ≤ u ≤ high} (A s + B u)ᵀP(A s + B u)``, the best bounded action
+  for ``h(s')``. It is the standard slack relaxation's answer (``h(s') ≥ (1 − γ) h(s) −
+  δ``, ``δ ≥ 0`` with ``M δ`` added to the objective) as its penalty ``M`` grows: one
+  action, ``−c₁/c₂`` clipped to the bounds; several, a bounded least-squares problem
+  (SciPy's ``lsq_linear``, BVLS), unique for a ``R B`` of full column rank;
+* ``agent_action_clipped``: the inner agent's action ``u_a`` clipped to the bounds, which
+  may push the state farther out where a bounded action would pull it in.
+
+A solver failure (any other status, or a solution that misses the condition) applies
+``u_a`` clipped and is counted apart.
 
 Figures (:mod:`agents.assurance_metrics`): :meth:`CBFFilterAgent.step_record` gives the
 last step's ``action_change`` ``‖u − u_a‖₂`` and ``infeasible``;
@@ -49,6 +60,7 @@ from typing import Any, NamedTuple
 
 import clarabel
 import numpy as np
+import scipy.optimize
 import scipy.sparse
 
 from agents.api import AgentContext, Option
@@ -64,6 +76,7 @@ action can be 1e-4 N off the closed form's on the cart-pole, whose ``‖R B‖``
 SOLUTION_TOLERANCE = 1e-6
 """Relative slack on the barrier condition accepted of a Clarabel solution."""
 METHODS = ("auto", "closed_form", "socp")
+WHEN_INFEASIBLE = ("least_violation", "agent_action_clipped")
 SOLVED = (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved)
 INFEASIBLE = (clarabel.SolverStatus.PrimalInfeasible, clarabel.SolverStatus.AlmostPrimalInfeasible)
 
@@ -73,7 +86,8 @@ class Filtered(NamedTuple):
 
     Attributes:
         action: the action to apply, ``(m,)``, inside the bounds.
-        infeasible: no bounded action met the condition (``action`` is ``u_a`` clipped).
+        infeasible: no bounded action met the condition (``action`` is the filter's
+            ``when_infeasible`` choice).
         solver_failed: Clarabel failed (``action`` is ``u_a`` clipped).
     """
 
@@ -91,6 +105,8 @@ class BarrierFilter:
         low, high: the action bounds, ``(m,)``.
         method: ``"closed_form"`` (one action only), ``"socp"``, or ``"auto"`` (the
             closed form for one action, else the SOCP).
+        when_infeasible: the action where none meets the condition, one of
+            :data:`WHEN_INFEASIBLE` (module docstring).
     """
 
     def __init__(
@@ -100,6 +116,7 @@ class BarrierFilter:
         low: np.ndarray,
         high: np.ndarray,
         method: str = "auto",
+        when_infeasible: str = "least_violation",
     ) -> None:
         a = np.asarray(design.model.A, dtype=np.float64)
         b = np.asarray(design.model.B, dtype=np.float64)
@@ -111,6 +128,9 @@ class BarrierFilter:
         self.method = ("closed_form" if m == 1 else "socp") if method == "auto" else method
         if self.method == "closed_form" and m != 1:
             raise ValueError(f"the closed form filters one action, not {m}")
+        if when_infeasible not in WHEN_INFEASIBLE:
+            raise ValueError(f"when_infeasible is one of {WHEN_INFEASIBLE}, not {when_infeasible}")
+        self.least_violation = when_infeasible == "least_violation"
         # y = G s gives R A s (first n) and R s (last n); R B maps u into the same space.
         self._G = np.vstack([root @ a, root])
         self._RB = root @ b
@@ -175,6 +195,9 @@ class BarrierFilter:
             rows = outside[ok]
             actions[rows, 0] = np.minimum(np.maximum(actions[rows, 0], lo[ok]), hi[ok])
             infeasible[outside[~ok]] = True
+            if self.least_violation:
+                best = np.minimum(np.maximum(-c1[~ok] / self._c2, self.low[0]), self.high[0])
+                actions[outside[~ok], 0] = best
         else:
             for i in outside:
                 actions[i], infeasible[i], failed[i] = self._socp(center[i], bound[i], actions[i])
@@ -190,7 +213,16 @@ class BarrierFilter:
             hi = min((-c1 + root) / c2, self.high[0])
             if lo <= hi:
                 return Filtered(np.array([min(max(clipped[0], lo), hi)]), False, False)
+        if self.least_violation:  # the minimum of c₂u² + 2c₁u + c₀ on the bounds
+            return Filtered(np.array([min(max(-c1 / c2, self.low[0]), self.high[0])]), True, False)
         return Filtered(clipped, True, False)
+
+    def _least_violation(self, center: np.ndarray) -> np.ndarray:
+        """The bounded action minimising ``‖R(A s + B u)‖²`` (``center`` = ``R A s``)."""
+        fit = scipy.optimize.lsq_linear(
+            self._RB, -center, bounds=(self.low, self.high), method="bvls", tol=1e-12
+        )
+        return np.minimum(np.maximum(fit.x, self.low), self.high)
 
     def _socp(self, center: np.ndarray, bound: float, clipped: np.ndarray) -> Filtered:
         k = self._cone_start
@@ -200,6 +232,8 @@ class BarrierFilter:
         solution = self._solver.solve()
         status = solution.status
         if status in INFEASIBLE:
+            if self.least_violation:
+                return Filtered(self._least_violation(center), True, False)
             return Filtered(clipped, True, False)
         if status not in SOLVED:
             return Filtered(clipped, False, True)
@@ -240,6 +274,13 @@ class CBFFilterAgent(WrapperAgent):
                 "auto: the closed form for one action, the SOCP (Clarabel) otherwise",
                 METHODS,
             ),
+            "when_infeasible": Option(
+                "least_violation",
+                (str,),
+                "where no bounded action meets the condition: least_violation, the bounded "
+                "action maximising h(s'); agent_action_clipped, the inner action clipped",
+                WHEN_INFEASIBLE,
+            ),
         }
 
     @classmethod
@@ -271,6 +312,7 @@ class CBFFilterAgent(WrapperAgent):
             space.low,
             space.high,
             self.options["method"],
+            self.options["when_infeasible"],
         )
         self._last: tuple[float | np.ndarray, bool | np.ndarray] = (np.zeros(0), np.zeros(0, bool))
         self._total = FilterCounts()

@@ -9,6 +9,8 @@ a toy design written here); figures counted by hand on written-out records.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
+from functools import partial
 
 import cvxpy as cp
 import gymnasium
@@ -115,8 +117,10 @@ def test_the_filtered_action_meets_the_condition_and_moves_only_when_it_must(car
         u = rng.uniform(-15, 15, 1)
         result = closed(s, u)
         assert -15.0 <= result.action[0] <= 15.0
-        if result.infeasible:
-            np.testing.assert_array_equal(result.action, u)
+        if result.infeasible:  # the least violation, over a scan 0.01 N apart
+            scan = np.linspace(-15.0, 15.0, 3001)[:, None]
+            levels = [-condition_slack(design, RATE, s, v) for v in scan]
+            assert abs(result.action[0] - scan[int(np.argmin(levels)), 0]) <= 0.01
             continue
         assert condition_slack(design, RATE, s, result.action) >= -1e-9
         if condition_slack(design, RATE, s, u) >= 0:
@@ -194,24 +198,129 @@ def test_clarabel_solves_the_cvxpy_program_with_two_actions() -> None:
     assert solved > 30
 
 
-def test_an_infeasible_step_applies_the_clipped_action_and_is_counted(cartpole):
+def hand_design(a_diagonal: tuple[float, float]) -> SafetyDesign:
+    """``P = I``, ``A`` diagonal, ``B = (0, 1)ᵀ``: ``‖A s + B u‖²`` is least at
+    ``u = −(A s)₂``, clipped to the bounds, by hand."""
+    model = LinearModel(
+        A=np.diag(a_diagonal),
+        B=np.array([[0.0], [1.0]]),
+        dt=0.1,
+        state_names=("x", "y"),
+        action_names=("u",),
+    )
+    return replace(two_action_design(), model=model, F=np.zeros((1, 2)), P=np.eye(2))
+
+
+@pytest.mark.parametrize(
+    ("a_diagonal", "s", "least"),
+    [
+        # A s = (1.5, 0.3): h(s') ≤ 1 − 2.25 for every u, (1 − γ) h(s) = 0.9 (1 − 0.6525);
+        # the least violation at u = −0.3, inside the bounds
+        ((2.0, 1.0), (0.75, 0.3), -0.3),
+        # A s = (2, 2), s'ᵀs' ≥ 4 against 0.1 + 0.9 · 5 = 4.6 at best u = −2: out of the
+        # bounds, which give −1 (s'ᵀs' = 5)
+        ((2.0, 1.0), (1.0, 2.0), -1.0),
+    ],
+)
+def test_without_a_feasible_action_the_default_is_the_least_violating_bounded_one(
+    a_diagonal, s, least
+):
+    design, s = hand_design(a_diagonal), np.array(s)
+    low, high = np.array([-1.0]), np.array([1.0])
+    scan = np.linspace(-1.0, 1.0, 20_001)[:, None]  # 1e-4 apart
+    slack = np.array([condition_slack(design, RATE, s, u) for u in scan])
+    assert slack.max() < 0  # no bounded action meets the condition
+    assert abs(scan[int(np.argmax(slack)), 0] - least) <= 1e-4  # the scan agrees by hand
+    u_agent = np.array([0.8])
+    for method in ("closed_form", "socp"):
+        result = BarrierFilter(design, RATE, low, high, method)(s, u_agent)
+        assert result.infeasible and not result.solver_failed
+        np.testing.assert_allclose(result.action, [least], rtol=0, atol=1e-9)
+        old = BarrierFilter(design, RATE, low, high, method, "agent_action_clipped")(s, u_agent)
+        assert old.infeasible and old.action.tolist() == [0.8]
+    actions, infeasible, _ = BarrierFilter(design, RATE, low, high).batch(
+        np.stack([s, s]), np.array([[0.8], [-3.0]])
+    )
+    assert infeasible.all() and actions.ravel().tolist() == pytest.approx([least, least], abs=1e-12)
+
+
+def test_with_two_actions_the_least_violation_is_that_of_a_dense_scan():
+    design = two_action_design()
+    low, high = np.array([-1.0, -0.5]), np.array([1.0, 0.5])
+    socp = BarrierFilter(design, RATE, low, high)
+    u, v = np.meshgrid(np.linspace(-1, 1, 801), np.linspace(-0.5, 0.5, 401), indexing="ij")
+    scan = np.stack([u.ravel(), v.ravel()], axis=1)  # 0.0025 apart
+    a, b, p = design.model.A, design.model.B, design.P
+    compared = 0
+    for s in envelope_states(design, np.random.default_rng(4), 40, reach=12.0):
+        nxt = (a @ s)[None, :] + scan @ b.T
+        levels = np.einsum("ij,jk,ik->i", nxt, p, nxt)
+        if levels.min() <= RATE + (1 - RATE) * (s @ p @ s):
+            continue  # a bounded action meets the condition
+        result = socp(s, np.array([0.9, -0.4]))
+        assert result.infeasible and not result.solver_failed
+        best = scan[int(np.argmin(levels))]
+        np.testing.assert_allclose(result.action, best, rtol=0, atol=0.0025)
+        got = design.model.A @ s + design.model.B @ result.action
+        assert got @ p @ got <= levels.min() + 1e-12
+        compared += 1
+    assert compared > 5
+
+
+def test_an_infeasible_step_is_counted_and_the_old_fallback_stays_an_option(cartpole):
     env, design = cartpole
     s = np.array([0.0, 0.0, 0.6, 3.0])  # far outside Ω, falling fast: no force suffices
     a, b, p = design.model.A, design.model.B[:, 0], design.P
     for force in (-15.0, 0.0, 15.0):  # q(u) is convex: the ends and the middle decide
         nxt = a @ s + force * b
         assert 1 - nxt @ p @ nxt < (1 - RATE) * h(design, s)
-    context = AgentContext.for_env(
-        env,
-        design,
-        np.random.default_rng(0),
-        {"inner": {"agent": CONSTANT, "options": {"value": [4.0]}}},
-    )
-    agent = make_agent("cbf_filter", context)
-    np.testing.assert_array_equal(agent.act(s, explore=False), [4.0])
-    record = agent.step_record()
-    assert record["infeasible"][0] and record["action_change"][0] == 0.0
-    assert agent.diagnostics()["infeasible"] == 1.0
+    inner = {"agent": CONSTANT, "options": {"value": [4.0]}}
+    for when, expected in (("least_violation", [15.0]), ("agent_action_clipped", [4.0])):
+        context = AgentContext.for_env(
+            env, design, np.random.default_rng(0), {"inner": inner, "when_infeasible": when}
+        )
+        agent = make_agent("cbf_filter", context)
+        # falling right: the full push right leaves the pole least far out of Ω
+        np.testing.assert_array_equal(agent.act(s, explore=False), expected)
+        record = agent.step_record()
+        assert record["infeasible"][0]
+        assert record["action_change"][0] == pytest.approx(expected[0] - 4.0, abs=1e-12)
+        assert agent.diagnostics()["infeasible"] == 1.0
+
+
+def test_the_pole_an_agent_action_dropped_from_omega_stays_up_under_the_default(cartpole):
+    """The run that found it: cart-pole safe baselines, seed 1, the Beta condition,
+    Ω start 6: sᵀPs = 0.963 and F s = 20 N, beyond ±15 N, where no bounded action
+    meets the condition. Around the untrained drl the inner action clipped dropped the
+    pole within 14 steps; the least violating one, 15 N (= clip(F s) there), keeps every
+    step inside the safety box."""
+    env, design = cartpole
+    p = np.asarray(design.P)
+    test_env = PlantEnv("cartpole", BETA)
+    try:
+        start = omega_start(design, test_env.task, 1, 1, 6)
+        assert float(start @ p @ start) == pytest.approx(0.963, abs=5e-4)
+        assert float((design.F @ start)[0]) == pytest.approx(20.0, abs=0.01)
+        outcomes = {}
+        for when in ("least_violation", "agent_action_clipped"):
+            options = {"inner": {"agent": "drl", "options": {"exploration_noise": 0.2}}}
+            rng = np.random.default_rng(np.random.SeedSequence([1, 7]))  # the cell's
+            agent = make_agent(
+                "cbf_filter",
+                AgentContext.for_env(env, design, rng, {**options, "when_infeasible": when}),
+            )
+            assert agent.filter(start, agent.inner.act(start, False)).infeasible
+            act = partial(agent.act, explore=False)
+            errors, actions, failure = rollout(test_env, act, episode_seed(1, 1, 6), 300, start)
+            outcomes[when] = (failure, bool(test_env.task.classify(errors).unsafe.any()))
+            if when == "least_violation":
+                assert actions[0].tolist() == [15.0]
+        assert outcomes == {
+            "least_violation": (None, False),
+            "agent_action_clipped": ("fall", True),
+        }
+    finally:
+        test_env.close()
 
 
 def test_act_batch_filters_every_row_as_act_does(cartpole):
