@@ -229,6 +229,13 @@ class Agent(ABC):
         """
         return check_options(cls.source(), cls.option_schema(context), context.options)
 
+    @classmethod
+    def options_as_run(cls, context: AgentContext) -> dict[str, Any]:
+        """The options as a run's manifest records them: :meth:`checked_options`, and
+        where the agent's library fills in defaults of its own (stable-baselines3's
+        hyperparameters), the values it resolved. The default: the checked options."""
+        return cls.checked_options(context)
+
     @abstractmethod
     def act(self, observation: np.ndarray, explore: bool) -> np.ndarray:
         """The plant action (m,) for an observation (n,), inside ``action_space``."""

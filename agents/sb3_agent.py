@@ -47,6 +47,7 @@ from __future__ import annotations
 import inspect
 import io
 from collections.abc import Mapping
+from enum import Enum
 from pathlib import Path
 from typing import Any
 
@@ -241,6 +242,47 @@ def build_model(
         ) from None
     model.set_logger(Logger(folder=None, output_formats=[]))
     return model
+
+
+def _recorded(value: Any) -> Any:
+    """A resolved setting as JSON: an enumeration by its value, a class by the name a
+    scenario gives it (``relu``, ``adam``) or its import path, a device by its name, a
+    schedule (a constant here) by its value; containers item by item."""
+    if isinstance(value, Enum):
+        return value.value
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Mapping):
+        return {str(k): _recorded(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_recorded(v) for v in value]
+    if isinstance(value, torch.device):
+        return str(value)
+    if isinstance(value, type):
+        names = {cls: name for table in (ACTIVATIONS, OPTIMIZERS) for name, cls in table.items()}
+        return names.get(value, f"{value.__module__}.{value.__qualname__}")
+    if callable(value):
+        return _recorded(value(1.0))
+    return repr(value)
+
+
+def resolved_settings(model: BaseAlgorithm) -> dict[str, dict[str, Any]]:
+    """What SB3 made of the options, read from its built model: ``hyperparameters``,
+    every keyword of the algorithm that the agent does not set itself (``gamma``,
+    ``learning_rate``, ``learning_starts``, ...), and ``policy_kwargs``, those of its
+    policy (``net_arch``, ``activation_fn``, ``n_critics``, ...: the policy's
+    constructor parameters, as SB3 saves them), each as :func:`_recorded` writes it."""
+    cls = type(model)
+    signature = inspect.signature(cls.__init__).parameters
+    hyper = {}
+    for key in sorted(_keywords(cls.__init__) - HARNESS_OWNED):
+        value = getattr(model, key, getattr(model, f"_{key}", signature[key].default))
+        hyper[key] = _recorded(value)
+    constructor = model.policy._get_constructor_parameters()
+    policy = {k: _recorded(v) for k, v in sorted(constructor.items()) if k not in POLICY_OWNED}
+    return {"hyperparameters": hyper, "policy_kwargs": policy}
 
 
 def _logged_losses(model: BaseAlgorithm) -> dict[str, float]:
@@ -489,12 +531,24 @@ class SB3Agent(Agent):
         }
 
     @classmethod
-    def checked_options(cls, context: AgentContext) -> dict[str, Any]:
+    def _checked(cls, context: AgentContext) -> tuple[dict[str, Any], BaseAlgorithm]:
         """The options, and SB3's model built once from them."""
         options = super().checked_options(context)
         with global_generators_kept():
-            build_model(cls.source(), context, options, seed=None)
-        return options
+            model = build_model(cls.source(), context, options, seed=None)
+        return options, model
+
+    @classmethod
+    def checked_options(cls, context: AgentContext) -> dict[str, Any]:
+        """The options, checked by building SB3's model once from them."""
+        return cls._checked(context)[0]
+
+    @classmethod
+    def options_as_run(cls, context: AgentContext) -> dict[str, Any]:
+        """The options with ``hyperparameters`` and ``policy_kwargs`` as SB3 resolved
+        them (:func:`resolved_settings`): its defaults included."""
+        options, model = cls._checked(context)
+        return {**options, **resolved_settings(model)}
 
     def __init__(self, context: AgentContext) -> None:
         super().__init__(context)

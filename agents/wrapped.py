@@ -105,6 +105,19 @@ class WrapperAgent(Agent):
             )[1]
         return options
 
+    @classmethod
+    def options_as_run(cls, context: AgentContext) -> dict[str, Any]:
+        """The options, each agent spec's options as its agent runs them."""
+        options = cls.checked_options(context)
+        for name in cls.agent_specs:
+            spec = options[name]
+            inner = replace(context, options=dict(spec["options"]))
+            options[name] = {
+                **spec,
+                "options": resolve_agent_class(spec["agent"]).options_as_run(inner),
+            }
+        return options
+
     def __init__(self, context: AgentContext) -> None:
         super().__init__(context)
         self.inner = self.build(self.options["inner"])

@@ -788,10 +788,7 @@ def exploration_text(agent_options: dict[str, dict] | None, agents: Sequence[str
             sigma = float(inner["options"]["exploration_noise"])
             by_sigma.setdefault(sigma, []).append(f"{agent} (its inner {inner['agent']})")
         elif "algorithm" in options and "action_noise" in options:
-            noise = options["action_noise"]
-            alg = options["algorithm"]
-            how = f"{noise['kind']} action noise, σ = {noise['sigma']}," if noise else "none"
-            own.append(f"SB3 {alg}'s own exploration ({how} added) for {agent}")
+            own.append(f"SB3 {options['algorithm']} for {agent}: {sb3_exploration(options)}")
     if not by_sigma and not own:
         return None
     parts = [
@@ -801,6 +798,27 @@ def exploration_text(agent_options: dict[str, dict] | None, agents: Sequence[str
     return "exploration (Gaussian noise of std σ on the DRL action in [−1, 1]): " + "; ".join(
         parts + own
     )
+
+
+def sb3_exploration(options: dict) -> str:
+    """How a stable-baselines3 agent explores, from its options as run: the off-policy
+    algorithms act uniformly at random for their first ``learning_starts`` steps, then
+    by their policy (TD3's and DDPG's deterministic: no exploration without action
+    noise; SAC's stochastic), with the action noise if any; PPO samples its Gaussian
+    policy."""
+    noise = options["action_noise"]
+    added = f" with {noise['kind']} action noise, σ = {noise['sigma']}" if noise else ""
+    if options["algorithm"] == "PPO":
+        return "samples of its Gaussian policy"
+    starts = (options.get("hyperparameters") or {}).get("learning_starts")
+    warm_up = f"its first {starts:,} steps" if starts is not None else "its warm-up"
+    if options["algorithm"] == "SAC":
+        then = f"its stochastic policy{added}"
+    else:
+        then = (
+            f"its policy{added}" if noise else "no exploration (its deterministic policy, no noise)"
+        )
+    return f"uniform random actions for {warm_up}, then {then}"
 
 
 def budget_text(scenario: dict, seeds: Sequence[int]) -> str:

@@ -125,9 +125,10 @@ def check_agent_options(scenario: Scenario, design: SafetyDesign) -> dict[str, d
     agent's options against its schema, before any work starts.
 
     Returns:
-        Every agent's options as it will run, defaults included, by label (the manifest
-        records them, so that settings a scenario leaves at their default, such as the
-        exploration noise, are stated).
+        Every agent's options as it will run, defaults included, by label
+        (:meth:`~agents.api.Agent.options_as_run`: the manifest records them, so that
+        settings a scenario leaves at their default, such as the exploration noise or
+        stable-baselines3's hyperparameters, are stated).
 
     Raises:
         UserInputError: at ``agents.<i>.<option>`` of the scenario file, or at
@@ -143,7 +144,7 @@ def check_agent_options(scenario: Scenario, design: SafetyDesign) -> dict[str, d
             cls = resolve_agent_class(entry.agent)
             context = agent_context(env, design, entry, 0, 1)
             try:
-                resolved[entry.name] = cls.checked_options(context)
+                resolved[entry.name] = cls.options_as_run(context)
                 check_action_shapes(cls, context, observation, agent_name(entry))
             except UserInputError as exc:
                 raise UserInputError(
