@@ -221,7 +221,8 @@ _ENVIRONMENT_TRAINING_COUNTS = {
     "violation_steps": "training steps whose error left the safety box (the step of a "
     "fall or a plant failure included)",
     "violation_episodes": "training episodes ended by a violation: a fall, a plant "
-    "failure (at a reset too), or leaving the box where training ends episodes on it",
+    "failure (at a reset too), the agent's non-finite action, or leaving the box where "
+    "training ends episodes on it",
     "falls": "training episodes ended by a fall",
     "plant_failures": "training episodes ended by a plant failure",
     "episodes": "training episodes ended",
