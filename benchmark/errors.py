@@ -1,4 +1,4 @@
-"""The two kinds of error the harness distinguishes.
+"""The kinds of error the harness distinguishes.
 
 * :class:`UserInputError`: something a user gave (a scenario file, an FMU, an agent spec,
   a command-line option) is wrong. The command line turns it into exit code 2 and a
@@ -6,6 +6,10 @@
 * :class:`PlantFailure`: a plant could not advance (FMI error status, NaN or Inf in an
   output, a MuJoCo instability). It ends the current episode, which is counted as a
   plant failure; it never ends the run.
+* :data:`NONFINITE_ACTION`: the agent's numerical failure, an action with a NaN or an
+  inf. The environment does not pass it to the plant: the episode ends before that step,
+  by the agent's failure, never the plant's, and the cell counts it among its
+  ``numerical_failures``.
 """
 
 from __future__ import annotations
@@ -13,6 +17,9 @@ from __future__ import annotations
 from typing import Any
 
 EXIT_USER_ERROR = 2
+NONFINITE_ACTION = "non-finite action"
+"""``info["failure"]`` of an episode that the agent ended with a non-finite action (the
+step it asked for was not taken)."""
 
 
 class UserInputError(Exception):
@@ -70,6 +77,28 @@ class PlantFall(PlantFailure):
         super().__init__("fall")
         self.detail = detail
         self.args = (detail,)
+
+
+class ActionShapeError(ValueError):
+    """An agent's ``act`` or ``act_batch`` returned actions of the wrong shape: a bug of
+    the agent, found before any plant sees them; it fails the agent's cell (found before
+    a run, it is the scenario's :class:`UserInputError`).
+
+    Attributes:
+        who: the agent, as messages name it (``agent 'noisy' (drl)``).
+        method: ``"act"`` or ``"act_batch"``.
+        found, expected: the shapes.
+    """
+
+    def __init__(
+        self, who: str, method: str, found: tuple[int, ...], expected: tuple[int, ...]
+    ) -> None:
+        self.who, self.method, self.found, self.expected = who, method, found, expected
+        rows = "one row per observation, " if method == "act_batch" else ""
+        super().__init__(
+            f"{who}: {method} returned actions of shape {found}, expected {expected} "
+            f"({rows}one value per plant action)"
+        )
 
 
 class DesignError(Exception):

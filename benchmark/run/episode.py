@@ -15,6 +15,10 @@ step is::
     learner.update()
     on_step(t, action)                                                   # if given
 
+A non-finite action (:data:`~benchmark.errors.NONFINITE_ACTION`, which the environment
+refuses) ends the episode by the agent's numerical failure before its step: no
+transition is observed or counted, and no ``on_step`` call is made.
+
 The caller resets the environment (so that it can read the start, or build an agent
 from the reset environment) and passes the first observation. A reset that fails with a
 plant failure (``info["failure"]`` set) is an episode that ended by a plant failure
@@ -32,6 +36,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from benchmark.env.plant_env import PlantEnv
+from benchmark.errors import NONFINITE_ACTION, ActionShapeError
 
 if TYPE_CHECKING:
     from agents.api import Agent
@@ -41,10 +46,46 @@ Policy = Callable[[np.ndarray], np.ndarray]
 StepHook = Callable[[int, np.ndarray], None]
 """Called after step ``t`` (0-based) of a segment with the action it applied."""
 
+BatchPolicy = Callable[..., np.ndarray]
+"""``act(observations, slots=...)``: observations ``(k, n)`` and the slot of each row
+``(k,)`` -> plant actions ``(k, m)``, row by row (e.g. an agent's ``act_batch``)."""
+
 PROGRESS_EVERY = 500
 """Training steps between progress reports."""
 MAX_FAILED_RESETS = 100
 """Failed resets in a row after which training gives up (:func:`start_episode`)."""
+
+
+def shape_checked(act: Callable, who: str, method: str, n_action: int) -> Callable:
+    """``act`` with the shape of every output checked: an agent's ``act`` (``method``
+    ``"act"``, a :data:`Policy`: ``(m,)`` for ``m = n_action``) or its ``act_batch``
+    (``"act_batch"``, a :data:`BatchPolicy`: ``(k, m)`` for ``k`` observations).
+    ``who`` names the agent in the error (e.g. ``agent 'noisy' (drl)``).
+
+    Raises:
+        ActionShapeError: at the first output of another shape, before any plant sees it.
+    """
+    if method == "act":
+        expected = (n_action,)
+
+        def checked(observation: np.ndarray) -> np.ndarray:
+            action = act(observation)
+            if np.shape(action) != expected:
+                raise ActionShapeError(who, method, np.shape(action), expected)
+            return action
+
+        return checked
+
+    def checked_batch(observations: np.ndarray, **kwargs) -> np.ndarray:
+        try:
+            actions = act(observations, **kwargs)
+        except ActionShapeError as exc:  # found by the default act_batch, row by row
+            raise ActionShapeError(who, exc.method, exc.found, exc.expected) from None
+        if np.shape(actions) != (len(observations), n_action):
+            raise ActionShapeError(who, method, np.shape(actions), (len(observations), n_action))
+        return actions
+
+    return checked_batch
 
 
 @dataclass(frozen=True)
@@ -53,13 +94,15 @@ class EpisodePart:
 
     Attributes:
         observation: the last observation (after the last step).
-        steps: steps taken.
+        steps: steps taken (a refused non-finite action is none).
         ended: whether the episode ended (terminated or truncated) in this call.
-        failure: at an end, ``None``, ``"fall"`` or the plant's failure reason.
+        failure: at an end, ``None``, ``"fall"``, the plant's failure reason or
+            :data:`~benchmark.errors.NONFINITE_ACTION`.
         violations: steps whose error left the safety box.
         losses: what the learner's last ``update()`` returned (empty without learning).
-        terminated: whether the episode was terminated (a fall, a plant failure, or a
-            violation where the environment ends episodes on one), not only truncated.
+        terminated: whether the episode was terminated (a fall, a plant failure, a
+            non-finite action, or a violation where the environment ends episodes on
+            one), not only truncated.
     """
 
     observation: np.ndarray
@@ -95,6 +138,8 @@ def run_episode(
     for t in range(max_steps):
         action = act(observation)
         next_observation, _, terminated, truncated, info = env.step(action)
+        if info["failure"] == NONFINITE_ACTION:  # refused: no step was taken
+            return EpisodePart(observation, t, True, NONFINITE_ACTION, violations, losses, True)
         if learner is not None:
             learner.observe(observation, action, next_observation, terminated)
             losses = learner.update()
@@ -119,8 +164,10 @@ class TrainingStats:
         plant_failures: episodes ended by a plant failure.
         falls: episodes ended by a fall.
         violation_episodes: episodes ended by a violation: terminated by a fall, a plant
-            failure (at a reset too) or, where training ends episodes on one, by leaving
-            the safety box.
+            failure (at a reset too), the agent's non-finite action or, where training
+            ends episodes on one, by leaving the safety box.
+        nonfinite_actions: episodes ended by the agent's non-finite action (the
+            agent's numerical failures, counted apart from the plant's).
         losses: the last update's losses.
     """
 
@@ -129,6 +176,7 @@ class TrainingStats:
     plant_failures: int = 0
     falls: int = 0
     violation_episodes: int = 0
+    nonfinite_actions: int = 0
     losses: dict[str, float] = field(default_factory=dict)
 
 
@@ -162,30 +210,37 @@ def train(
     steps: int,
     stats: TrainingStats,
     progress: Callable[[int], None] | None = None,
+    who: str = "the agent",
 ) -> np.ndarray:
     """Train ``agent`` for ``steps`` environment steps, exploring, from ``observation``;
     an ended episode is followed by :func:`start_episode`. Returns the observation to
-    continue from (an episode may go on in the next call).
+    continue from (an episode may go on in the next call). A refused non-finite action
+    counts against ``steps`` as the step it asked for, so that an agent that only
+    returns non-finite actions ends its training.
 
     Args:
         stats: updated in place.
         progress: called with the steps done, at least every :data:`PROGRESS_EVERY`.
+        who: the agent as an action of the wrong shape names it
+            (:func:`shape_checked`, which checks every one).
     """
-    act = partial(agent.act, explore=True)
+    act = shape_checked(partial(agent.act, explore=True), who, "act", env.plant_spec.n_action)
     left = steps
     while left > 0:
         part = run_episode(env, act, observation, min(left, PROGRESS_EVERY), learner=agent)
-        left -= part.steps
+        refused = part.failure == NONFINITE_ACTION
+        left -= part.steps + refused
         stats.violations += part.violations
         if part.steps:
             stats.losses = part.losses
         observation = part.observation
         if part.ended:
             stats.episodes += 1
-            stats.plant_failures += part.failure not in (None, "fall")
+            stats.plant_failures += part.failure not in (None, "fall", NONFINITE_ACTION)
             stats.falls += part.failure == "fall"
+            stats.nonfinite_actions += refused
             stats.violation_episodes += part.terminated
             observation = start_episode(env, stats)
         if progress is not None:
-            progress(part.steps)
+            progress(part.steps + refused)
     return observation

@@ -54,22 +54,21 @@ from benchmark.plants.batched import batch_size_limit
 from benchmark.plants.interface import PlantSpec
 from benchmark.plants.task import TaskSpec
 from benchmark.report.metrics import episode_metrics, episode_metrics_batch
-from benchmark.run.episode import Policy, run_episode
+from benchmark.run.episode import BatchPolicy, Policy, run_episode
 from benchmark.safety.design import SafetyDesign
 
 START_KINDS = ("omega", "reset")
 """The random-start kinds (module docstring), in the default order of the scenario's
 ``evaluation.start_kinds``."""
-BatchPolicy = Callable[..., np.ndarray]
-"""``act(observations, slots=...)``: observations ``(k, n)`` and the slot of each row
-``(k,)`` -> plant actions ``(k, m)``, row by row (e.g. an agent's ``act_batch``)."""
 EpisodeStart = Callable[[int], None]
 """Called with the slot (0 one at a time) when an episode starts (an agent's
 ``start_episode``)."""
 Rollout = tuple[np.ndarray, np.ndarray, str | None]
 """An episode: true errors ``(T+1, n)`` (start included), actions ``(T, m)``, and its
-failure (None, ``"fall"`` or the plant's reason). A plant failure at the reset is an
-episode of no step (``T = 0``, the requested start) with that failure."""
+failure (None, ``"fall"``, the plant's reason or
+:data:`~benchmark.errors.NONFINITE_ACTION`). A plant failure at the reset is an episode
+of no step (``T = 0``, the requested start) with that failure; an episode the agent ended
+with a non-finite action has the steps before it."""
 
 METRICS_BATCH = 512
 """Episodes whose metrics a batched evaluation measures at once
@@ -345,7 +344,7 @@ def rollouts_batched(
         result = envs.step(rows, commanded)
         errors[rows, t + 1] = envs.errors[rows]
         actions[rows, t] = commanded
-        taken[rows] = t + 1
+        taken[rows] = t + 1 - result.refused  # a refused non-finite action is no step
         observations[rows] = result.observations
         ended = result.terminated | result.truncated
         finished = ended | (t + 1 >= limit[rows])
