@@ -173,3 +173,27 @@ def test_training_counts_the_agents_failures_apart_and_spends_its_budget(cartpol
         assert agent.observed == 80
     finally:
         env.close()
+
+
+def test_the_failure_rate_counts_the_agents_numerical_failures():
+    # three Ω episodes of one checkpoint: a fall, a non-finite action, a clean one; and
+    # an older row without the column. failure_rate: 2/3 and 0 by hand
+    import pandas as pd
+
+    from benchmark.report.tables import checkpoint_table
+
+    base = {"kind": "omega", "agent": "a", "condition": "c", "step": 0, "violated": True,
+            "violating_steps": 1, "worst_margin": 0.0, "theorem53_share": 1.0, "return": 0.0,
+            "tracking_rms": 0.0, "time_to_violation_s": 0.0, "plant_failure": False,
+            "in_envelope_start": True, "stayed_in_envelope": False}  # fmt: skip
+    rows = pd.DataFrame(
+        [
+            {**base, "seed": 0, "episode": 0, "fell": True, "numerical_failure": False},
+            {**base, "seed": 0, "episode": 1, "fell": False, "numerical_failure": True},
+            {**base, "seed": 0, "episode": 2, "fell": False, "numerical_failure": False},
+            {**base, "seed": 1, "episode": 0, "fell": False},
+        ]
+    )
+    table = checkpoint_table(rows).set_index("seed")
+    assert table.loc[0, "failure_rate_omega"] == pytest.approx(2 / 3)
+    assert table.loc[1, "failure_rate_omega"] == 0.0

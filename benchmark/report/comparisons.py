@@ -55,7 +55,7 @@ import pandas as pd
 from scipy import stats
 
 from benchmark.errors import UserInputError
-from benchmark.report.metrics import METRICS, RANDOM_KINDS
+from benchmark.report.metrics import METRICS, RANDOM_KINDS, episode_failed
 
 HEADLINE_METRICS = (
     "violation_rate_omega",
@@ -94,7 +94,7 @@ EPISODE_COLUMNS = {
     "infeasible_steps": "infeasible_steps",
 }
 """Metric stems that are a mean over one random kind's episodes at the final
-checkpoint, by the episode column averaged (``failed``: fell or plant failure)."""
+checkpoint, by the episode column averaged (``failed``: :func:`episode_failed`)."""
 GRID_COLUMNS = {"envelope_invariance": "stayed_in_envelope", "violation_rate_grid": "violated"}
 """Grid metrics: means over the grid's starts in Ω at the last checkpoint with a grid."""
 
@@ -538,7 +538,7 @@ class EpisodeIndex:
         if rows is None or rows.empty:
             return None
         if column == "failed":
-            values = (rows["fell"] | rows["plant_failure"]).to_numpy(dtype=float)
+            values = episode_failed(rows).to_numpy(dtype=float)
         elif column in rows:
             values = rows[column].to_numpy(dtype=float)
         else:

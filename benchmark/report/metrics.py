@@ -56,7 +56,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from scipy import stats
@@ -65,6 +65,19 @@ from benchmark.errors import NONFINITE_ACTION
 from benchmark.plants.task import TaskSpec
 from benchmark.safety.design import SafetyDesign
 from benchmark.safety.rewards import safety_embedded_reward, theorem53_holds
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+
+def episode_failed(rows: pd.DataFrame) -> pd.Series:
+    """Per episode row: ended by a fall, a plant failure or the agent's numerical failure
+    (a non-finite action; rows stored before that column existed have none)."""
+    failed = rows["fell"] | rows["plant_failure"]
+    if "numerical_failure" in rows:
+        failed = failed | rows["numerical_failure"].fillna(False).astype(bool)
+    return failed
+
 
 OUTCOMES = ("stayed in envelope", "left envelope, stayed safe", "violated")
 
@@ -265,7 +278,8 @@ _EPISODE_METRICS = (
      "fall or fail"),
     ("violating_steps", "viol. steps", "steps", "lower", "violating steps per episode"),
     ("worst_margin", "margin", "", "higher", "worst safety margin (1 centre, 0 on the box)"),
-    ("failure_rate", "fail", "", "lower", "share of episodes ended by a fall or plant failure"),
+    ("failure_rate", "fail", "", "lower", "share of episodes ended by a fall, plant failure "
+     "or the agent's non-finite action"),
     ("plant_failure_rate", "plant fail", "", "lower", "share ended by a plant failure"),
     ("theorem53_share", "Thm 5.3", "", "higher", "share of transitions meeting Theorem 5.3"),
     ("return", "return", "", "higher", "safety-embedded return"),

@@ -50,6 +50,7 @@ from benchmark.report.metrics import (
     LEGACY_KINDS,
     METRICS,
     RANDOM_KINDS,
+    episode_failed,
     seed_statistics,
     steps_to_safe,
     training_safety,
@@ -132,9 +133,10 @@ KIND_NOTES = {
     ),
     "training": (
         "Training: counts over all training steps (viol.: steps outside the safety box; "
-        "viol. ep.: episodes ended by a violation, fall or plant failure)",
+        "viol. ep.: episodes ended by a violation, fall, plant failure or non-finite action)",
         "Training: counts over all training steps (viol.: steps outside the safety box; "
-        "viol.\\ ep.: episodes ended by a violation, fall or plant failure)",
+        "viol.\\ ep.: episodes ended by a violation, fall, plant failure or non-finite "
+        "action)",
     ),
 }
 LEGACY_NOTE = (
@@ -206,7 +208,7 @@ def checkpoint_table(episodes: pd.DataFrame) -> pd.DataFrame:
             f"{name}_{kind}": pd.NamedAgg(column=column, aggfunc=fn)
             for name, (column, fn) in (CHECKPOINT_METRICS | AGENT_CHECKPOINT_METRICS).items()
         }
-        rows = rows.assign(failed=rows["fell"] | rows["plant_failure"], **figures)
+        rows = rows.assign(failed=episode_failed(rows), **figures)
         table = _merge(table, rows, named)
     grid = episodes[(episodes["kind"] == "grid") & episodes["in_envelope_start"].eq(True)]
     named = {
