@@ -120,6 +120,7 @@ def plant_data(fmu: Path, control_period: float = 0.05) -> dict:
         "version": 1,
         "name": "vanderpol",
         "description": "Van der Pol oscillator with a force input",
+        "knowledge": "generic",
         "plant": {
             "type": "fmu",
             "fmu": str(fmu),
