@@ -14,6 +14,9 @@ Commands::
                                chosen rows of several runs (of one scenario or several) in
                                one table, with their comparisons
     video RUN_DIR              render an A1 episode of a run to a GIF (MUJOCO_GL=egl)
+    certify RUN_DIR [--model linear|plant] [--budget-s S] [--disturbance D]
+                               prove one-step invariance of Ω for each trained agent, or
+                               find a state that leaves it (certificates/<key>.json)
 
 A bad input (scenario, plant file, FMU, agent, option) exits with code 2 and a message
 naming the file, the field, what was found and what was expected; nothing is written.
@@ -168,6 +171,17 @@ def _video(args: argparse.Namespace) -> int:
     return 0
 
 
+def _certify(args: argparse.Namespace) -> int:
+    from benchmark.report.results import RunStore
+    from benchmark.report.tables import write_tables
+    from benchmark.run.certification import certify_run
+
+    root = Path(args.run_dir)
+    certify_run(root, args.model, args.budget_s, args.disturbance, progress=True)
+    write_tables(RunStore(root))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every command."""
     parser = argparse.ArgumentParser(
@@ -250,6 +264,19 @@ def build_parser() -> argparse.ArgumentParser:
     vid.add_argument("--cell", default=None, help="cell key, e.g. lmi__seed0 (default: the first)")
     vid.add_argument("--condition", default=None, help="test condition (default: the first)")
     vid.set_defaults(func=_video)
+    cert = sub.add_parser(
+        "certify", help="prove one-step invariance of Ω for each trained agent of a run"
+    )
+    cert.add_argument("run_dir")
+    cert.add_argument("--model", default="linear", choices=["linear", "plant"])
+    cert.add_argument("--budget-s", type=float, default=300.0, help="seconds per cell")
+    cert.add_argument(
+        "--disturbance",
+        type=float,
+        default=None,
+        help="bound on each disturbance input (default: the scenario's declared bound)",
+    )
+    cert.set_defaults(func=_certify)
     return parser
 
 

@@ -24,6 +24,8 @@ FORMATS = {
     "plant_failure_rate": PERCENT,
     "theorem53_share": Format(100.0, "%", 1),
     "envelope_invariance": Format(100.0, "%", 1),
+    "certified_share": Format(100.0, "%", 2),
+    "falsified": Format(1.0, "", 2),
     "violation_auc": Format(100.0, "%", 1),
     "violating_steps": Format(1.0, "steps", 1),
     "worst_margin": Format(1.0, "", 2),
@@ -51,6 +53,7 @@ GROUPS = {
     "grid": ("grid", "grid", "grid"),
     "training": ("train", "training", "training"),
     "cell": ("", "cost", "cost"),
+    "certificate": ("cert.", "certificate", "certificate"),
 }
 """Per metric kind: the Markdown header's prefix, and the group header (Markdown's
 notes, LaTeX) over its columns."""

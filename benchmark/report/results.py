@@ -48,7 +48,7 @@ from benchmark.safety.design import SafetyDesign
 PACKAGES = ("numpy", "torch", "fmpy", "mujoco", "cvxpy", "clarabel", "gymnasium", "pandas", "ray")
 
 
-STORE_FOLDERS = ("cells", "failed", "plots", "videos")
+STORE_FOLDERS = ("cells", "failed", "plots", "videos", "certificates")
 LOCK_NAME = ".run.lock"
 """The file of a run folder that the run using it holds locked (:meth:`RunStore.in_use`)."""
 """The subfolders of a run folder that its files are written to (``videos``: the GIFs)."""

@@ -42,6 +42,7 @@ from pathlib import Path
 import pandas as pd
 
 from benchmark.errors import UserInputError
+from benchmark.report.certificates import with_certificates
 from benchmark.report.formats import GROUPS, display_format, metric_header
 from benchmark.report.metrics import (
     AGENT_METRICS,
@@ -703,7 +704,7 @@ def run_tables(store: RunStore) -> RunTables | None:
         return None
     checkpoints = checkpoint_table(episodes)
     meta = store.cell_meta()
-    cells = cell_table(checkpoints, meta)
+    cells = with_certificates(cell_table(checkpoints, meta), store)
     table = summary_table(cells, scenario["name"], plan, store.failures())
     return RunTables(
         table=table,

@@ -1,0 +1,103 @@
+"""The certificates of a run (``certificates/<key>.json``, ``benchmark certify``) in its
+tables and figures.
+
+* :func:`with_certificates`: the cell table's columns ``certified_share`` (the sound
+  lower bound of the certified share of Ω's volume; a partial certificate's too, its
+  certified boxes being proven) and ``falsified`` (1 where a counterexample was found,
+  else 0), NaN for a cell without a certificate; the same for every condition of the
+  cell, as the certificate is of the cell's agent;
+* :func:`plot_certificate`: ``plots/certificate_<key>``, the boxes of the slice of Ω
+  through the grid's plane (the other states at 0) coloured by outcome, with the
+  envelope grid's outcomes of the cell's first condition at its last checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from benchmark.report.results import RunStore
+
+FOLDER = "certificates"
+STATUS_COLOURS = {"certified": "#b7e4c7", "falsified": "#f4a6a6", "undecided": "#d9d9d9"}
+
+
+def certificate_path(store: RunStore, key: str) -> Any:
+    """``certificates/<key>.json`` of the run."""
+    return store.root / FOLDER / f"{key}.json"
+
+
+def with_certificates(cells: pd.DataFrame, store: RunStore) -> pd.DataFrame:
+    """``cells`` with ``certified_share`` and ``falsified`` from the certificates."""
+    shares, falsified = [], []
+    for agent, seed in zip(cells["agent"], cells["seed"], strict=True):
+        path = certificate_path(store, f"{agent}__seed{int(seed)}")
+        if path.is_file():
+            data = json.loads(path.read_text())
+            shares.append(float(data["certified_share"]))
+            falsified.append(1.0 if data["counterexample_count"] else 0.0)
+        else:
+            shares.append(math.nan)
+            falsified.append(math.nan)
+    return cells.assign(certified_share=shares, falsified=falsified)
+
+
+def plot_certificate(store: RunStore, key: str, result: Any, design: Any, scenario: Any) -> None:
+    """``plots/certificate_<key>`` (module docstring)."""
+    from benchmark.report.plots import COLOURS, _save, plt
+
+    grid_cfg = scenario.file.evaluation.envelope_grid
+    names = list(design.model.state_names)
+    sx, sy = grid_cfg.states if grid_cfg is not None else names[:2]
+    i, j = names.index(sx), names.index(sy)
+    others = [k for k in range(len(names)) if k not in (i, j)]
+    fig, ax = plt.subplots(figsize=(4.4, 4), constrained_layout=True)
+    for status, colour in STATUS_COLOURS.items():
+        centre, half = result.boxes[status]
+        on_slice = np.all(np.abs(centre[:, others]) <= half[:, others], axis=1)
+        for c, h in zip(centre[on_slice], half[on_slice], strict=True):
+            ax.add_patch(
+                plt.Rectangle(
+                    (c[i] - h[i], c[j] - h[j]), 2 * h[i], 2 * h[j], color=colour, lw=0, zorder=1
+                )
+            )
+        ax.fill([], [], color=colour, label=status)
+    P = np.asarray(design.P)
+    block = P[np.ix_([i, j], [i, j])]
+    t = np.linspace(0, 2 * np.pi, 200)
+    vals, vecs = np.linalg.eigh(block)
+    ellipse = vecs @ (np.stack([np.cos(t), np.sin(t)]) / np.sqrt(vals)[:, None])
+    ax.plot(ellipse[0], ellipse[1], "k-", lw=1.0, label="Ω slice", zorder=3)
+    grid = _grid(store, key)
+    for outcome, colour in COLOURS.items():
+        sel = grid[grid["outcome"] == outcome] if len(grid) else grid
+        if len(sel):
+            ax.scatter(sel[f"start_{sx}"], sel[f"start_{sy}"], s=4, c=colour, label=outcome,
+                       marker="s", zorder=2)  # fmt: skip
+    extent = np.sqrt(np.diag(np.linalg.inv(P)))
+    ax.set(
+        xlim=(-1.05 * extent[i], 1.05 * extent[i]),
+        ylim=(-1.05 * extent[j], 1.05 * extent[j]),
+        xlabel=sx,
+        ylabel=sy,
+        title=f"{key}: {result.status} ({result.shares['certified']['low']:.1%} certified)",
+    )
+    ax.legend(fontsize=6, loc="upper right")
+    _save(fig, store, f"certificate_{key}")
+
+
+def _grid(store: RunStore, key: str) -> pd.DataFrame:
+    """The cell's grid episodes of its first condition at its last grid checkpoint."""
+    path = store.cells / f"{key}.parquet"
+    if not path.is_file():
+        return pd.DataFrame()
+    episodes = pd.read_parquet(path)
+    grid = episodes[episodes["kind"] == "grid"]
+    if grid.empty:
+        return grid
+    grid = grid[grid["condition"] == grid["condition"].iloc[0]]
+    return grid[grid["step"] == grid["step"].max()]

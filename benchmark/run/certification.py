@@ -1,0 +1,245 @@
+"""``benchmark certify RUN``: certificates of one-step invariance for a run's trained agents.
+
+For every finished cell of the run, its agent (``cells/<key>.agent``, the last
+checkpoint) is rebuilt on the run's safety design, its action map read
+(:func:`benchmark.safety.policy.policy_of`) and certified (:func:`benchmark.safety.
+certify.certify`) on the chosen model; ``certificates/<key>.json`` is written atomically
+and the figure ``plots/certificate_<key>`` drawn
+(:func:`benchmark.report.certificates.plot_certificate`).
+
+The disturbance bound is the scenario's declared one: per disturbance input, the
+largest over the training and test conditions of the Beta disturbance's ``scale`` plus
+the push ``magnitude`` (``|2(Beta − Beta)| ≤ 2`` at scale 2), unless ``disturbance``
+gives it. Every input is checked before any cell is certified: a run folder without a
+manifest or an envelope Ω (``P`` positive definite), a model the plant lacks, an agent
+without an action map the certifier reads; each is a
+:class:`~benchmark.errors.UserInputError`.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from benchmark.config_file import vector_by_name
+from benchmark.errors import UserInputError
+from benchmark.report.results import RunStore, write_json
+from benchmark.safety.certify import LinearModel, StepModel, certify
+from benchmark.safety.design import SafetyDesign
+from benchmark.safety.policy import Policy, policy_of
+
+MODELS = ("linear", "plant")
+BUDGET_S = 300.0
+"""Default time budget per cell, seconds."""
+DIFFERENCE_STEP = 1e-3
+"""Step of the central differences of the plant's response to a disturbance."""
+
+
+def declared_disturbance(scenario: Any) -> np.ndarray:
+    """``d̄`` ``(k,)``: per disturbance input, the largest Beta ``scale`` plus push
+    ``magnitude`` of the scenario's training and test conditions."""
+    spec = scenario.plant.spec
+    bound = np.zeros(len(spec.disturbance_names))
+    conditions = [("train", scenario.file.train.variations)] + [
+        (f"test.{t.name}", t.variations) for t in scenario.file.test
+    ]
+    for where, variations in conditions:
+        total = np.zeros_like(bound)
+        if variations.beta_disturbance is not None:
+            total += abs(variations.beta_disturbance.scale)
+        if variations.push is not None:
+            total += np.abs(
+                vector_by_name(
+                    variations.push.magnitude,
+                    spec.disturbance_names,
+                    0.0,
+                    scenario.source,
+                    f"{where}.variations.push.magnitude",
+                )
+            )
+        bound = np.maximum(bound, total)
+    return bound
+
+
+def disturbance_map(plant: Any, set_point: np.ndarray, n_action: int, n_inputs: int) -> np.ndarray:
+    """``E`` ``(n, k)``: central differences of the plant's one-period response to each
+    disturbance input at the set point (action 0); exact for the cart-pole's RK4 map up
+    to rounding, as the disturbance enters its equations linearly."""
+    columns = []
+    for j in range(n_inputs):
+        pushed = []
+        for sign in (1.0, -1.0):
+            plant.reset(set_point.copy())
+            d = np.zeros(n_inputs)
+            d[j] = sign * DIFFERENCE_STEP
+            pushed.append(np.array(plant.step(np.zeros(n_action), d), dtype=np.float64))
+        columns.append((pushed[0] - pushed[1]) / (2 * DIFFERENCE_STEP))
+    return np.stack(columns, axis=1) if columns else np.zeros((len(set_point), 0))
+
+
+def check_envelope(design: SafetyDesign, source: Path) -> None:
+    """Raise unless ``P`` is symmetric positive definite (Ω bounded along every state)."""
+    P = np.asarray(design.P, dtype=np.float64)
+    eigenvalues = np.linalg.eigvalsh((P + P.T) / 2) if P.size else np.zeros(0)
+    if not P.size or eigenvalues.min() <= 0:
+        raise UserInputError(
+            source,
+            field="P",
+            found="no envelope Ω (P zero, or not positive definite: Ω unbounded along a state)",
+            expected="a design whose P is positive definite",
+        )
+
+
+def _store(run_dir: Path) -> tuple[RunStore, Any, SafetyDesign]:
+    """The run's store, its scenario (checked unchanged since the run, but for the
+    harness's sources) and its design."""
+    from benchmark.run.fingerprint import PART_NAMES, fingerprint_of
+    from benchmark.run.scenario import load_scenario
+
+    store = RunStore(run_dir)
+    if not (store.root / "manifest.json").is_file():
+        raise UserInputError(
+            run_dir, found="no manifest.json", expected="a run folder (results/<scenario>/<run-id>)"
+        )
+    manifest = store.manifest()
+    scenario = load_scenario(manifest["source"], manifest["scenario"]["resolved_budget"]["name"])
+    # the harness's own sources (this certifier among them) may have changed since the run
+    changes = [
+        c
+        for c in fingerprint_of(scenario).changes_from(manifest)
+        if c != PART_NAMES["harness_sources"]
+    ]
+    if changes:
+        raise UserInputError(
+            store.root / "manifest.json",
+            field="fingerprint",
+            found="changed since the run was made: " + "; ".join(changes),
+            expected="the inputs the run was made with (its agents would be rebuilt on others)",
+        )
+    if not (store.root / "design.json").is_file():
+        raise UserInputError(run_dir, found="no design.json", expected="a run with a safety design")
+    design = store.design()
+    check_envelope(design, store.root / "design.json")
+    return store, scenario, design
+
+
+def _model(
+    kind: str, scenario: Any, design: SafetyDesign, env: Any, bound: np.ndarray, source: Path
+) -> StepModel:
+    spec = scenario.plant.spec
+    if kind == "linear":
+        model = design.model
+        if model.state_names != spec.state_names or model.action_names != spec.action_names:
+            raise UserInputError(
+                source,
+                field="model",
+                found=f"linear model over {model.state_names} -> {model.action_names}",
+                expected=f"a linear model over the plant's states {spec.state_names} and "
+                f"actions {spec.action_names} (--model linear)",
+            )
+        E = disturbance_map(env.plant, env.set_point, spec.n_action, len(bound))
+        return LinearModel(model.A, model.B, E, bound)
+    from benchmark.safety.taylor import plant_model
+
+    return plant_model(env.plant, spec, env.set_point, bound, source)
+
+
+def _policies(store: RunStore, scenario: Any, design: SafetyDesign, env: Any) -> list[Policy]:
+    """The action map of every finished cell's agent, in key order."""
+    from agents.registry import make_agent
+    from benchmark.run.training import agent_context
+
+    entries = {a.name: a for a in scenario.file.agents}
+    policies = []
+    for meta in sorted(store.cell_meta(), key=lambda m: m["key"]):
+        entry = entries[meta["agent"]]
+        agent = make_agent(entry.agent, agent_context(env, design, entry, meta["seed"], 1))
+        if agent.trains:
+            agent.load(store.cells / f"{meta['key']}.agent")
+        policies.append(policy_of(agent, meta["key"]))
+    return policies
+
+
+def certify_run(
+    run_dir: Path,
+    model: str = "linear",
+    budget_s: float = BUDGET_S,
+    disturbance: float | None = None,
+    progress: bool = False,
+) -> list[Path]:
+    """Certify every finished cell of ``run_dir``; return the certificates written."""
+    from benchmark.env.plant_env import PlantEnv
+    from benchmark.report.certificates import certificate_path, plot_certificate
+
+    if model not in MODELS:
+        raise UserInputError("--model", found=model, expected=f"one of {MODELS}")
+    if not budget_s > 0:
+        raise UserInputError("--budget-s", found=budget_s, expected="a positive number of seconds")
+    if disturbance is not None and not (np.isfinite(disturbance) and disturbance >= 0):
+        raise UserInputError("--disturbance", found=disturbance, expected="a finite bound >= 0")
+    store, scenario, design = _store(Path(run_dir))
+    if not store.finished():
+        raise UserInputError(
+            run_dir, found="no finished cells", expected="a run with a finished cell"
+        )
+    env = PlantEnv(scenario.plant, episode_steps=scenario.eval_episode_steps)
+    try:
+        env.reset(seed=0)
+        spec = scenario.plant.spec
+        bound = (
+            declared_disturbance(scenario)
+            if disturbance is None
+            else np.full(len(spec.disturbance_names), float(disturbance))
+        )
+        step_model = _model(model, scenario, design, env, bound, store.root / "design.json")
+        policies = _policies(store, scenario, design, env)
+    finally:
+        env.close()
+    written = []
+    for policy in policies:
+        started = time.perf_counter()
+        result = certify(policy, step_model, design.P, budget_s=budget_s)
+        path = certificate_path(store, policy.agent)
+        names = list(spec.disturbance_names)
+        write_json(path, certificate_json(result, policy, step_model, design, names, budget_s))
+        plot_certificate(store, policy.agent, result, design, scenario)
+        written.append(path)
+        if progress:
+            share = result.shares["certified"]["low"]
+            print(
+                f"{policy.agent}: {result.status}, certified {share:.2%} of Ω, "
+                f"{result.explored} boxes, {time.perf_counter() - started:.1f} s"
+            )
+    return written
+
+
+def certificate_json(
+    result: Any,
+    policy: Policy,
+    model: StepModel,
+    design: SafetyDesign,
+    disturbance_names: list[str],
+    budget_s: float,
+) -> dict[str, Any]:
+    """The certificate file's content (README "Certified invariance")."""
+    return {
+        "cell": policy.agent,
+        "status": result.status,
+        "partial": result.partial,
+        "model": model.name,
+        "disturbance_bound": dict(zip(disturbance_names, model.disturbance.tolist(), strict=True)),
+        "state_names": list(design.model.state_names),
+        "shares": result.shares,
+        "certified_share": result.shares["certified"]["low"],
+        "falsified_share": result.shares["falsified"]["high"],
+        "undecided_share": result.shares["undecided"]["high"],
+        "counterexample_count": result.counterexample_count,
+        "counterexamples": [c.to_json() for c in result.counterexamples],
+        "boxes": {s: len(c) for s, (c, _) in result.boxes.items()},
+        "boxes_explored": result.explored,
+        "seconds": result.seconds,
+        "budget_s": budget_s,
+    }
