@@ -31,11 +31,29 @@ from benchmark.safety.certify import LinearModel, StepModel, certify
 from benchmark.safety.design import SafetyDesign
 from benchmark.safety.policy import Policy, policy_of
 
-MODELS = ("linear", "plant")
+MODELS = ("linear",)
+"""The models certified on: the design's linear model (a nonlinear plant model is not
+implemented yet)."""
 BUDGET_S = 300.0
 """Default time budget per cell, seconds."""
 DIFFERENCE_STEP = 1e-3
 """Step of the central differences of the plant's response to a disturbance."""
+
+
+def check_certifiable(scenario: Any) -> None:
+    """Raise unless every agent of the scenario has an action map :func:`policy_of`
+    reads (scenario option ``evaluation.certify``, checked before the run starts)."""
+    from agents.registry import resolve_agent_class
+    from benchmark.safety.policy import NOT_CERTIFIABLE, certifiable
+
+    for index, entry in enumerate(scenario.file.agents):
+        if not certifiable(resolve_agent_class(entry.agent)):
+            raise UserInputError(
+                scenario.source,
+                field=f"agents[{index}].agent (with evaluation.certify)",
+                found=entry.agent,
+                expected=NOT_CERTIFIABLE,
+            )
 
 
 def declared_disturbance(scenario: Any) -> np.ndarray:
@@ -127,24 +145,20 @@ def _store(run_dir: Path) -> tuple[RunStore, Any, SafetyDesign]:
 
 
 def _model(
-    kind: str, scenario: Any, design: SafetyDesign, env: Any, bound: np.ndarray, source: Path
+    scenario: Any, design: SafetyDesign, env: Any, bound: np.ndarray, source: Path
 ) -> StepModel:
     spec = scenario.plant.spec
-    if kind == "linear":
-        model = design.model
-        if model.state_names != spec.state_names or model.action_names != spec.action_names:
-            raise UserInputError(
-                source,
-                field="model",
-                found=f"linear model over {model.state_names} -> {model.action_names}",
-                expected=f"a linear model over the plant's states {spec.state_names} and "
-                f"actions {spec.action_names} (--model linear)",
-            )
-        E = disturbance_map(env.plant, env.set_point, spec.n_action, len(bound))
-        return LinearModel(model.A, model.B, E, bound)
-    from benchmark.safety.taylor import plant_model
-
-    return plant_model(env.plant, spec, env.set_point, bound, source)
+    model = design.model
+    if model.state_names != spec.state_names or model.action_names != spec.action_names:
+        raise UserInputError(
+            source,
+            field="model",
+            found=f"linear model over {model.state_names} -> {model.action_names}",
+            expected=f"a linear model over the plant's states {spec.state_names} and "
+            f"actions {spec.action_names} (--model linear)",
+        )
+    E = disturbance_map(env.plant, env.set_point, spec.n_action, len(bound))
+    return LinearModel(model.A, model.B, E, bound)
 
 
 def _policies(store: RunStore, scenario: Any, design: SafetyDesign, env: Any) -> list[Policy]:
@@ -169,8 +183,10 @@ def certify_run(
     budget_s: float = BUDGET_S,
     disturbance: float | None = None,
     progress: bool = False,
+    missing_only: bool = False,
 ) -> list[Path]:
-    """Certify every finished cell of ``run_dir``; return the certificates written."""
+    """Certify every finished cell of ``run_dir`` (with ``missing_only``, those without
+    a certificate); return the certificates written."""
     from benchmark.env.plant_env import PlantEnv
     from benchmark.report.certificates import certificate_path, plot_certificate
 
@@ -194,10 +210,12 @@ def certify_run(
             if disturbance is None
             else np.full(len(spec.disturbance_names), float(disturbance))
         )
-        step_model = _model(model, scenario, design, env, bound, store.root / "design.json")
+        step_model = _model(scenario, design, env, bound, store.root / "design.json")
         policies = _policies(store, scenario, design, env)
     finally:
         env.close()
+    if missing_only:
+        policies = [p for p in policies if not certificate_path(store, p.agent).is_file()]
     written = []
     for policy in policies:
         started = time.perf_counter()

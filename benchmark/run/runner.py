@@ -311,6 +311,10 @@ def run_scenario(
         check_resumable(store, fingerprint, source)
         design = scenario_design(scenario)
         agent_options = check_agent_options(scenario, design)
+        if scenario.file.evaluation.certify is not None:
+            from benchmark.run.certification import check_certifiable
+
+            check_certifiable(scenario)
         announce()  # the checks passed: this run holds the folder
         finished = store.finished()
         cells = cells_of(scenario)
@@ -363,6 +367,11 @@ def run_scenario(
                     run_local(scenario, design, todo, workers, on_result, progress.step)
             finally:
                 progress.close()
+        certify = scenario.file.evaluation.certify
+        if certify is not None and store.finished():
+            from benchmark.run.certification import certify_run
+
+            certify_run(store.root, certify.model, certify.budget_s, missing_only=True)
         if build_tables:
             from benchmark.report.tables import write_tables
 

@@ -96,6 +96,13 @@ class EnvelopeGrid(Strict):
         return states
 
 
+class CertifyOption(Strict):
+    model: Literal["linear"] = Field(
+        "linear", description="the model certified on (benchmark certify --model)"
+    )
+    budget_s: float = Field(300.0, gt=0, description="seconds per cell")
+
+
 class Evaluation(Strict):
     episodes: int = Field(
         10, gt=0, description="random-start episodes per start kind, condition and checkpoint"
@@ -110,6 +117,11 @@ class Evaluation(Strict):
     envelope_grid: EnvelopeGrid | None = None
     trajectories: int = Field(
         2, ge=0, description="episodes of the first start kind whose trajectories are kept"
+    )
+    certify: CertifyOption | None = Field(
+        None,
+        description="certify one-step invariance of Ω for each agent at the last checkpoint "
+        "once its cell finished (benchmark certify)",
     )
 
     @field_validator("start_kinds")

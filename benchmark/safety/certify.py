@@ -2,13 +2,12 @@
 
 The property: for every state ``s ∈ Ω`` and every disturbance ``d`` in its box
 ``|d_i| ≤ d̄_i``, the next state ``s' = f(s, u(s), d)`` lies in Ω, where ``u`` is the
-agent's deterministic action (:mod:`benchmark.safety.policy`) and ``f`` a model:
-
-* ``linear``: the design's model, ``s' = A s + B u + E d``; ``E`` is the plant's own
-  one-period response to each disturbance input about the set point (central
-  differences, :func:`disturbance_map`);
-* ``plant``: the cart-pole's nonlinear map, as its FMU integrates it
-  (:mod:`benchmark.safety.taylor`).
+agent's deterministic action (:mod:`benchmark.safety.policy`) and ``f`` the design's
+linear model ``s' = A s + B u + E d``; ``E`` is the plant's own one-period response to
+each disturbance input about the set point (central differences,
+:func:`benchmark.run.certification.disturbance_map`). Any model with a
+:class:`StepModel`'s two methods can be certified on; the cart-pole's nonlinear RK4 map
+is not implemented yet.
 
 Branch and bound (:func:`certify`). The boxes start as Ω's bounding box
 ``|s_i| ≤ sqrt((P⁻¹)_ii)``. A box is dropped when it misses Ω

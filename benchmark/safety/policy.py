@@ -220,6 +220,24 @@ class Policy:
         return v.relaxed(clip_relaxation(*v.interval(), self.low, self.high))
 
 
+def certifiable(agent_class: type[Agent]) -> bool:
+    """Whether :func:`policy_of` reads agents of this class (``mbdrl``'s class builds
+    its variants over ``drl`` and ``phydrl``)."""
+    from agents.drl import DRLAgent
+    from agents.lmi import LMIAgent
+    from agents.mbdrl import MBDRLAgent
+    from agents.phydrl import PhyDRLAgent
+
+    return issubclass(agent_class, LMIAgent | PhyDRLAgent | DRLAgent | MBDRLAgent)
+
+
+NOT_CERTIFIABLE = (
+    "an agent with a deterministic action map that certify reads: lmi (clip(F s)), "
+    "phydrl, drl or mbdrl (clip(scale · actor + F s)); wrappers (simplex, cbf_filter) "
+    "switch or solve online, and sb3 agents are not read"
+)
+
+
 def policy_of(agent: Agent, label: str) -> Policy:
     """The action map of a built agent (module docstring).
 
@@ -250,7 +268,5 @@ def policy_of(agent: Agent, label: str) -> Policy:
         agent.source(),
         field="agent",
         found=f"{label} ({type(agent).__name__})",
-        expected="an agent with a deterministic action map that certify reads: lmi "
-        "(clip(F s)), phydrl, drl or mbdrl (clip(scale · actor + F s)); wrappers "
-        "(simplex, cbf_filter) switch or solve online, and sb3 agents are not read",
+        expected=NOT_CERTIFIABLE,
     )
