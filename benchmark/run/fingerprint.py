@@ -190,8 +190,12 @@ def _flatten(value: Any, prefix: str = "") -> dict[str, Any]:
 
 
 def scenario_part(scenario: Scenario) -> dict[str, Any]:
-    """The resolved scenario as the ``scenario`` part hashes it (no ``description``)."""
-    return {k: v for k, v in scenario.resolved().items() if k != "description"}
+    """The resolved scenario as the ``scenario`` part hashes it (no ``description``, and
+    no ``evaluation.certify``: certificates are made from the finished cells and change
+    none of them, so asking for them neither invalidates nor forks a run)."""
+    part = {k: v for k, v in scenario.resolved().items() if k != "description"}
+    part["evaluation"] = {k: v for k, v in part["evaluation"].items() if k != "certify"}
+    return part
 
 
 @dataclass(frozen=True)

@@ -317,7 +317,7 @@ def clip_relaxation(
     cross_low = (low < lo_b) & (high > lo_b) & (high <= hi_b)
     cross_high = (low >= lo_b) & (low < hi_b) & (high > hi_b)
     both = (low < lo_b) & (high > hi_b)
-    safe = lambda d: np.where(d > 0, d, 1.0)  # noqa: E731
+    safe = lambda d: np.where(d > NARROW, d, 1.0)  # noqa: E731  (masked where unused)
     zero = np.zeros_like(low)
     a_low, b_low = zero.copy(), zero.copy()
     a_up, b_up = zero.copy(), zero.copy()

@@ -1,0 +1,295 @@
+"""Certified one-step invariance (benchmark.safety.certify, .bounds, .policy).
+
+Soundness first: the LMI controller is certified on all of Ω where the LMI proves it
+(its action bound keeps the clip inactive), and still under a disturbance below the
+bound its decay margin allows (computed here by the triangle inequality), and falsified
+above the bound that pushes the origin itself out; every certified box of random
+networks, sampled, stays in Ω; every counterexample, re-stepped, leaves Ω; a bump added
+to the LMI gain in one box is found there; each relaxation contains its function on
+random points of random intervals (Hypothesis, derandomised).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from agents.phyn import mlp_network, phyn_network
+from benchmark.cli import main
+from benchmark.errors import EXIT_USER_ERROR, UserInputError
+from benchmark.plants.cartpole.linear_model import cartpole_linear_model
+from benchmark.run.certification import check_envelope
+from benchmark.safety import bounds
+from benchmark.safety.certify import (
+    CERTIFIED,
+    FALSIFIED,
+    LinearModel,
+    certify,
+    levels,
+    omega_volume,
+    omega_volume_exact,
+)
+from benchmark.safety.design import design_safety
+from benchmark.safety.policy import Features, Layer, Network, Policy, policy_of
+
+DT = 1 / 30
+FORCE = 15.0
+PARAMS = {"mass_cart": 0.94, "mass_pole": 0.23, "length_pole": 0.64, "gravity": 9.8}
+BOX = {"x": 0.9, "x_dot": 100.0, "theta": 0.8, "theta_dot": 100.0}
+# the velocities receive the disturbance accelerations over one Euler period
+E = np.array([[0.0, 0.0], [DT, 0.0], [0.0, 0.0], [0.0, DT]])
+FEATURES = Features(
+    source=np.array([0, 1, 2, 2, 3]),
+    divisor=np.array([5.0, 20.0, 1.0, 1.0, 40.0]),
+    kinds=("linear", "linear", "sin", "cos", "linear"),
+)
+
+
+@pytest.fixture(scope="module")
+def design():
+    """The authors' LMI on the cart-pole model, with an action bound 1/β = 15² so that
+    ``|F s| ≤ 15 N`` on Ω: the clip never acts there and the LMI's decay is the loop's."""
+    return design_safety(cartpole_linear_model(PARAMS, DT), BOX, alpha=0.849, beta=1 / FORCE**2)
+
+
+def lmi(design) -> Policy:
+    return Policy("lmi", design.F, np.array([-FORCE]), np.array([FORCE]), np.ones(1))
+
+
+def model(design, bound: float) -> LinearModel:
+    return LinearModel(design.model.A, design.model.B, E, np.full(2, bound))
+
+
+def worst_disturbance_norm(P: np.ndarray) -> float:
+    """``max_σ ‖E σ‖_P`` over the corners σ of the unit disturbance box."""
+    return max(math.sqrt(levels(E @ np.array(s), P)) for s in itertools.product((-1, 1), repeat=2))
+
+
+def restep(policy: Policy, step: LinearModel, example, P: np.ndarray) -> float:
+    """``s'ᵀPs'`` of a counterexample's state and disturbance, stepped again."""
+    s = np.asarray(example.state)[None]
+    nxt = step.step(s, policy.actions(s), np.asarray(example.disturbance)[None])
+    return float(levels(nxt[0], P))
+
+
+def test_lmi_is_certified_on_all_of_omega_without_disturbance(design):
+    assert math.sqrt((design.F @ np.linalg.inv(design.P) @ design.F.T).item()) <= FORCE + 1e-6
+    result = certify(lmi(design), model(design, 0.0), design.P, budget_s=30)
+    assert result.status == CERTIFIED
+    assert result.shares[CERTIFIED] == {"low": 1.0, "high": 1.0}
+    assert result.counterexample_count == 0 and result.seconds < 10
+
+
+def test_lmi_certificate_holds_below_the_decay_margin_and_fails_above(design):
+    """``‖Ā s + E d‖_P ≤ √α ‖s‖_P + ‖E d‖_P ≤ √α + d̄ max_σ ‖Eσ‖_P``: invariant for
+    ``d̄ ≤ (1 − √α) / max_σ ‖Eσ‖_P`` (α with the design's check tolerance). At ``s = 0``,
+    ``s' = E d`` leaves Ω once ``d̄ > 1 / max_σ ‖Eσ‖_P``."""
+    norm = worst_disturbance_norm(design.P)
+    margin = (1 - math.sqrt(design.alpha + 1e-6)) / norm
+    assert 0.5 < margin < 1.0  # about 0.77 m/s²: a real test of the bound, not of zero
+    held = certify(lmi(design), model(design, 0.8 * margin), design.P, budget_s=60)
+    assert held.status == CERTIFIED and held.shares[CERTIFIED]["low"] == 1.0
+    step = model(design, 1.2 / norm)
+    broken = certify(lmi(design), step, design.P, budget_s=20, falsified_depth=4)
+    assert broken.status == FALSIFIED and broken.counterexample_count > 0
+    for example in broken.counterexamples:
+        assert levels(example.state, design.P) <= 1.0
+        assert restep(lmi(design), step, example, design.P) > 1.0
+        assert example.level == pytest.approx(
+            restep(lmi(design), step, example, design.P), rel=1e-12
+        )
+
+
+def bump_policy(design, centre: np.ndarray, width: float, height: float) -> Policy:
+    """``clip(F s + height · relu(1 − Σ|s_i − centre_i| / width))``: the LMI's action
+    with a bump of ``height`` newtons in an L1 ball around ``centre``."""
+    n = len(centre)
+    first = np.vstack([np.eye(n), -np.eye(n)]) / width
+    layers = (
+        Layer(first, np.concatenate([-centre, centre]) / width, "relu"),
+        Layer(-np.ones((1, 2 * n)), np.ones(1), "relu"),
+    )
+    network = Network(tuple((i,) for i in range(n)), layers, None)
+    identity = Features(np.arange(n), np.ones(n), ("linear",) * n)
+    return Policy(
+        "bump", design.F, np.array([-FORCE]), np.array([FORCE]), np.array([height]),
+        network, identity,
+    )  # fmt: skip
+
+
+def test_a_bump_that_pushes_out_of_omega_is_falsified_there(design):
+    # on the θ axis at level 0.36; the bump pushes the force to −15 N there
+    centre = np.array([0.0, 0.0, 0.6 / math.sqrt(design.P[2, 2]), 0.0])
+    width = 0.3 * centre[2]
+    policy = bump_policy(design, centre, width, height=-60.0)
+    step = model(design, 0.0)
+    s = centre[None]
+    assert levels(centre, design.P) < 1.0
+    assert levels(step.step(s, policy.actions(s), np.zeros((1, 2)))[0], design.P) > 1.0
+    result = certify(policy, step, design.P, budget_s=20, falsified_depth=8)
+    assert result.status == FALSIFIED
+    for example in result.counterexamples:
+        assert np.abs(example.state - centre).sum() < width  # inside the bump only
+        assert restep(policy, step, example, design.P) > 1.0
+    assert result.shares[CERTIFIED]["low"] > 0.5
+
+
+def random_policies(design) -> list[Policy]:
+    """A PhyN actor (odd, order 2, tanh, as phydrl's) and a ReLU MLP (as drl's), random
+    weights, with phydrl's and drl's action maps."""
+    generator = torch.Generator().manual_seed(3)
+    parity = np.array([-1, -1, -1, 1, -1])
+    phyn = phyn_network(5, 1, [16, 16], 2, "tanh", "tanh", parity, -1, generator=generator)
+    mlp = mlp_network(5, 1, [16, 16], "relu", "tanh", generator=generator)
+    low, high = np.array([-FORCE]), np.array([FORCE])
+    return [
+        Policy("phyn", design.F, low, high, np.array([5.0]), Network.of(phyn), FEATURES),
+        Policy("mlp", np.zeros((1, 4)), low, high, np.array([15.0]), Network.of(mlp), FEATURES),
+    ]
+
+
+@pytest.mark.parametrize("index", [0, 1])
+def test_certified_boxes_of_random_networks_stay_in_omega_when_sampled(design, index):
+    policy = random_policies(design)[index]
+    step = model(design, 0.3)
+    result = certify(policy, step, design.P, budget_s=6, falsified_depth=6)
+    centre, half = result.boxes[CERTIFIED]
+    assert len(centre) > 0
+    rng = np.random.default_rng(0)
+    chosen = rng.choice(len(centre), size=min(20, len(centre)), replace=False)
+    corners = np.array(list(itertools.product((-0.3, 0.3), repeat=2)))
+    for b in chosen:
+        states = centre[b] + rng.uniform(-1, 1, (10_000, 4)) * half[b]
+        states = states[levels(states, design.P) <= 1.0]
+        d = corners[rng.integers(0, 4, len(states))]
+        nxt = step.step(states, policy.actions(states), d)
+        assert np.all(levels(nxt, design.P) <= 1.0)
+    for example in result.counterexamples:
+        assert restep(policy, step, example, design.P) > 1.0
+
+
+def test_volume_bounds_contain_the_exact_volume_of_omega():
+    P = np.diag([1.0, 4.0, 0.25, 2.0])
+    extent = np.sqrt(np.diag(np.linalg.inv(P)))
+    exact = omega_volume_exact(P)
+    assert exact == pytest.approx(math.pi**2 / 2 / math.sqrt(2.0))
+    coarse = omega_volume(np.zeros((1, 4)), extent[None], P, depth=3)
+    fine = omega_volume(np.zeros((1, 4)), extent[None], P, depth=4)
+    assert coarse[0][0] <= fine[0][0] <= exact <= fine[1][0] <= coarse[1][0]
+    assert fine[0][0] > 0.5 * exact and fine[1][0] < 1.6 * exact
+    # the unit ball of R⁴: π²/2
+    assert omega_volume_exact(np.eye(4)) == pytest.approx(math.pi**2 / 2)
+
+
+intervals = st.tuples(st.floats(-4, 4, allow_nan=False), st.floats(0, 3, allow_nan=False)).map(
+    lambda t: (t[0], t[0] + t[1])
+)
+RELAXATIONS = {
+    "relu": (bounds.relu_relaxation, lambda z: np.maximum(z, 0.0)),
+    "tanh": (bounds.tanh_relaxation, np.tanh),
+    "identity": (bounds.identity_relaxation, lambda z: z),
+    "sin": (bounds.sin_relaxation, np.sin),
+    "cos": (bounds.cos_relaxation, np.cos),
+    "square": (bounds.square_relaxation, np.square),
+    "clip": (
+        lambda lo, hi: bounds.clip_relaxation(lo, hi, np.array([-1.0]), np.array([1.5])),
+        lambda z: np.clip(z, -1.0, 1.5),
+    ),
+}
+
+
+@pytest.mark.parametrize("name", list(RELAXATIONS))
+@settings(derandomize=True, max_examples=200, deadline=None)
+@given(interval=intervals, seed=st.integers(0, 2**16))
+def test_each_relaxation_contains_its_function(name, interval, seed):
+    relax, function = RELAXATIONS[name]
+    lo, hi = np.array([interval[0]]), np.array([interval[1]])
+    a_low, b_low, a_up, b_up = relax(lo, hi)
+    z = np.concatenate([lo, hi, np.random.default_rng(seed).uniform(lo, hi, 200)])
+    value = function(z)
+    assert np.all(a_low * z + b_low <= value)
+    assert np.all(value <= a_up * z + b_up)
+
+
+@settings(derandomize=True, max_examples=60, deadline=None)
+@given(
+    centre=st.lists(st.floats(-1, 1), min_size=4, max_size=4),
+    half=st.lists(st.floats(0, 0.5), min_size=4, max_size=4),
+    index=st.integers(0, 1),
+)
+def test_network_and_product_bounds_contain_the_outputs(design, centre, half, index):
+    """Through every layer type of the agents' actors (features with sin and cos, the
+    PhyN's products and squares, linear, tanh, ReLU, scale, clip) the bounds hold."""
+    policy = random_policies(design)[index]
+    c = np.array(centre)[None] * [0.7, 3.0, 0.8, 5.0]
+    h = np.array(half)[None] * [0.7, 3.0, 0.8, 5.0]
+    states = c + np.random.default_rng(1).uniform(-1, 1, (500, 4)) * h
+    states = np.vstack([states, c + h, c - h])
+    for got, value in (
+        (policy.action_bounds(c, h), policy.actions(states)),
+        (
+            bounds.product_bounds(*(
+                FEATURES.bounds(bounds.AffineBounds.of_input(c, h)).columns([k]) for k in (0, 3)
+            )),
+            (FEATURES.values(states)[:, [0]] * FEATURES.values(states)[:, [3]]),
+        ),
+    ):  # fmt: skip
+        lower = states @ got.lower_coef[0] + got.lower_off[0]
+        upper = states @ got.upper_coef[0] + got.upper_off[0]
+        assert np.all(lower <= value + 1e-9) and np.all(value <= upper + 1e-9)
+
+
+def test_policy_of_refuses_an_agent_without_an_action_map():
+    from agents.api import Agent
+
+    class Other(Agent):
+        name = "other"
+
+        def act(self, observation: np.ndarray, explore: bool) -> np.ndarray:
+            return np.zeros(1)
+
+    with pytest.raises(UserInputError, match="deterministic action map"):
+        policy_of(Other.__new__(Other), "other__seed0")
+
+
+def test_a_run_without_omega_or_manifest_is_refused(design, tmp_path, capsys):
+    from dataclasses import replace
+
+    with pytest.raises(UserInputError, match="no envelope"):
+        check_envelope(replace(design, P=np.zeros((4, 4))), tmp_path / "design.json")
+    assert main(["certify", str(tmp_path)]) == EXIT_USER_ERROR
+    assert "manifest.json" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+
+
+def _scenario_file(tmp_path, agents: str, certify: str) -> str:
+    text = (
+        "version: 1\nname: cert\ndescription: certify\nplant: cartpole\n"
+        f"agents: {agents}\nseeds: [0]\nbudget: {{total_steps: 0, eval_interval: 1, "
+        "smoke: {total_steps: 0, eval_interval: 1}}\n"
+        f"test: [{{name: nominal}}]\nevaluation: {{episodes: 1{certify}}}\n"
+    )
+    path = tmp_path / f"cert{len(certify)}.yaml"
+    path.write_text(text)
+    return str(path)
+
+
+def test_the_certify_option_leaves_the_fingerprint_and_refuses_wrappers(tmp_path):
+    from benchmark.run.certification import check_certifiable
+    from benchmark.run.fingerprint import fingerprint_of
+    from benchmark.run.scenario import load_scenario
+
+    plain = load_scenario(_scenario_file(tmp_path, "[{agent: lmi}]", ""))
+    asked = load_scenario(_scenario_file(tmp_path, "[{agent: lmi}]", ", certify: {model: linear}"))
+    assert asked.file.evaluation.certify is not None
+    assert fingerprint_of(asked).digest == fingerprint_of(plain).digest
+    check_certifiable(asked)
+    wrapped = "[{agent: simplex, options: {inner: {agent: lmi}}}]"
+    with pytest.raises(UserInputError, match="agents\\[0\\]"):
+        check_certifiable(load_scenario(_scenario_file(tmp_path, wrapped, ", certify: {}")))
