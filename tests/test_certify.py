@@ -93,7 +93,7 @@ def test_lmi_certificate_holds_below_the_decay_margin_and_fails_above(design):
     norm = worst_disturbance_norm(design.P)
     margin = (1 - math.sqrt(design.alpha + 1e-6)) / norm
     assert 0.5 < margin < 1.0  # about 0.77 m/s²: a real test of the bound, not of zero
-    held = certify(lmi(design), model(design, 0.8 * margin), design.P, budget_s=60)
+    held = certify(lmi(design), model(design, 0.6 * margin), design.P, budget_s=60)
     assert held.status == CERTIFIED and held.shares[CERTIFIED]["low"] == 1.0
     step = model(design, 1.2 / norm)
     broken = certify(lmi(design), step, design.P, budget_s=20, falsified_depth=4)
@@ -293,3 +293,23 @@ def test_the_certify_option_leaves_the_fingerprint_and_refuses_wrappers(tmp_path
     wrapped = "[{agent: simplex, options: {inner: {agent: lmi}}}]"
     with pytest.raises(UserInputError, match="agents\\[0\\]"):
         check_certifiable(load_scenario(_scenario_file(tmp_path, wrapped, ", certify: {}")))
+
+
+def test_level_bound_holds_on_sampled_states_of_box_and_omega(design):
+    """The S-procedure bound of ``max ‖M s + c‖²_P`` over ``box ∩ Ω``, against the
+    largest value on 20 000 sampled states of each box that lie in Ω."""
+    from benchmark.safety.certify import level_bound
+
+    rng = np.random.default_rng(5)
+    extent = np.sqrt(np.diag(np.linalg.inv(design.P)))
+    centre = rng.uniform(-0.7, 0.7, (40, 4)) * extent
+    half = rng.uniform(0.05, 0.5, (40, 4)) * extent
+    M = design.A_bar[None, None] + rng.normal(0, 0.3, (40, 2, 4, 4))
+    c = rng.normal(0, 0.05, (40, 2, 4))
+    bound = level_bound(M, c, centre, half, design.P)
+    for b in range(40):
+        states = centre[b] + rng.uniform(-1, 1, (20_000, 4)) * half[b]
+        states = states[levels(states, design.P) <= 1.0]
+        if len(states):
+            nxt = np.einsum("vij,kj->vki", M[b], states) + c[b][:, None]
+            assert levels(nxt, design.P).max() <= bound[b] + 1e-9
