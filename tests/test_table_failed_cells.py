@@ -175,11 +175,11 @@ NOTES_MD = (
     "the envelope grid's starts inside Ω (inv.: share whose trajectory stays in Ω; unsafe: "
     "share that leaves the safety box), at the last checkpoint with a grid. Training: "
     "counts over all training steps (viol.: steps outside the safety box; viol. ep.: "
-    "episodes ended by a violation, fall, plant failure or non-finite action). Safe at: the first checkpoint "
-    "from which every later evaluation has no violation, the mean over the seeds that "
-    "reach it (k/n: seeds reaching it, where not all). This run stored its random starts "
-    "as 'random' (before Ω starts existed): they were drawn from the reset range and are "
-    "shown as reset starts."
+    "episodes ended by a violation, fall, plant failure or non-finite action). Safe at: "
+    "the first checkpoint from which every later evaluation has no violation, the mean "
+    "over the seeds that reach it (k/n: seeds reaching it, where not all). This run "
+    "stored its random starts as 'random' (before Ω starts existed): they were drawn "
+    "from the reset range and are shown as reset starts."
 )
 # no Ω starts in this run: the default columns take the reset starts instead
 EXPECTED_MD = f"""# partial
@@ -207,10 +207,11 @@ NOTES_TEX = (
     "trajectory stays in $\\Omega$; unsafe: share that leaves the safety box), at the last "
     "checkpoint with a grid. Training: counts over all training steps (viol.: steps "
     "outside the safety box; viol.\\ ep.: episodes ended by a violation, fall, plant "
-    "failure or non-finite action). Safe at: the first checkpoint from which every later evaluation has no "
-    "violation, the mean over the seeds that reach it (k/n: seeds reaching it, where not "
-    "all). This run stored its random starts as \\texttt{random} (before $\\Omega$ starts "
-    "existed): they were drawn from the reset range and are shown as reset starts"
+    "failure or non-finite action). Safe at: the first checkpoint from which every "
+    "later evaluation has no violation, the mean over the seeds that reach it (k/n: "
+    "seeds reaching it, where not all). This run stored its random starts as "
+    "\\texttt{random} (before $\\Omega$ starts existed): they were drawn from the reset "
+    "range and are shown as reset starts"
 )
 TEX_DASHES = " & ".join(["---"] * 4)
 EXPECTED_TEX = rf"""\begin{{table}}[t]
