@@ -419,3 +419,13 @@ def test_the_figure_of_the_comparisons_is_written(tmp_path):
     pdf = (store.plots / "comparisons.pdf").read_bytes()
     tables.write_tables(store)
     assert (store.plots / "comparisons.pdf").read_bytes() == pdf
+
+
+def test_a_reference_without_a_finished_cell_under_a_condition_is_exit_2(tmp_path, capsys):
+    store = write_run(tmp_path / "run", {"lmi": SIX_SAFE, "bad": SIX_UNSAFE, "other": SIX_SAFE})
+    for seed in range(6):
+        (store.cells / f"other__seed{seed}.json").unlink()
+    assert main(["tables", str(store.root), "--reference", "other"]) == 2
+    err = capsys.readouterr().err
+    assert "--reference: found 'other, which has no finished cell under c'" in err
+    assert "expected an agent that ran under c: lmi, bad" in err

@@ -944,6 +944,16 @@ def run_comparisons_of(
     metrics = compared_metric_keys(run.scenario, compare)
     if label is None:
         return pd.DataFrame(columns=list(COLUMNS))
+    if reference is not None:
+        for condition in run.plan.conditions:
+            ran = run.cells.loc[run.cells["condition"] == condition, "agent"]
+            if label not in set(ran):
+                raise UserInputError(
+                    source,
+                    found=f"{label}, which has no finished cell under {condition}",
+                    expected=f"an agent that ran under {condition}: "
+                    + ", ".join(a for a in run.plan.agents if a in set(ran)),
+                )
     return run_comparisons(
         run.scenario["name"],
         run.cells,
