@@ -14,7 +14,7 @@ import pytest
 from rliable.metrics import probability_of_improvement
 
 from benchmark.cli import main
-from benchmark.report import comparison_tables, plots, tables
+from benchmark.report import comparison_tables, comparisons, plots, tables
 from benchmark.report.comparisons import (
     Samples,
     bootstrap,
@@ -429,3 +429,104 @@ def test_a_reference_without_a_finished_cell_under_a_condition_is_exit_2(tmp_pat
     err = capsys.readouterr().err
     assert "--reference: found 'other, which has no finished cell under c'" in err
     assert "expected an agent that ran under c: lmi, bad" in err
+
+
+# --- the power simulation behind "seeds to decide" -------------------------------------
+
+
+def test_candidate_seed_counts_by_hand():
+    assert comparisons._candidates(5) == [6, 7, 8, 9, 10, 11, 12, 14, 16, 20, 25, 30, 40, 50,
+                                          60, 80, 100]  # fmt: skip
+    assert comparisons._candidates(1)[:2] == [2, 3]
+    assert comparisons._candidates(100) == []
+
+
+def test_two_sided_p_values_by_hand():
+    null = np.array([[-2.0, -1.0, 0.0, 1.0, 2.0], [-2.0, -1.0, 0.0, 1.0, 2.0]])
+    observed = np.array([1.0, -2.0])
+    # exact: P(T >= 1) = 2/5, P(T <= 1) = 4/5 -> 0.8; P(T <= -2) = 1/5 -> 0.4
+    assert comparisons._two_sided(null, observed, exact=True) == pytest.approx([0.8, 0.4])
+    # random permutations: (count + 1) / (k + 1): (2+1)/6 -> 1.0; (1+1)/6 -> 2/3
+    assert comparisons._two_sided(null, observed, exact=False) == pytest.approx([1.0, 2 / 3])
+
+
+def test_sign_flips_all_of_them_or_random_ones():
+    flips = comparisons._flips(3, rng())
+    assert sorted(map(tuple, flips)) == sorted(itertools.product((1.0, -1.0), repeat=3))
+    many = comparisons._flips(13, rng())  # 2^13 > 4,000: random ones
+    assert many.shape == (comparisons.POWER_PERMUTATIONS, 13)
+    assert set(np.unique(many)) == {-1.0, 1.0}
+
+
+def test_simulated_decisions_agree_with_the_exact_test():
+    gen = np.random.default_rng(2)
+    a = gen.normal(0.6, 1.0, size=(40, 7))
+    b = gen.normal(0.0, 1.0, size=(40, 7))
+    decisions = comparisons._decisions(a, b, True, False, rng())
+    exact = [
+        np.sign((x - y).mean()) * (permutation_p_value(x, y, True, False, rng()) < 0.05)
+        for x, y in zip(a, b, strict=True)
+    ]
+    assert decisions.tolist() == exact and 0 < np.abs(decisions).sum() < 40
+    # censored (signs of the paired differences): 7 of 7 pairs one way reject, mixed not
+    worse = np.full((2, 7), np.inf)
+    reached = np.array([[0.0] * 7, [0.0, np.inf, 0.0, np.inf, 0.0, np.inf, 0.0]])
+    assert comparisons._decisions(-worse, -reached, True, True, rng()).tolist() == [-1.0, 0.0]
+
+
+def test_simulated_unpaired_decisions_reject_separation_only():
+    separated = comparisons._decisions(
+        np.array([[5.0, 6.0, 7.0, 8.0, 9.0, 10.0]]), np.array([[0.0, 1, 2, 3, 4, 4.5]]),
+        False, False, rng(),
+    )  # fmt: skip
+    mixed = comparisons._decisions(
+        np.array([[0.0, 2, 4, 6, 8, 10]]), np.array([[1.0, 3, 5, 7, 9, 11]]), False, False, rng()
+    )
+    assert separated.tolist() == [1.0] and mixed.tolist() == [0.0]
+    censored = comparisons._decisions(
+        np.array([[-np.inf] * 6]), np.array([[0.0] * 6]), False, True, rng()
+    )
+    assert censored.tolist() == [-1.0]
+
+
+def test_seeds_to_decide_against_the_binomial_power_by_hand():
+    # paired differences of +1 on 9 seeds and -1 on one: with N seeds the sign-flip test
+    # rejects where the -1s number at most k*(N), the largest k with 2 P(Bin(N, ½) <= k)
+    # < 0.05; its power is P(Bin(N, 0.1) <= k*(N)): 0.697 at 11 seeds, 0.889 at 12
+    from scipy.stats import binom
+
+    def power(n):
+        k = max(k for k in range(-1, n) if k < 0 or 2 * binom.cdf(k, n, 0.5) < 0.05)
+        return binom.cdf(k, n, 0.1)
+
+    assert power(11) == pytest.approx(0.697, abs=1e-3)
+    assert power(12) == pytest.approx(0.889, abs=1e-3)
+    d = np.array([1.0] * 9 + [-1.0])
+    seeds, method = seeds_to_decide(d, np.zeros(10), True, False, 1.0, rng())
+    assert (seeds, method) == (12.0, "resampling the observed seeds")
+
+
+def test_seeds_to_decide_unpaired_and_censored():
+    # two seeds each, A above B: relabellings of 3 + 3 give p >= 2/20 = 0.1, never 5 %;
+    # of 4 + 4, p = 2/70 = 0.029: 4 seeds
+    seeds, _ = seeds_to_decide(np.array([1.0, 1.1]), np.array([0.0, 0.1]), False, False, 1.0,
+                               rng())  # fmt: skip
+    assert seeds == 4.0
+    # censored and unpaired: A never safe on half its seeds, B always at 0. With N seeds
+    # each the test on P(better) is Fisher's exact test of A's K never-safe seeds among
+    # the pooled K: power(N) = sum_K Bin(K; N, ½) [2 P(hypergeom(2N, K, N) >= K) < 0.05],
+    # 0.726 at 11 seeds, 0.806 at 12, 0.910 at 14: the simulation (200 data sets) finds
+    # the crossing at 12 or, within its Monte Carlo error, at the next count tried
+    from scipy.stats import binom, hypergeom
+
+    def power(n):
+        return sum(
+            binom.pmf(k, n, 0.5) * (min(1, 2 * hypergeom.sf(k - 1, 2 * n, k, n)) < 0.05)
+            for k in range(n + 1)
+        )
+
+    assert power(11) < 0.8 <= power(12)
+    seeds, method = seeds_to_decide(
+        np.array([-np.inf, 0.0]), np.array([0.0, 0.0]), False, True, -1.0, rng()
+    )
+    assert seeds in (12.0, 14.0) and method == "resampling the observed seeds"
