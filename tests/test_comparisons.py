@@ -530,3 +530,145 @@ def test_seeds_to_decide_unpaired_and_censored():
         np.array([-np.inf, 0.0]), np.array([0.0, 0.0]), False, True, -1.0, rng()
     )
     assert seeds in (12.0, 14.0) and method == "resampling the observed seeds"
+
+
+def test_seeds_are_resampled_as_drawn():
+    # seeds with all-0, all-0 and all-1 episodes: every resampled seed value is 0 or 1,
+    # and a third of them are 1 (each seed drawn with probability 1/3)
+    episodes = [[0.0] * 4, [0.0] * 4, [1.0] * 4]
+    a = samples([0.0, 0.0, 1.0], episodes=episodes)
+    ra, rb = bootstrap(a, a, True, rng(), 3000)
+    assert set(np.unique(ra)) == {0.0, 1.0} and np.array_equal(ra, rb)
+    assert ra.mean() == pytest.approx(1 / 3, abs=0.02)
+    # a few resamples of six seeds leave seeds undrawn: still every value is a seed's
+    six = samples([0.0] * 5 + [1.0], episodes=[[0.0] * 3] * 5 + [[1.0] * 3])
+    for resamples in range(1, 6):
+        out, _ = bootstrap(six, six, True, rng(), resamples)
+        assert np.isfinite(out).all() and set(np.unique(out)) <= {0.0, 1.0}
+
+
+def test_episodes_of_other_starts_are_resampled_apart():
+    # the same episode values under other ids (other starts): resampled independently,
+    # so the two agents' resamples differ; under the same ids they would be equal
+    values = [[0.0, 1.0, 0.0, 1.0], [1.0, 1.0, 0.0, 0.0]]
+    a = samples([0.5, 0.5], episodes=values)
+    b = Samples(a.seeds, a.values, a.episodes, tuple(np.arange(10, 14) for _ in range(2)))
+    ra, rb = bootstrap(a, b, True, rng(), 400)
+    assert not np.array_equal(ra, rb)
+    assert ra.mean() == pytest.approx(0.5, abs=0.05) and rb.mean() == pytest.approx(0.5, abs=0.05)
+
+
+def test_unpaired_bootstrap_with_and_without_episodes():
+    a = samples([0.25, 0.75], seeds=[0, 1], episodes=[[0, 0, 0, 1], [1, 1, 1, 0]])
+    b = samples([0.5, 1.0], seeds=[5, 6], episodes=[[0, 1], [1, 1]])
+    ra, rb = bootstrap(a, b, False, rng(), 2000)
+    assert ra.shape == (2000, 2) and rb.shape == (2000, 2)
+    # two-level: other values than the seeds' own appear (0, 0.5, 1 for a), means kept
+    assert {0.0, 0.5, 1.0} <= set(np.unique(ra))
+    assert ra.mean() == pytest.approx(0.5, abs=0.02) and rb.mean() == pytest.approx(0.75, abs=0.02)
+    # one side without episodes: seeds alone for both, each value one of the seeds'
+    sa, sb = bootstrap(a, samples([0.5, 1.0], seeds=[5, 6]), False, rng(), 200)
+    assert set(np.unique(sa)) <= {0.25, 0.75} and set(np.unique(sb)) <= {0.5, 1.0}
+
+
+def test_more_two_sided_and_flip_cases_by_hand():
+    null = np.array([[-2.0, -1.0, 0.0, 1.0, 2.0]] * 2)
+    # observed 2: P(T >= 2) = 1/5 -> exact 0.4, random (1+1)/6 -> 2/3; observed 0: both
+    # tails 3/5 (exact) or 4/6: p capped at 1
+    assert comparisons._two_sided(null, np.array([2.0, 0.0]), True) == pytest.approx([0.4, 1.0])
+    assert comparisons._two_sided(null, np.array([2.0, 0.0]), False) == pytest.approx([2 / 3, 1.0])
+    assert comparisons._flips(11, rng()).shape == (2048, 11)  # 2^11 <= 4,000: all
+    assert comparisons._flips(12, rng()).shape == (comparisons.POWER_PERMUTATIONS, 12)
+    assert comparisons._flips(8, rng()).shape == (256, 8)
+
+
+def test_simulated_unpaired_decisions_per_data_set_and_direction():
+    # two data sets in one call: a difference of 0.3 (each A above each B) and none
+    a = np.array([[0.30, 0.31, 0.32, 0.33, 0.34, 0.35], [0.0, 2, 4, 6, 8, 10]])
+    b = np.array([[0.00, 0.01, 0.02, 0.03, 0.04, 0.05], [1.0, 3, 5, 7, 9, 11]])
+    assert comparisons._decisions(a, b, False, False, rng()).tolist() == [1.0, 0.0]
+    # censored: never safe against reached, one way and the other
+    never, reached = np.full((1, 6), -np.inf), np.zeros((1, 6))
+    assert comparisons._decisions(reached, never, False, True, rng()).tolist() == [1.0]
+    assert comparisons._decisions(never, reached, False, True, rng()).tolist() == [-1.0]
+
+
+def test_seeds_to_decide_censored_paired_beyond_thirty():
+    # paired signs: +1 on 2 of 9 seeds, ties on the rest. N seeds reject where at least 6
+    # are nonzero (2/2^6 < 0.05 <= 2/2^5): power P(Bin(N, 2/9) >= 6), 0.684 at 30 seeds
+    # and 0.907 at 40, by hand
+    from scipy.stats import binom
+
+    assert 1 - binom.cdf(5, 30, 2 / 9) < 0.8 <= 1 - binom.cdf(5, 40, 2 / 9)
+    a = np.array([-1.0, -1.0] + [-np.inf] * 7)
+    b = np.array([-np.inf] * 9)
+    seeds, method = seeds_to_decide(a, b, True, True, 1.0, rng())
+    assert seeds in (40.0, 50.0) and method == "resampling the observed seeds"
+
+
+def test_seeds_to_decide_normal_approximation_unpaired_and_ties():
+    # unpaired, a mean difference of 0.1 in unit noise: (z + z)^2 (var a + var b) / 0.1^2
+    a = np.array([1.1, -0.9, 1.2, -0.8, 1.0, -1.0, 0.9, -1.1])
+    b = np.array([1.0, -1.0, 1.1, -0.9, 0.9, -1.1, 0.8, -1.2])
+    hand = math.ceil(
+        (1.959963984540054 + 0.8416212335729143) ** 2
+        * (np.var(a, ddof=1) + np.var(b, ddof=1))
+        / (a.mean() - b.mean()) ** 2
+    )
+    seeds, method = seeds_to_decide(a, b, False, False, 1.0, rng())
+    assert (seeds, method) == (hand, "normal approximation")
+    # paired, a shifted reference: delta is mean(a) - mean(b), not their sum
+    d = np.array([1.0, -1.0, 1.1, -0.9, 1.0, -1.1])
+    shifted, _ = seeds_to_decide(d + 0.5, np.full(6, 0.5), True, False, 1.0, rng())
+    sigma2 = np.var(d, ddof=1)
+    assert shifted == math.ceil(
+        (1.959963984540054 + 0.8416212335729143) ** 2 * sigma2 / d.mean() ** 2
+    )
+    # differences below the tests' tolerance count as ties: nothing to detect
+    tiny, method = seeds_to_decide(np.full(6, 1e-14), np.zeros(6), True, False, 1.0, rng())
+    assert math.isnan(tiny) and method.startswith("not reached with 100 seeds")
+    # censored and unpaired, too weak to decide within 30 seeds
+    weak, method = seeds_to_decide(
+        np.array([-np.inf] + [0.0] * 9), np.zeros(10), False, True, -1.0, rng()
+    )
+    assert math.isnan(weak)
+    assert method == "not reached with 30 seeds (resampling the observed seeds)"
+
+
+def test_permutation_p_values_censored_and_reproducible():
+    # paired censored: ties (never safe on both) are no evidence either way
+    assert permutation_p_value(np.full(6, np.inf), np.full(6, np.inf), True, True, rng()) == 1.0
+    # the signs of a - b, not a + b: a below b on all six pairs is -1 six times
+    a, b = np.array([-3.0, -2.0, -1.0, -4.0, -5.0, -6.0]), np.full(6, 1.0)
+    assert permutation_p_value(a, b, True, True, rng()) == pytest.approx(2 / 64)
+    # unpaired censored against a brute-force enumeration of the relabellings
+    x, y = np.array([-np.inf, -np.inf, -np.inf, 0.0]), np.array([0.0, 0.0, 0.0, 0.0])
+    pooled = np.concatenate([x, y])
+    observed = improvement(x, y)
+    null = [
+        improvement(pooled[list(c)], np.delete(pooled, list(c)))
+        for c in itertools.combinations(range(8), 4)
+    ]
+    brute = min(
+        1.0,
+        2 * min(np.mean([t >= observed - 1e-12 for t in null]),
+                np.mean([t <= observed + 1e-12 for t in null])),
+    )  # fmt: skip
+    assert permutation_p_value(x, y, False, True, rng()) == pytest.approx(brute)
+    # more relabellings than 9,999 (8 + 8: 12,870): random ones, the same for one seed
+    gen = np.random.default_rng(4)
+    u, v = gen.normal(size=8), gen.normal(size=8) + 0.4
+    first = permutation_p_value(u, v, False, False, np.random.default_rng(9))
+    assert permutation_p_value(u, v, False, False, np.random.default_rng(9)) == first
+    assert permutation_p_value(u, v, False, False, np.random.default_rng(10)) != first
+
+
+def test_interquartile_mean_and_percentiles_by_hand():
+    assert comparisons._iqm(np.array([1.0, 2.0, 3.0, 4.0])) == 2.5  # mean of 2 and 3
+    assert comparisons._iqm(np.array([10.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, -20.0])) == 3.5
+    assert math.isnan(comparisons._iqm(np.array([1.0, 2.0, 3.0])))
+    assert math.isnan(comparisons._iqm(np.array([1.0, 2.0, 3.0, np.inf])))
+    assert comparisons._percentiles(np.arange(1001.0)) == pytest.approx((25.0, 975.0))
+    assert comparisons._point_improvement(np.array([1.0, 2.0]), np.array([0.0, 2.0])) == 0.625
+    censored = comparisons._point_improvement(np.array([-np.inf, 2.0]), np.array([0.0, 2.0]))
+    assert censored == pytest.approx(0.375)

@@ -204,7 +204,7 @@ def _episode_means(
     """Per drawn seed (``draws``: indices into the seeds, any shape), the mean of its
     episodes resampled with replacement; shape ``draws.shape + (1 or 2,)``: ``a``'s
     (and ``b``'s, from the same episodes, where ``b`` is given) resampled means."""
-    out = np.empty((*draws.shape, 1 if b is None else 2))
+    out = np.full((*draws.shape, 1 if b is None else 2), np.nan)
     for i in range(len(a.seeds)):
         at = draws == i
         count = int(at.sum())
