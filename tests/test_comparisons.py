@@ -246,6 +246,9 @@ def write_run(root: Path, outcomes: dict[str, list[list[int]]], name: str = "cmp
                             "start_y": 0.0, "outcome": "violated" if unsafe else
                             "stayed in envelope",
                         })  # fmt: skip
+                # a grid start outside Ω, which no grid figure counts
+                rows.append({**rows[-1], "episode": len(episodes), "in_envelope_start": False,
+                             "violated": True, "stayed_in_envelope": False})  # fmt: skip
             key = f"{agent}__seed{seed}"
             meta = {"key": key, "agent": agent, "seed": seed, "wall_s": 1.0, "parameters": 10}
             store.write_cell(key, rows, [], meta, b"")
@@ -275,6 +278,14 @@ def test_run_tables_carry_the_comparisons(tmp_path, monkeypatch):
     assert row["p_value"] == pytest.approx(2 / 64) and row["verdict"] == "worse"
     same = frame[(frame["agent"] == "same") & (frame["metric"] == "envelope_invariance")]
     assert same.iloc[0]["verdict"] == "no detectable difference"
+    grid = frame[(frame["agent"] == "bad") & (frame["metric"] == "envelope_invariance")].iloc[0]
+    # the grid's Ω starts only, resampled within seeds: 1 - 0.875 stay
+    assert grid["resampling"] == "seeds, episodes" and grid["verdict"] == "worse"
+    assert grid["mean_agent"] == pytest.approx(0.125) and grid["mean_reference"] == 1.0
+    # never safe on any seed (every checkpoint violates): censored, and worse
+    never = frame[(frame["agent"] == "bad") & (frame["metric"] == "steps_to_safe_omega")].iloc[0]
+    assert never["verdict"] == "worse" and never["probability_of_improvement"] == 0.0
+    assert math.isnan(never["difference"]) and never["reason"].startswith("censored")
     md = (store.root / "table.md").read_text()
     assert "## Comparisons against `lmi`" in md
     assert "| c | bad | Ω viol. [%] | 6 paired | +88 [" in md
@@ -291,11 +302,15 @@ def test_run_tables_carry_the_comparisons(tmp_path, monkeypatch):
 def test_a_reference_from_the_command_line_and_metrics_to_compare(tmp_path, monkeypatch):
     no_plots(monkeypatch)
     store = write_run(tmp_path / "run", {"lmi": SIX_SAFE, "bad": SIX_UNSAFE})
-    tables.write_tables(store, reference="bad", compare=["return_omega"])
+    tables.write_tables(store, reference="bad", compare=["return_omega", "failure_rate_omega"])
     frame = pd.read_csv(store.root / "comparisons.csv")
     assert set(frame["agent"]) == {"lmi"} and set(frame["reference"]) == {"bad"}
     row = frame[frame["metric"] == "return_omega"].iloc[0]
     assert row["verdict"] == "better" and row["difference"] == pytest.approx(0.875)
+    assert row["resampling"] == "seeds, episodes"
+    # no episode fell or failed: the failure rate, an episode mean too, is 0 for both
+    failed = frame[frame["metric"] == "failure_rate_omega"].iloc[0]
+    assert failed["resampling"] == "seeds, episodes" and failed["difference"] == 0.0
 
 
 def test_bad_reference_and_metric_exit_2_and_write_nothing(tmp_path, capsys):
@@ -305,9 +320,9 @@ def test_bad_reference_and_metric_exit_2_and_write_nothing(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--reference: found 'nobody', expected an agent label of the run: lmi, bad" in err
     assert main(["tables", root, "--compare", "wall_s"]) == 2
-    assert "--compare: found 'wall_s', expected metrics of table.csv with a direction" in (
-        capsys.readouterr().err
-    )
+    err = capsys.readouterr().err
+    assert "--compare: found 'wall_s', expected metrics of table.csv with a direction" in err
+    assert "comma-separated: violation_rate_omega, violating_steps_omega, " in err
     assert not (store.root / "table.md").exists() and not (store.root / "comparisons.csv").exists()
     named = write_run(tmp_path / "named", {"lmi": SIX_SAFE}, extra={"report": {"reference": "x"}})
     assert main(["tables", str(named.root)]) == 2
@@ -672,3 +687,10 @@ def test_interquartile_mean_and_percentiles_by_hand():
     assert comparisons._point_improvement(np.array([1.0, 2.0]), np.array([0.0, 2.0])) == 0.625
     censored = comparisons._point_improvement(np.array([-np.inf, 2.0]), np.array([0.0, 2.0]))
     assert censored == pytest.approx(0.375)
+
+
+def test_the_resampling_is_seeded_by_the_comparisons_names():
+    first = comparisons.comparison_rng("c", "violation_rate_omega", "phydrl", "lmi").random(4)
+    again = comparisons.comparison_rng("c", "violation_rate_omega", "phydrl", "lmi").random(4)
+    other = comparisons.comparison_rng("c", "violation_rate_omega", "drl", "lmi").random(4)
+    assert np.array_equal(first, again) and not np.array_equal(first, other)

@@ -604,7 +604,7 @@ def check_reference(label: str, agents: Sequence[str], source: str, field: str |
     return label
 
 
-def check_metrics(metrics: Sequence[str], source: str, field: str | None = None) -> tuple[str, ...]:
+def check_metrics(metrics: Sequence[str], source: str) -> tuple[str, ...]:
     """``metrics``, checked to be comparable metrics of ``table.csv`` (one with a
     declared direction)."""
     comparable = [k for k, m in METRICS.items() if m.better is not None]
@@ -612,7 +612,6 @@ def check_metrics(metrics: Sequence[str], source: str, field: str | None = None)
     if unknown:
         raise UserInputError(
             source,
-            field=field,
             found=",".join(unknown),
             expected="metrics of table.csv with a direction, comma-separated: "
             + ", ".join(comparable),
