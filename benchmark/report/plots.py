@@ -303,7 +303,7 @@ def _comparisons(
     fig, axes = plt.subplots(
         len(metrics),
         len(conditions),
-        figsize=(3.2 * len(conditions), 0.5 + (0.35 * len(shown) + 0.6) * len(metrics)),
+        figsize=(max(5.0, 3.2 * len(conditions)), 0.5 + (0.35 * len(shown) + 0.6) * len(metrics)),
         squeeze=False,
         sharex=True,
     )
