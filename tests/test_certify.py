@@ -20,6 +20,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from agents.action_maps import Features, Layer, Network, Policy, policy_of
 from agents.phyn import mlp_network, phyn_network
 from benchmark.cli import main
 from benchmark.errors import EXIT_USER_ERROR, UserInputError
@@ -36,7 +37,6 @@ from benchmark.safety.certify import (
     omega_volume_exact,
 )
 from benchmark.safety.design import design_safety
-from benchmark.safety.policy import Features, Layer, Network, Policy, policy_of
 
 DT = 1 / 30
 FORCE = 15.0

@@ -2,7 +2,7 @@
 
 For every finished cell of the run, its agent (``cells/<key>.agent``, the last
 checkpoint) is rebuilt on the run's safety design, its action map read
-(:func:`benchmark.safety.policy.policy_of`) and certified (:func:`benchmark.safety.
+(:func:`agents.action_maps.policy_of`) and certified (:func:`benchmark.safety.
 certify.certify`) on the chosen model; ``certificates/<key>.json`` is written atomically
 and the figure ``plots/certificate_<key>`` drawn
 (:func:`benchmark.report.certificates.plot_certificate`).
@@ -24,12 +24,12 @@ from typing import Any
 
 import numpy as np
 
+from agents.action_maps import Policy, policy_of
 from benchmark.config_file import vector_by_name
 from benchmark.errors import UserInputError
 from benchmark.report.results import RunStore, write_json
 from benchmark.safety.certify import LinearModel, StepModel, certify
 from benchmark.safety.design import SafetyDesign
-from benchmark.safety.policy import Policy, policy_of
 
 MODELS = ("linear",)
 """The models certified on: the design's linear model (a nonlinear plant model is not
@@ -43,8 +43,8 @@ DIFFERENCE_STEP = 1e-3
 def check_certifiable(scenario: Any) -> None:
     """Raise unless every agent of the scenario has an action map :func:`policy_of`
     reads (scenario option ``evaluation.certify``, checked before the run starts)."""
+    from agents.action_maps import NOT_CERTIFIABLE, certifiable
     from agents.registry import resolve_agent_class
-    from benchmark.safety.policy import NOT_CERTIFIABLE, certifiable
 
     for index, entry in enumerate(scenario.file.agents):
         if not certifiable(resolve_agent_class(entry.agent)):

@@ -2,7 +2,7 @@
 
 The property: for every state ``s ∈ Ω`` and every disturbance ``d`` in its box
 ``|d_i| ≤ d̄_i``, the next state ``s' = f(s, u(s), d)`` lies in Ω, where ``u`` is the
-agent's deterministic action (:mod:`benchmark.safety.policy`) and ``f`` the design's
+agent's deterministic action (:mod:`agents.action_maps`) and ``f`` the design's
 linear model ``s' = A s + B u + E d``; ``E`` is the plant's own one-period response to
 each disturbance input about the set point (central differences,
 :func:`benchmark.run.certification.disturbance_map`). Any model with a
@@ -57,7 +57,20 @@ from typing import Any, Protocol
 import numpy as np
 
 from benchmark.safety.bounds import AffineBounds
-from benchmark.safety.policy import Policy
+
+
+class Policy(Protocol):
+    """A deterministic action map ``u(s)`` with sound affine bounds over boxes (the
+    agents' own: :class:`agents.action_maps.Policy`)."""
+
+    def actions(self, states: np.ndarray) -> np.ndarray:
+        """``u(s)``, ``(N, n) -> (N, m)``."""
+        ...
+
+    def action_bounds(self, centre: np.ndarray, half: np.ndarray) -> AffineBounds:
+        """Affine lower and upper bounds of ``u`` over the boxes ``centre ± half``."""
+        ...
+
 
 CERTIFIED, FALSIFIED, UNDECIDED = "certified", "falsified", "undecided"
 STATUSES = (CERTIFIED, FALSIFIED, UNDECIDED)
