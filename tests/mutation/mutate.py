@@ -37,6 +37,7 @@ FAST_TESTS = {
         "tests/test_table_oracle.py",
         "tests/test_properties.py",
         "tests/test_task.py",
+        "tests/test_nonfinite_actions.py",
     ],
     "evaluation": ["tests/test_evaluation_oracle.py"],
     "env": [
