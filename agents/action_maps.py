@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from agents.api import Agent
-from agents.phyn import PhyNetwork
+from agents.phyn import PhyNetwork, apply_activation
 from benchmark.errors import UserInputError
 from benchmark.plants.knowledge import KnowledgeSpec
 from benchmark.safety.bounds import (
@@ -87,7 +87,7 @@ class Network:
             y = y @ layer.weight.T
             if layer.bias is not None:
                 y = y + layer.bias
-            y = _activate(layer.activation, y)
+            y = apply_activation(layer.activation, y)
         return y if self.known is None else y + m @ self.known.T
 
     def bounds(self, features: AffineBounds) -> AffineBounds:
@@ -98,14 +98,6 @@ class Network:
             y = y.affine(layer.weight, layer.bias)
             y = y.relaxed(ACTIVATION_RELAXATIONS[layer.activation](*y.interval()))
         return y if self.known is None else y.plus(m.affine(self.known))
-
-
-def _activate(activation: str, z: np.ndarray) -> np.ndarray:
-    if activation == "relu":
-        return np.maximum(z, 0.0)
-    if activation == "tanh":
-        return np.tanh(z)
-    return z
 
 
 def monomials_of(x: np.ndarray, terms: tuple[tuple[int, ...], ...]) -> np.ndarray:

@@ -108,7 +108,8 @@ ACTIVATION_BACKWARD: dict[str, Callable[[torch.Tensor, torch.Tensor], torch.Tens
 times faster than the same formulas written with comparisons and products."""
 
 
-def _apply_numpy(activation: str, z: np.ndarray) -> np.ndarray:
+def apply_activation(activation: str, z: np.ndarray) -> np.ndarray:
+    """``activation`` (``relu``, ``tanh``, else the identity) of ``z`` in NumPy."""
     if activation == "relu":
         return np.maximum(z, 0.0)
     if activation == "tanh":
@@ -434,7 +435,7 @@ class PhyNetwork(nn.Module):
                 y = y @ (weight if mask is None else weight * mask).T
                 if bias is not None:
                     y = y + (bias if bias_mask is None else bias * bias_mask)
-                y = _apply_numpy(activation, y)
+                y = apply_activation(activation, y)
             return y if known is None else y + m @ known
 
         return forward
