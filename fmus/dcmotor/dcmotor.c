@@ -1,5 +1,5 @@
 /*
- * DC motor with a cart drive (FMI 3.0 co-simulation): the model; fmus/common/ makes it an FMU
+ * DC motor with a cart drive (FMI 3.0 and 2.0 co-simulation): the model; fmus/common/ makes it an FMU
  * (fmu.h).
  *
  * An armature-controlled DC motor turns a belt pulley through a gear; the belt pulls the cart.
