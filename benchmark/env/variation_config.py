@@ -9,6 +9,7 @@ import math
 from pydantic import Field, field_validator
 
 from benchmark.config_file import Pair, Strict, vector_by_name
+from benchmark.env.road_profile import RoadConfig, RoadProfile
 from benchmark.env.variations import (
     ActuationLatency,
     ActuatorNoise,
@@ -93,6 +94,7 @@ class VariationConfig(Strict):
     actuator_saturation: SaturationConfig | None = None
     beta_disturbance: BetaConfig | None = None
     push: PushConfig | None = None
+    iso8608_road: RoadConfig | None = None
 
     @field_validator("parameters")
     @classmethod
@@ -156,8 +158,11 @@ def _limits_and_noise(config: VariationConfig, spec: PlantSpec, source: str) -> 
 def _disturbances(
     config: VariationConfig, spec: PlantSpec, episode_steps: int, source: str
 ) -> list[Variation]:
-    """The Beta disturbance and the pushes, on a plant with disturbance inputs."""
-    if (config.beta_disturbance or config.push) and not spec.disturbance_names:
+    """The Beta disturbance, the pushes and the ISO 8608 road, on a plant with
+    disturbance inputs."""
+    if (config.beta_disturbance or config.push or config.iso8608_road) and not (
+        spec.disturbance_names
+    ):
         raise UserInputError(
             source,
             field="variations",
@@ -175,6 +180,20 @@ def _disturbances(
         out.append(
             Push(magnitude, push.duration_steps, push.rate_hz, spec.control_period, episode_steps)
         )
+    if config.iso8608_road:
+        road = config.iso8608_road
+        if road.input is None and len(inputs) == 1:
+            index = 0
+        elif road.input in inputs:
+            index = inputs.index(road.input)
+        else:
+            raise UserInputError(
+                source,
+                field="variations.iso8608_road.input",
+                found=road.input or f"none, on a plant with {len(inputs)} disturbance inputs",
+                expected="the plant's road-velocity input, one of " + ", ".join(inputs),
+            )
+        out.append(RoadProfile(road, index, len(inputs), spec.control_period, episode_steps))
     return out
 
 

@@ -26,6 +26,7 @@ import numpy as np
 
 from agents.action_maps import Policy, policy_of
 from benchmark.config_file import vector_by_name
+from benchmark.env.road_profile import RoadProfile
 from benchmark.errors import UserInputError
 from benchmark.run_store import RunStore, write_json
 from benchmark.safety.certify import LinearModel, StepModel, certify
@@ -58,7 +59,9 @@ def check_certifiable(scenario: Any) -> None:
 
 def declared_disturbance(scenario: Any) -> np.ndarray:
     """``d̄`` ``(k,)``: per disturbance input, the largest Beta ``scale`` plus push
-    ``magnitude`` of the scenario's training and test conditions."""
+    ``magnitude`` plus ISO 8608 road velocity bound (:attr:`RoadProfile.velocity_bound
+    <benchmark.env.road_profile.RoadProfile.velocity_bound>`) of the scenario's training
+    and test conditions."""
     spec = scenario.plant.spec
     bound = np.zeros(len(spec.disturbance_names))
     conditions = [("train", scenario.file.train.variations)] + [
@@ -78,6 +81,13 @@ def declared_disturbance(scenario: Any) -> np.ndarray:
                     f"{where}.variations.push.magnitude",
                 )
             )
+        road = variations.iso8608_road
+        if road is not None:
+            index = spec.disturbance_names.index(road.input) if road.input else 0
+            profile = RoadProfile(
+                road, index, len(bound), spec.control_period, scenario.eval_episode_steps
+            )
+            total[index] += profile.velocity_bound
         bound = np.maximum(bound, total)
     return bound
 
