@@ -107,7 +107,7 @@ class RoadProfile(TableDisturbance):
         control_period: float,
         episode_steps: int,
     ) -> None:
-        self.index, self.period = index, control_period
+        self.index, self.control_period = index, control_period
         self.shape = (episode_steps, n_inputs)
         self.spacing = config.speed * control_period
         low = config.band[0]
@@ -131,7 +131,7 @@ class RoadProfile(TableDisturbance):
         """The largest road velocity [m/s] any episode can hold: the mean velocity over a
         period of a wave of frequency ``n`` and amplitude ``A`` is at most
         ``A |2 sin(π n Δx)| / T``, and the waves' bounds add."""
-        slopes = np.abs(2.0 * np.sin(np.pi * self.frequencies * self.spacing)) / self.period
+        slopes = np.abs(2.0 * np.sin(np.pi * self.frequencies * self.spacing)) / self.control_period
         return float(np.sum(self.amplitudes * slopes))
 
     def reset(self, rng: np.random.Generator) -> None:
@@ -143,4 +143,4 @@ class RoadProfile(TableDisturbance):
             self.samples / 2.0
         )
         self.table = np.zeros(self.shape)
-        self.table[:, self.index] = np.diff(self.heights) / self.period
+        self.table[:, self.index] = np.diff(self.heights) / self.control_period
