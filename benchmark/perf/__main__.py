@@ -44,7 +44,7 @@ def _per_step_us(step, reset, n: int) -> float:
     return (time.perf_counter() - t0) / n * 1e6
 
 
-ZOO_PLANTS = ("vehicle_lateral", "quarter_car")
+ZOO_PLANTS = ("vehicle_lateral", "quarter_car", "quadrotor_2d")
 """The zoo's plants, whose environment step is measured against Gymnasium's
 ``CartPole-v1`` like the cart-pole's (target ≤ 1.2×)."""
 
