@@ -10,20 +10,17 @@ Both builds are made from the sources into a temporary folder and driven through
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import fmpy
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave
-from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 from scipy.integrate import solve_ivp
 
-REPO = Path(__file__).resolve().parents[1]
+from tests.zoo_fmu import Slave, build
+
 PERIOD = 0.02
 PERIODS = 300
 TOLERANCE = 1e-9
@@ -117,76 +114,25 @@ def initial_state(values: dict[str, float]) -> np.ndarray:
     return np.array([values.get(f"{name}0", 0.0) for name in STATE_NAMES])
 
 
-# ---- both builds, behind one small interface -----------------------------------------------
+# ---- both builds -----------------------------------------------------------------------------
 
 
-class Slave:
-    """An FMI 3.0 or 2.0 co-simulation instance of a build, with named access."""
-
-    def __init__(self, path: Path, unzipped: Path) -> None:
-        md = fmpy.read_model_description(str(path))
-        self.fmi3 = md.fmiVersion == "3.0"
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        kind = FMU3Slave if self.fmi3 else FMU2Slave
-        self.fmu = kind(
-            guid=md.guid,
-            unzipDirectory=fmpy.extract(str(path), str(unzipped)),
-            modelIdentifier=md.coSimulation.modelIdentifier,
-            instanceName="drone",
-        )
-        self.fmu.instantiate()
-        self.t = 0.0
-
-    def set(self, values: dict[str, float]) -> None:
-        refs, numbers = [self.vr[n] for n in values], list(values.values())
-        (self.fmu.setFloat64 if self.fmi3 else self.fmu.setReal)(refs, numbers)
-
-    def get(self, *names: str) -> np.ndarray:
-        refs = [self.vr[n] for n in names]
-        return np.array((self.fmu.getFloat64 if self.fmi3 else self.fmu.getReal)(refs))
-
-    def start(self, values: dict[str, float]) -> None:
-        """Reset, set ``values`` and initialise at time 0."""
-        self.fmu.reset()
-        self.set(values)
-        if self.fmi3:
-            self.fmu.enterInitializationMode(startTime=0.0)
-        else:
-            self.fmu.setupExperiment(startTime=0.0)
-            self.fmu.enterInitializationMode()
-        self.fmu.exitInitializationMode()
-        self.t = 0.0
-
-    def state(self) -> np.ndarray:
-        return self.get(*STATE_NAMES)
-
-    def period(self, inputs: dict[str, float], periods: int = 1) -> np.ndarray:
-        """Hold ``inputs`` (the others at 0) over ``periods`` periods; the state after."""
-        self.set({name: inputs.get(name, 0.0) for name in INPUT_NAMES})
-        for _ in range(periods):
-            self.fmu.doStep(self.t, PERIOD)
-            self.t += PERIOD
-        return self.state()
-
-
-def build(out: Path, *options: str) -> Path:
-    command = [sys.executable, str(REPO / "fmus" / "build_fmu.py"), "quadrotor_2d", *options]
-    subprocess.run([*command, "--out", str(out)], check=True, capture_output=True)
-    return out
+def open_slave(path: Path, unzipped: Path) -> Slave:
+    return Slave(path, unzipped, STATE_NAMES, INPUT_NAMES, PERIOD)
 
 
 @pytest.fixture(scope="module")
 def builds(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     folder = tmp_path_factory.mktemp("quadrotor_2d_builds")
     return {
-        "3": build(folder / "quadrotor_2d.fmu"),
-        "2": build(folder / "quadrotor_2d_fmi2.fmu", "--fmi", "2"),
+        "3": build("quadrotor_2d", folder / "quadrotor_2d.fmu"),
+        "2": build("quadrotor_2d", folder / "quadrotor_2d_fmi2.fmu", "--fmi", "2"),
     }
 
 
 @pytest.fixture(params=["3", "2"], ids=["fmi3", "fmi2"])
 def slave(request, builds, tmp_path):
-    instance = Slave(builds[request.param], tmp_path / "unzipped")
+    instance = open_slave(builds[request.param], tmp_path / "unzipped")
     yield instance
     instance.fmu.freeInstance()
 
@@ -252,7 +198,7 @@ def test_each_period_matches_the_independent_integration(slave, reference, value
 def test_fmi2_and_fmi3_builds_agree_bit_for_bit(builds, tmp_path):
     runs = []
     for version in ("3", "2"):
-        instance = Slave(builds[version], tmp_path / version)
+        instance = open_slave(builds[version], tmp_path / version)
         instance.start(START)
         rng = np.random.default_rng(5)
         runs.append([instance.period(random_inputs(rng)).tolist() for _ in range(50)])
