@@ -25,14 +25,16 @@ agents:
   - agent: drl
   - agent: mbdrl
   - agent: lmi
-# Budget: 20k training steps evaluated at 10k and 20k keep the full run (6 seeds x 4
-# agents x 5 conditions) near 30 minutes on 2 cores, scaled from the smoke run's cells.
+# Budget: 6k training steps (12 training episodes), evaluated once at the end on 5
+# episodes of 5 s per start kind and an 8 x 8 envelope grid: what fits the full run
+# (6 seeds x 4 agents x 5 conditions) into about half an hour on the 2 shared cores this
+# was run on, where a worker got a tenth of a core (docs/results/drone_wind.md).
 # 6 seeds: with 5 paired seeds the exact sign-flip test cannot reach p < 0.05 (its
 # smallest p is 2/2^5 = 0.0625), so no comparison could ever be decided.
 seeds: [0, 1, 2, 3, 4, 5]
 budget:
-  total_steps: 20000
-  eval_interval: 10000
+  total_steps: 6000
+  eval_interval: 6000
   smoke: {total_steps: 1000, eval_interval: 500, seeds: [0], eval_episodes: 2, grid_size: 6}
 train:
   variations:
@@ -58,5 +60,6 @@ test:
       push: {magnitude: {wind_velocity: 6.0}, duration_steps: 50, rate_hz: 0.5}
       actuation_latency: {steps: 2, random: true}
 evaluation:
-  episodes: 10
-  envelope_grid: {states: [position_y, pitch], size: 10, steps: 100}
+  episodes: 5
+  episode_steps: 250
+  envelope_grid: {states: [position_y, pitch], size: 8, steps: 100}
