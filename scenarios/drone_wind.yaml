@@ -25,16 +25,16 @@ agents:
   - agent: drl
   - agent: mbdrl
   - agent: lmi
-# Budget: 6k training steps (12 training episodes), evaluated once at the end on 5
-# episodes of 5 s per start kind and an 8 x 8 envelope grid: what fits the full run
-# (6 seeds x 4 agents x 5 conditions) into about half an hour on the 2 shared cores this
-# was run on, where a worker got a tenth of a core (docs/results/drone_wind.md).
+# Budget: 5k training steps (10 training episodes), evaluated at 2.5k and 5k: on the 2
+# shared cores this was run on a worker trained at about 25 steps/s (a tenth of a core),
+# and 5k steps is what fits the full run (6 seeds x 4 agents) into about half an hour
+# there; evaluation is batched and costs little beside training.
 # 6 seeds: with 5 paired seeds the exact sign-flip test cannot reach p < 0.05 (its
 # smallest p is 2/2^5 = 0.0625), so no comparison could ever be decided.
 seeds: [0, 1, 2, 3, 4, 5]
 budget:
-  total_steps: 6000
-  eval_interval: 6000
+  total_steps: 5000
+  eval_interval: 2500
   smoke: {total_steps: 1000, eval_interval: 500, seeds: [0], eval_episodes: 2, grid_size: 6}
 train:
   variations:
@@ -60,6 +60,5 @@ test:
       push: {magnitude: {wind_velocity: 6.0}, duration_steps: 50, rate_hz: 0.5}
       actuation_latency: {steps: 2, random: true}
 evaluation:
-  episodes: 5
-  episode_steps: 250
-  envelope_grid: {states: [position_y, pitch], size: 8, steps: 100}
+  episodes: 10
+  envelope_grid: {states: [position_y, pitch], size: 10, steps: 100}
