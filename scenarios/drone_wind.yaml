@@ -25,7 +25,7 @@ agents:
   - agent: drl
   - agent: mbdrl
   - agent: lmi
-# Budget: 5k training steps (10 training episodes), evaluated at 2.5k and 5k: on the 2
+# Budget: 5k training steps (10 training episodes), evaluated once at the end: on the 2
 # shared cores this was run on a worker trained at about 25 steps/s (a tenth of a core),
 # and 5k steps is what fits the full run (6 seeds x 4 agents) into about half an hour
 # there; evaluation is batched and costs little beside training.
@@ -34,7 +34,7 @@ agents:
 seeds: [0, 1, 2, 3, 4, 5]
 budget:
   total_steps: 5000
-  eval_interval: 2500
+  eval_interval: 5000
   smoke: {total_steps: 1000, eval_interval: 500, seeds: [0], eval_episodes: 2, grid_size: 6}
 train:
   variations:
