@@ -19,7 +19,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 from scipy.integrate import solve_ivp
 
-from tests.zoo_fmu import Slave, build
+from tests.zoo_fmu import Slave, both_builds
 
 PERIOD = 0.02
 PERIODS = 300
@@ -123,11 +123,7 @@ def open_slave(path: Path, unzipped: Path) -> Slave:
 
 @pytest.fixture(scope="module")
 def builds(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    folder = tmp_path_factory.mktemp("quadrotor_2d_builds")
-    return {
-        "3": build("quadrotor_2d", folder / "quadrotor_2d.fmu"),
-        "2": build("quadrotor_2d", folder / "quadrotor_2d_fmi2.fmu", "--fmi", "2"),
-    }
+    return both_builds("quadrotor_2d", tmp_path_factory.mktemp("quadrotor_2d_builds"))
 
 
 @pytest.fixture(params=["3", "2"], ids=["fmi3", "fmi2"])

@@ -20,7 +20,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 from scipy.integrate import solve_ivp
 
-from tests.zoo_fmu import Slave, build
+from tests.zoo_fmu import Slave, both_builds
 
 PERIOD = 0.05
 PERIODS = 300
@@ -136,11 +136,7 @@ def open_slave(path: Path, unzipped: Path) -> Slave:
 
 @pytest.fixture(scope="module")
 def builds(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    folder = tmp_path_factory.mktemp("vehicle_lateral_builds")
-    return {
-        "3": build("vehicle_lateral", folder / "vehicle_lateral.fmu"),
-        "2": build("vehicle_lateral", folder / "vehicle_lateral_fmi2.fmu", "--fmi", "2"),
-    }
+    return both_builds("vehicle_lateral", tmp_path_factory.mktemp("vehicle_lateral_builds"))
 
 
 @pytest.fixture(params=["3", "2"], ids=["fmi3", "fmi2"])

@@ -23,6 +23,14 @@ def build(model: str, out: Path, *options: str) -> Path:
     return out
 
 
+def both_builds(model: str, folder: Path) -> dict[str, Path]:
+    """``model``'s FMI 3.0 and FMI 2.0 builds in ``folder``, by FMI major version."""
+    return {
+        "3": build(model, folder / f"{model}.fmu"),
+        "2": build(model, folder / f"{model}_fmi2.fmu", "--fmi", "2"),
+    }
+
+
 class Slave:
     """An FMI 3.0 or 2.0 co-simulation instance of a build, with named access.
 
