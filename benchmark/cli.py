@@ -122,7 +122,7 @@ def _validate(args: argparse.Namespace) -> int:
         load_scenario(name, "smoke")
         preflight(scenario)
         agents = ", ".join(a.name for a in scenario.file.agents)
-        conditions = ", ".join(t.name for t in scenario.file.test)
+        conditions = ", ".join(t.name for t in scenario.file.test_conditions)
         print(f"{scenario.source}: ok ({scenario.plant.name}; agents {agents}; test {conditions})")
     return 0
 

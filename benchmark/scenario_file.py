@@ -11,9 +11,11 @@ agent names, ``report.compare``) is checked where the scenario is loaded,
 
 from __future__ import annotations
 
+import itertools
+import math
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, ValidationInfo, field_validator
+from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from benchmark.config_file import MAX_EPISODE_STEPS, MAX_GRID_SIZE, FromList, Strict
 from benchmark.env.variation_config import VariationConfig
@@ -79,6 +81,77 @@ class TrainCondition(Strict):
 class TestCondition(Strict):
     name: str = Field(pattern=r"^[A-Za-z0-9_.+-]+$")
     variations: VariationConfig = VariationConfig()
+
+
+MAX_TEST_GRID_CELLS = 10_000
+"""The most cells of a ``test_grid`` (a longer list is most likely a typo)."""
+
+
+class TestGrid(Strict):
+    """A product of plant-parameter values as test conditions (``test_grid``).
+
+    Cell names join, in the order of ``parameters``, each parameter's label (``labels``,
+    else its name) followed by the value as Python writes the float (``repr``): friction
+    0.3 and velocity_command -1.0 with labels ``mu`` and ``v`` give ``mu0.3_v-1.0``. The
+    cells run in row-major order: the first parameter varies slowest.
+    """
+
+    parameters: dict[str, Annotated[list[float], Field(min_length=1)]] = Field(
+        min_length=1,
+        description="the grid's axes: each parameter's values (checked against the ranges "
+        "of the plant file)",
+    )
+    labels: dict[str, Annotated[str, Field(pattern=r"^[A-Za-z][A-Za-z0-9]*$")]] = Field(
+        {}, description="short names of parameters in the cells' names (default: the name)"
+    )
+    variations: VariationConfig = Field(
+        VariationConfig(), description="the variations of every cell beside the grid's values"
+    )
+    every_checkpoint: bool = Field(
+        False, description="evaluate the cells at every checkpoint (false: only at the last)"
+    )
+
+    @field_validator("parameters")
+    @classmethod
+    def _check_axes(cls, parameters: dict[str, list[float]]) -> dict[str, list[float]]:
+        for name, values in parameters.items():
+            if not all(math.isfinite(v) for v in values):
+                raise ValueError(f"finite numbers for parameter {name!r} (found {values})")
+            _unique([repr(float(v)) for v in values], f"the values of {name!r}")
+        cells = math.prod(len(values) for values in parameters.values())
+        if cells > MAX_TEST_GRID_CELLS:
+            sizes = " x ".join(str(len(v)) for v in parameters.values())
+            raise ValueError(
+                f"at most {MAX_TEST_GRID_CELLS} cells, found {cells} ({sizes}): a list "
+                "pasted with the wrong step?"
+            )
+        return parameters
+
+    @model_validator(mode="after")
+    def _check_names(self) -> TestGrid:
+        unknown = [name for name in self.labels if name not in self.parameters]
+        if unknown:
+            raise ValueError(f"labels of grid parameters {list(self.parameters)}, found {unknown}")
+        fixed = [name for name in self.parameters if name in self.variations.parameters]
+        if fixed:
+            raise ValueError(f"{fixed} both a grid axis and in variations.parameters")
+        _unique([c.name for c in self.conditions()], "grid cell names", " (set 'labels')")
+        return self
+
+    def conditions(self) -> list[TestCondition]:
+        """The grid's cells as test conditions, named and ordered as the class says."""
+        names = list(self.parameters)
+        conditions = []
+        for values in itertools.product(*self.parameters.values()):
+            label = "_".join(
+                f"{self.labels.get(n, n)}{float(v)!r}" for n, v in zip(names, values, strict=True)
+            )
+            cell = dict(zip(names, values, strict=True))
+            variations = self.variations.model_copy(
+                update={"parameters": {**self.variations.parameters, **cell}}
+            )
+            conditions.append(TestCondition(name=label, variations=variations))
+        return conditions
 
 
 class EnvelopeGrid(Strict):
@@ -171,6 +244,9 @@ class ScenarioFile(Strict):
     budget: BudgetSection
     train: TrainCondition = TrainCondition()
     test: list[TestCondition] = Field(min_length=1)
+    test_grid: TestGrid | None = Field(
+        None, description="more test conditions: a product of plant-parameter values"
+    )
     evaluation: Evaluation = Evaluation()
     report: ReportSection = ReportSection()
 
@@ -197,3 +273,23 @@ class ScenarioFile(Strict):
     def _unique_names(cls, test: list[TestCondition]) -> list[TestCondition]:
         _unique([t.name for t in test], "test condition names")
         return test
+
+    @field_validator("test_grid")
+    @classmethod
+    def _distinct_cell_names(cls, grid: TestGrid | None, info: ValidationInfo) -> TestGrid | None:
+        written = {t.name for t in info.data.get("test", [])}
+        clashes = [c.name for c in grid.conditions() if c.name in written] if grid else []
+        if clashes:
+            raise ValueError(f"cell names apart from the test conditions', found {clashes}")
+        return grid
+
+    @property
+    def test_conditions(self) -> list[TestCondition]:
+        """The written-out test conditions, then the grid's cells (:class:`TestGrid`)."""
+        return [*self.test, *(self.test_grid.conditions() if self.test_grid else [])]
+
+    @property
+    def grid_cells(self) -> frozenset[int]:
+        """Indices in :attr:`test_conditions` of the grid's cells."""
+        cells = len(self.test_grid.conditions()) if self.test_grid else 0
+        return frozenset(range(len(self.test), len(self.test) + cells))

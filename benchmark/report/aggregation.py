@@ -86,7 +86,7 @@ class Plan:
         """The plan of a run's manifest."""
         return cls(
             agents=tuple(a.name for a in manifest.scenario.agents),
-            conditions=tuple(t.name for t in manifest.scenario.test),
+            conditions=tuple(t.name for t in manifest.scenario.test_conditions),
             seeds=manifest.seeds,
         )
 

@@ -62,7 +62,7 @@ def declared_disturbance(scenario: Any) -> np.ndarray:
     spec = scenario.plant.spec
     bound = np.zeros(len(spec.disturbance_names))
     conditions = [("train", scenario.file.train.variations)] + [
-        (f"test.{t.name}", t.variations) for t in scenario.file.test
+        (f"test.{t.name}", t.variations) for t in scenario.file.test_conditions
     ]
     for where, variations in conditions:
         total = np.zeros_like(bound)

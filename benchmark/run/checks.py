@@ -72,6 +72,12 @@ def _parameter_sites(scenario: Scenario) -> Iterator[tuple[str, str, float | tup
     for i, condition in enumerate(file.test):
         for name, value in condition.variations.parameters.items():
             yield f"test.{i}.variations.parameters.{name}", name, value
+    if file.test_grid is not None:
+        for name, value in file.test_grid.variations.parameters.items():
+            yield f"test_grid.variations.parameters.{name}", name, value
+        for name, values in file.test_grid.parameters.items():
+            for value in values:
+                yield f"test_grid.parameters.{name}", name, value
 
 
 def probe_parameter_values(scenario: Scenario) -> None:

@@ -83,6 +83,9 @@ class EvaluationPlan:
         episode_steps: the most steps of a random-start episode.
         grid: the envelope grid, its ``size`` the one the budget chose, or None.
         trajectories: episodes of the first start kind whose trajectories are kept.
+        last_only: indices of the conditions evaluated at the last checkpoint only (a
+            test grid's cells, unless it asks for every checkpoint).
+        skipped: indices of the conditions this checkpoint does not evaluate.
     """
 
     conditions: tuple[TestCondition, ...]
@@ -91,25 +94,37 @@ class EvaluationPlan:
     episode_steps: int
     grid: EnvelopeGrid | None
     trajectories: int
+    last_only: frozenset[int] = frozenset()
+    skipped: frozenset[int] = frozenset()
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> EvaluationPlan:
         """The plan of a validated scenario, with its chosen budget."""
-        evaluation = scenario.file.evaluation
+        file = scenario.file
+        test_grid = file.test_grid
         return cls(
-            conditions=tuple(scenario.file.test),
-            start_kinds=tuple(evaluation.start_kinds),
+            conditions=tuple(file.test_conditions),
+            start_kinds=tuple(file.evaluation.start_kinds),
             episodes=scenario.eval_episodes,
             episode_steps=scenario.eval_episode_steps,
             grid=scenario.grid,
-            trajectories=evaluation.trajectories,
+            trajectories=file.evaluation.trajectories,
+            last_only=file.grid_cells
+            if test_grid and not test_grid.every_checkpoint
+            else frozenset(),
         )
 
     def at_checkpoint(self, last: bool) -> EvaluationPlan:
         """The plan at a checkpoint: the grid at the last one, or at every one if it
-        says so; trajectories kept at the last one only."""
+        says so; the conditions of :attr:`last_only` skipped before the last one;
+        trajectories kept at the last one only."""
         grid = self.grid if self.grid is not None and (last or self.grid.every_checkpoint) else None
-        return replace(self, grid=grid, trajectories=self.trajectories if last else 0)
+        return replace(
+            self,
+            grid=grid,
+            trajectories=self.trajectories if last else 0,
+            skipped=frozenset() if last else self.last_only,
+        )
 
     @property
     def episodes_per_condition(self) -> int:

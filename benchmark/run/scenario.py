@@ -40,7 +40,15 @@ from benchmark.report.metrics import METRICS
 from benchmark.run.omega_starts import EmptyOmega, defines_omega, omega_start
 from benchmark.safety.design import SafetyDesign
 from benchmark.safety.plant_design import design_for
-from benchmark.scenario_file import AgentEntry, Budget, DesignOverride, EnvelopeGrid, ScenarioFile
+from benchmark.scenario_file import (
+    AgentEntry,
+    Budget,
+    DesignOverride,
+    EnvelopeGrid,
+    ScenarioFile,
+    TestCondition,
+    TestGrid,
+)
 
 
 @dataclass(frozen=True)
@@ -59,8 +67,9 @@ class Scenario:
             ``evaluation.episode_steps``, else the task's.
         train_variations: the training condition's variations, built for training
             episodes (:attr:`train_episode_steps`).
-        test_variations: each test condition's variations (in ``file.test``'s order),
-            built for evaluation episodes (:attr:`eval_episode_steps`).
+        test_variations: each test condition's variations (in ``file.test_conditions``'
+            order: the written-out ones, then the test grid's cells), built for evaluation
+            episodes (:attr:`eval_episode_steps`).
         grid: the envelope grid with the chosen budget's size, or None.
     """
 
@@ -302,6 +311,20 @@ def _budget_grid(
     return grid.model_copy(update={"size": size}) if size is not None else grid
 
 
+def _check_test_grid(grid: TestGrid | None, plant: PlantDefinition, path: Path) -> None:
+    """Every value of the test grid's axes is a value of the plant's parameter, in its
+    declared range (the check of written-out conditions, value by value)."""
+    for name, values in (grid.parameters if grid else {}).items():
+        for value in values:
+            plant.spec.check_parameters({name: value}, path, "test_grid.parameters")
+
+
+def _conditions_by_field(file: ScenarioFile) -> list[tuple[str, TestCondition]]:
+    """The test conditions with the field each comes from: ``test.<i>`` or ``test_grid``."""
+    written = [(f"test.{i}", t) for i, t in enumerate(file.test)]
+    return written + [("test_grid", t) for t in file.test_conditions[len(file.test) :]]
+
+
 def load_scenario(name_or_path: str | Path, budget: str = "full") -> Scenario:
     """Load and check a scenario; ``budget`` is ``"full"`` or ``"smoke"``."""
     if budget not in ("full", "smoke"):
@@ -313,9 +336,10 @@ def load_scenario(name_or_path: str | Path, budget: str = "full") -> Scenario:
     train_steps = file.train.episode_steps or plant.task.episode_steps
     eval_steps = file.evaluation.episode_steps or plant.task.episode_steps
     train = build_variations(file.train.variations, plant.spec, train_steps, f"{path}: train")
+    _check_test_grid(file.test_grid, plant, path)
     tests = [
-        build_variations(t.variations, plant.spec, eval_steps, f"{path}: test.{i} ({t.name})")
-        for i, t in enumerate(file.test)
+        build_variations(t.variations, plant.spec, eval_steps, f"{path}: {where} ({t.name})")
+        for where, t in _conditions_by_field(file)
     ]
     grid = _budget_grid(file.evaluation.envelope_grid, chosen.grid_size, plant, eval_steps, path)
     _check_agents(file.agents, path)

@@ -197,6 +197,8 @@ class CellRun:
     ) -> None:
         """Evaluate under every test condition of ``plan`` (the checkpoint's) on its batch."""
         for index, (condition, envs) in enumerate(zip(plan.conditions, test_envs, strict=True)):
+            if index in plan.skipped:
+                continue
             rows, kept, rollout_s = evaluate(
                 envs,
                 self.act_batch,
@@ -299,6 +301,9 @@ def cell_work(scenario: Scenario) -> int:
     random_starts, grid = plan.steps_per_condition
     checkpoints = len(scenario.checkpoints())
     grids = checkpoints if plan.grid is not None and plan.grid.every_checkpoint else 1
-    return scenario.total_steps + len(plan.conditions) * (
-        checkpoints * random_starts + grids * grid
+    every = len(plan.conditions) - len(plan.last_only)
+    return (
+        scenario.total_steps
+        + every * (checkpoints * random_starts + grids * grid)
+        + len(plan.last_only) * (random_starts + grid)
     )

@@ -74,7 +74,7 @@ def _chosen(store: RunStore, scenario: Scenario, cell: str | None, condition: st
     key = cell or (finished[0] if finished else None)
     if key not in finished:
         raise UserInputError(store.root, field="cell", found=key, expected=f"one of {finished}")
-    names = [c.name for c in scenario.file.test]
+    names = [c.name for c in scenario.file.test_conditions]
     name = condition or names[0]
     if name not in names:
         raise UserInputError(store.root, field="condition", found=name, expected=f"one of {names}")
