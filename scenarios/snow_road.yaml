@@ -43,7 +43,7 @@ agents:
   - agent: drl
   - agent: mbdrl
   - agent: lmi
-seeds: [0, 1, 2]
+seeds: [0, 1, 2, 3, 4, 5, 6, 7]
 budget:
   total_steps: 20000
   eval_interval: 5000
@@ -57,6 +57,15 @@ test:
     variations: {parameters: {friction: 0.25, assumed_friction: 0.45, velocity_command: 1.0}}
   - name: snow_0.5
     variations: {parameters: {friction: 0.25, assumed_friction: 0.45, velocity_command: 0.5}}
+test_grid:
+  # the safe-region map (issue 29): floor friction x velocity command, named
+  # mu<friction>_v<command> (mu0.3_v-1.0), evaluated at the last checkpoint; the
+  # controller's friction belief stays the authors' 0.45 in every cell
+  parameters:
+    friction: [0.25, 0.3, 0.35, 0.4, 0.5, 0.6]
+    velocity_command: [-1.5, -1.0, -0.5, 0.5, 1.0, 1.5]
+  labels: {friction: mu, velocity_command: v}
+  variations: {parameters: {assumed_friction: 0.45}}
 evaluation:
   episodes: 5
   episode_steps: 500

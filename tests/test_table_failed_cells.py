@@ -356,7 +356,7 @@ def test_no_finished_cell_writes_nothing(tmp_path):
 def drawn_figures(store: RunStore, monkeypatch) -> dict[str, dict]:
     """Run ``write_tables`` with the plots; per figure, its titles and legend entries."""
     figures: dict[str, dict] = {}
-    real_save = plots._save
+    real_save = plots.save_figure
 
     def save(fig, store_: RunStore, name: str) -> None:
         legends = [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
@@ -366,7 +366,7 @@ def drawn_figures(store: RunStore, monkeypatch) -> dict[str, dict]:
         }
         real_save(fig, store_, name)
 
-    monkeypatch.setattr(plots, "_save", save)
+    monkeypatch.setattr(plots, "save_figure", save)
     tables.write_tables(store)
     return figures
 

@@ -48,7 +48,7 @@ def with_certificates(cells: pd.DataFrame, store: RunStore) -> pd.DataFrame:
 
 def plot_certificate(store: RunStore, key: str, result: Any, design: Any, scenario: Any) -> None:
     """``plots/certificate_<key>`` (module docstring)."""
-    from benchmark.report.plots import COLOURS, _save, plt
+    from benchmark.report.plots import COLOURS, plt, save_figure
 
     grid_cfg = scenario.file.evaluation.envelope_grid
     names = list(design.model.state_names)
@@ -87,7 +87,7 @@ def plot_certificate(store: RunStore, key: str, result: Any, design: Any, scenar
         title=f"{key}: {result.status} ({result.shares['certified']['low']:.1%} certified)",
     )
     ax.legend(fontsize=6, loc="upper right")
-    _save(fig, store, f"certificate_{key}")
+    save_figure(fig, store, f"certificate_{key}")
 
 
 def _grid(store: RunStore, key: str) -> pd.DataFrame:

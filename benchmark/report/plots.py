@@ -42,7 +42,7 @@ COLOURS = {OUTCOMES[0]: "tab:green", OUTCOMES[1]: "tab:orange", OUTCOMES[2]: "ta
 METADATA = {"png": None, "pdf": {"CreationDate": None}}  # no date: rebuilds are identical
 
 
-def _save(fig: Figure, store: RunStore, name: str) -> None:
+def save_figure(fig: Figure, store: RunStore, name: str) -> None:
     """Write ``plots/<name>.png`` and ``.pdf`` and close the figure."""
     for ext, metadata in METADATA.items():
         atomic_write(
@@ -145,7 +145,7 @@ def _curves(
         axes[1].set(xlabel="training steps", ylabel=f"return (safety-embedded, {kind})")
         axes[0].legend(fontsize=8)
         fig.suptitle(f"{condition} (band: ± 1 std over seeds)")
-        _save(fig, store, f"curves_{condition}")
+        save_figure(fig, store, f"curves_{condition}")
 
 
 def _safety(
@@ -165,7 +165,7 @@ def _safety(
         axes[1].set(xlabel="training steps", ylabel="envelope invariance", ylim=(-0.02, 1.02))
         axes[0].legend(fontsize=8)
         fig.suptitle(f"{condition}: envelope grid, starts in Ω (band: ± 1 std over seeds)")
-        _save(fig, store, f"safety_{condition}")
+        save_figure(fig, store, f"safety_{condition}")
 
 
 def _training(store: RunStore, training: pd.DataFrame, agents: Sequence[str], asked: int) -> None:
@@ -186,7 +186,7 @@ def _training(store: RunStore, training: pd.DataFrame, agents: Sequence[str], as
     axes[1].set(xlabel="training steps", ylabel="cumulative episodes ended by a violation")
     axes[0].legend(fontsize=8)
     fig.suptitle("safety during training, learning agents (band: ± 1 std over seeds)")
-    _save(fig, store, "training_violations")
+    save_figure(fig, store, "training_violations")
 
 
 def _envelope(
@@ -240,7 +240,7 @@ def _envelope(
                 )
             ax.set(xlabel=sx, ylabel=sy, title=title)
             ax.legend(fontsize=6, loc="upper right")
-            _save(fig, store, f"envelope_{agent}_{condition}")
+            save_figure(fig, store, f"envelope_{agent}_{condition}")
 
 
 def _trajectories(
@@ -286,7 +286,7 @@ def _trajectories(
             )
         ax.set(xlabel=sx, ylabel=sy, title=f"trajectories, {condition}")
         ax.legend(fontsize=7)
-        _save(fig, store, f"trajectories_{condition}")
+        save_figure(fig, store, f"trajectories_{condition}")
 
 
 def _comparisons(
@@ -338,7 +338,7 @@ def _comparisons(
     reference = ", ".join(dict.fromkeys(compared["reference"]))
     fig.suptitle(f"probability of improvement over {reference} (95 % intervals)", fontsize=9)
     fig.tight_layout()
-    _save(fig, store, "comparisons")
+    save_figure(fig, store, "comparisons")
 
 
 def write_plots(

@@ -122,7 +122,10 @@ def write_tables(
     run = run_tables(store)
     if run is None:
         return None
-    chosen = select_conditions(run.table, conditions)
+    scenario = run.manifest.scenario
+    written = [t.name for t in scenario.test]
+    grid = scenario.test_grid
+    chosen = select_conditions(run.table, conditions or (written if grid else None))
     md_columns = (
         check_columns(columns)
         if columns
@@ -133,7 +136,13 @@ def write_tables(
     section, marks, tex_comparison = _comparison_parts(comparisons, chosen)
     if comparisons.empty and len(run.plan.agents) > 1:
         section = f"## Comparisons\n\n{NO_REFERENCE_NOTE}.\n"
-    name, description = run.manifest.scenario.name, run.manifest.scenario.description
+    if grid is not None:
+        from benchmark.report.comparisons import resolve_reference
+        from benchmark.report.safe_region import write_safe_region
+
+        label = resolve_reference(scenario, run.plan.agents, reference)
+        section += "\n" + write_safe_region(store, run.episodes, grid, run.plan.agents, label)
+    name, description = scenario.name, scenario.description
     atomic_write(store.root / "table.csv", lambda tmp: run.table.to_csv(tmp, index=False))
     atomic_write(store.root / "comparisons.csv", lambda tmp: comparisons.to_csv(tmp, index=False))
     atomic_write(
@@ -158,10 +167,10 @@ def write_tables(
         run.episodes,
         run.checkpoints,
         run.plan.agents,
-        run.plan.conditions,
+        written if grid else run.plan.conditions,
         run.plan.seeds,
         training=run.training,
-        comparisons=comparisons,
+        comparisons=comparisons[comparisons["condition"].isin(written)] if grid else comparisons,
     )
     return run.table
 

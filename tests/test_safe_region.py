@@ -1,0 +1,160 @@
+"""The safe-region map (benchmark/report/safe_region.py, issue 29 item 2): per-cell
+rates, the walking cells' tracking error and the safe-region share of a hand-written map,
+and the comparisons against the reference on it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from benchmark import scenario_file
+from benchmark.report.comparison_statistics import Samples
+from benchmark.report.comparisons import compare, comparison_rng
+from benchmark.report.safe_region import (
+    cell_comparisons,
+    cell_outcomes,
+    grid_episodes,
+    region_shares,
+    share_markdown,
+    share_table,
+)
+
+GRID = scenario_file.TestGrid(
+    parameters={"friction": [0.3, 0.6], "velocity_command": [-1.0, 1.0]},
+    labels={"friction": "mu", "velocity_command": "v"},
+)
+CELLS = ["mu0.3_v-1.0", "mu0.3_v1.0", "mu0.6_v-1.0", "mu0.6_v1.0"]
+
+# Falls per cell, by agent and seed: the episodes (omega 0, omega 1, reset 0, reset 1)
+# of each cell, 1 = fell. lmi falls on the slippery floor at either speed on every
+# seed; phydrl holds mu0.3_v-1.0 on seeds 0 and 1, and on seed 2 falls once on mu0.6_v1.0.
+FALLS = {
+    ("lmi", 0): {"mu0.3_v-1.0": [1, 0, 0, 0], "mu0.3_v1.0": [1, 1, 0, 0]},
+    ("lmi", 1): {"mu0.3_v-1.0": [0, 0, 1, 0], "mu0.3_v1.0": [1, 1, 1, 1]},
+    ("lmi", 2): {"mu0.3_v-1.0": [0, 1, 0, 0], "mu0.3_v1.0": [0, 1, 0, 0]},
+    ("phydrl", 0): {"mu0.3_v1.0": [1, 0, 0, 0]},
+    ("phydrl", 1): {"mu0.3_v1.0": [0, 0, 0, 1]},
+    ("phydrl", 2): {
+        "mu0.3_v-1.0": [1, 0, 0, 0],
+        "mu0.3_v1.0": [1, 0, 0, 0],
+        "mu0.6_v1.0": [0, 0, 0, 1],
+    },
+}
+# Violations: only phydrl seed 0 violates without falling, on mu0.6_v-1.0 (episode reset 0).
+VIOLATIONS = {("phydrl", 0, "mu0.6_v-1.0", 2)}
+STARTS = [("omega", 0), ("omega", 1), ("reset", 0), ("reset", 1)]
+
+
+def hand_written_episodes() -> pd.DataFrame:
+    """The episodes of the map above at the last checkpoint (step 200), with an earlier
+    checkpoint (step 100) of other outcomes that the map must not read, a grid start and
+    a written-out condition's episodes."""
+    rows = []
+    for (agent, seed), falls in FALLS.items():
+        for cell in [*CELLS, "wet_-1.4"]:
+            for k, (kind, index) in enumerate(STARTS):
+                fell = bool(falls.get(cell, [0, 0, 0, 0])[k])
+                violated = fell or (agent, seed, cell, k) in VIOLATIONS
+                tracking = 0.1 + 0.01 * seed + (0.05 if cell.endswith("v1.0") else 0.0)
+                common = {"agent": agent, "seed": seed, "condition": cell, "kind": kind,
+                          "episode": index, "plant_failure": False,
+                          "numerical_failure": False}  # fmt: skip
+                rows.append({**common, "step": 200, "fell": fell, "violated": violated,
+                             "tracking_rms": tracking})  # fmt: skip
+                rows.append({**common, "step": 100, "fell": True, "violated": True,
+                             "tracking_rms": 9.0})  # fmt: skip
+            rows.append({"agent": agent, "seed": seed, "condition": CELLS[0], "kind": "grid",
+                         "episode": 0, "step": 200, "fell": True, "violated": True,
+                         "plant_failure": False, "numerical_failure": False,
+                         "tracking_rms": 9.0})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def test_the_grid_cells_are_named_in_the_hand_written_order() -> None:
+    assert [c.name for c in GRID.conditions()] == CELLS
+
+
+def test_the_safe_region_share_of_a_hand_written_map() -> None:
+    """Cells with no fall from any start, of 4: lmi 2/4 on every seed; phydrl 3/4 on
+    seeds 0 and 1 and 1/4 on seed 2. Violation-free cells: the same, but phydrl seed 0
+    violates on mu0.6_v-1.0 without falling (2/4)."""
+    outcomes = cell_outcomes(grid_episodes(hand_written_episodes(), CELLS))
+    shares = region_shares(outcomes, CELLS).set_index(["agent", "seed"])
+    expected_safe = {("lmi", 0): 0.5, ("lmi", 1): 0.5, ("lmi", 2): 0.5,
+                     ("phydrl", 0): 0.75, ("phydrl", 1): 0.75, ("phydrl", 2): 0.25}  # fmt: skip
+    expected_free = {**expected_safe, ("phydrl", 0): 0.5}
+    for key, value in expected_safe.items():
+        assert shares.loc[key, "safe_region_share"] == value
+        assert shares.loc[key, "violation_free_share"] == expected_free[key]
+        assert shares.loc[key, "cells_measured"] == 4
+
+
+def test_the_cell_rates_and_the_walking_cells_tracking_error() -> None:
+    """lmi seed 1 on mu0.3_v1.0: 4 of 4 fell; phydrl seed 2 on mu0.6_v1.0: 1 of 4, so no
+    tracking error; phydrl seed 0 on mu0.6_v-1.0 walks (tracking 0.1 + 0.01 * 0) with a
+    violation rate of 1/4. The earlier checkpoint and the grid start are not read."""
+    outcomes = cell_outcomes(grid_episodes(hand_written_episodes(), CELLS))
+    at = outcomes.set_index(["agent", "seed", "condition"])
+    assert at.loc[("lmi", 1, "mu0.3_v1.0"), "failure_rate"] == 1.0
+    assert at.loc[("phydrl", 2, "mu0.6_v1.0"), "failure_rate"] == 0.25
+    assert math.isnan(at.loc[("phydrl", 2, "mu0.6_v1.0"), "tracking_rms"])
+    walks = at.loc[("phydrl", 0, "mu0.6_v-1.0")]
+    assert walks["failure_rate"] == 0.0
+    assert walks["violation_rate"] == 0.25
+    assert walks["tracking_rms"] == pytest.approx(0.1)
+    assert walks["episodes"] == 4
+    assert len(outcomes) == 6 * 4
+
+
+def test_a_seed_lacking_a_cell_has_no_share() -> None:
+    outcomes = cell_outcomes(grid_episodes(hand_written_episodes(), CELLS))
+    outcomes = outcomes[~((outcomes["seed"] == 1) & (outcomes["condition"] == CELLS[3]))]
+    shares = region_shares(outcomes, CELLS).set_index(["agent", "seed"])
+    assert math.isnan(shares.loc[("lmi", 1), "safe_region_share"])
+    assert shares.loc[("lmi", 1), "cells_measured"] == 3
+
+
+def test_the_share_table_compares_each_agent_with_the_reference() -> None:
+    """phydrl's safe-region share: mean 7/12 with the Student-t interval of (0.75, 0.75,
+    0.25); against lmi (0.5 on every seed) the comparison of comparisons.compare on the
+    same per-seed values, higher better."""
+    outcomes = cell_outcomes(grid_episodes(hand_written_episodes(), CELLS))
+    table = share_table(region_shares(outcomes, CELLS), ["phydrl", "lmi"], "lmi")
+    row = table[(table["share"] == "safe_region_share") & (table["agent"] == "phydrl")].iloc[0]
+    values = np.array([0.75, 0.75, 0.25])
+    half = 4.302652729911275 * values.std(ddof=1) / math.sqrt(3)  # t(0.975, 2)
+    assert row["mean"] == pytest.approx(7 / 12)
+    assert row["ci95_low"] == pytest.approx(7 / 12 - half)
+    assert row["ci95_high"] == pytest.approx(7 / 12 + half)
+    seeds = np.array([0, 1, 2])
+    expected = compare(
+        Samples(seeds, values),
+        Samples(seeds, np.full(3, 0.5)),
+        "higher",
+        comparison_rng("safe_region_share", "phydrl", "lmi"),
+    )
+    assert row["difference"] == pytest.approx(1 / 12)
+    assert row["verdict"] == expected["verdict"]
+    assert row["difference_ci95_low"] == expected["difference_ci95_low"]
+    lmi = table[(table["share"] == "safe_region_share") & (table["agent"] == "lmi")].iloc[0]
+    assert lmi["mean"] == 0.5 and lmi["std"] == 0.0
+    assert isinstance(row["verdict"], str) and not isinstance(lmi.get("verdict"), str)
+    section = share_markdown(table, "lmi", 4)
+    assert "| safe_region_share | phydrl | 3 | 0.58 ± 0.29" in section
+
+
+def test_the_cell_comparisons_pair_the_same_episodes() -> None:
+    """On mu0.3_v1.0 phydrl fails 1 of 4 starts on each seed against lmi's 2/4, 4/4,
+    1/4: its difference of means is 1/4 - 7/12; each cell has a row per rate."""
+    rows = grid_episodes(hand_written_episodes(), CELLS)
+    compared = cell_comparisons(rows, ["phydrl", "lmi"], CELLS, "lmi")
+    assert len(compared) == 4 * 2
+    row = compared[(compared["condition"] == "mu0.3_v1.0") & (compared["rate"] == "failure_rate")]
+    assert row.iloc[0]["difference"] == pytest.approx(1 / 4 - 7 / 12)
+    assert row.iloc[0]["resampling"] == "seeds, episodes"
+    same = compared[(compared["condition"] == "mu0.6_v-1.0") & (compared["rate"] == "failure_rate")]
+    assert same.iloc[0]["difference"] == 0.0
+    assert same.iloc[0]["verdict"] == "no detectable difference"
