@@ -8,7 +8,8 @@ two measurements taken back to back in the same process.
    ``CartPole-v1``; target: FMU env / CartPole-v1 ≤ 1.0.
 2. Training throughput (``benchmark.perf.training``) and peak memory of a worker.
 3. The A1's real-time factor with the full controller beside bare ``mj_step``
-   (``benchmark.perf.a1``).
+   (``benchmark.perf.a1``), and the safe-region map's evaluation of one agent and
+   seed batched against one robot at a time (target ≥ 2×).
 4. Evaluation (``benchmark.perf.evaluation``): the 80×80 envelope grid of a trained
    phydrl batched against one episode at a time (``ratio_batched_grid_to_sequential``,
    target ≥ 15), the memory of the grid batched over 6,400 FMU instances (target
@@ -204,6 +205,7 @@ def main() -> int:
         ("a1", "benchmark.perf.a1", "measure_a1"),
         ("a1_qp", "benchmark.perf.a1", "measure_a1_qp"),
         ("a1_breakdown", "benchmark.perf.a1", "a1_evaluation_breakdown"),
+        ("a1_map", "benchmark.perf.a1", "a1_map_evaluation"),
         ("agents", "benchmark.perf.agents", "measure_agents"),
         ("evaluation", "benchmark.perf.evaluation", "measure_evaluation"),
         ("composite", "benchmark.perf.composite", "measure_composite"),

@@ -12,6 +12,8 @@
 * :func:`a1_evaluation_breakdown`: where the CPU time of the batched evaluation of
   eight A1 robots goes (physics, the controller's tick, the MPC's parts, the adapter,
   the harness).
+* :func:`a1_map_evaluation`: the safe-region map's evaluation of one agent and seed
+  (``wet_road``'s test grid), each cell's episodes batched against one robot at a time.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from functools import partial
 
 import mujoco
 import numpy as np
+import pandas as pd
 from scipy.linalg import lapack
 
 from benchmark.plants.a1.adapter import A1Plant
@@ -370,3 +373,62 @@ def a1_evaluation_breakdown(robots: int = 8, steps: int = 200) -> dict:
     result["mpc_qp_us_per_solve"] = 1e6 * cpu["mpc_qp"] / max(clocks["mpc_qp"][2], 1)
     result["tick_us_per_robot_tick"] = 1e6 * parts["tick"] / max(clocks["compute_torques"][2], 1)
     return result
+
+
+def a1_map_evaluation(cells: int = 36, episodes: int = 3, steps: int = 500) -> dict:
+    """The first ``cells`` cells of ``wet_road``'s test grid (friction × command), each
+    evaluated with ``lmi`` over ``episodes`` reset-range starts of ``steps`` steps, as a
+    cell evaluates them (condition ``c``'s episode seeds): batched (one
+    :class:`~benchmark.env.batched_env.PlantEnvBatch` of ``episodes`` robots per cell)
+    against one robot at a time (:func:`~benchmark.run.evaluation_oracle.evaluate_one_by_one`
+    on a :class:`~benchmark.env.plant_env.PlantEnv`); target: ≥ 2× faster batched at 36
+    cells × 3 episodes × 10 s. ``same_rows``: whether both give every row's figures."""
+    from benchmark.env.batched_env import PlantEnvBatch
+    from benchmark.env.plant_env import PlantEnv
+    from benchmark.perf.evaluation import evaluation_plan, snow_lmi
+    from benchmark.run.evaluation import evaluate
+    from benchmark.run.evaluation_oracle import evaluate_one_by_one
+    from benchmark.run.scenario import load_scenario, scenario_design
+
+    scenario = load_scenario("wet_road", "smoke")
+    design = scenario_design(scenario)
+    grid = sorted(scenario.file.grid_cells)[:cells]
+    plan = evaluation_plan(episodes, ("reset",), None, steps)
+    first = PlantEnv(
+        scenario.plant, scenario.test_variations[grid[0]].copies(), episode_steps=steps
+    )
+    try:
+        lmi = snow_lmi(first, design)
+    finally:
+        first.close()
+    walls = {"one_by_one": 0.0, "batched": 0.0}
+    rows: dict[str, list] = {"one_by_one": [], "batched": []}
+    for condition in grid:
+        variations = scenario.test_variations[condition]
+        single = PlantEnv(scenario.plant, variations.copies(), episode_steps=steps)
+        batch = PlantEnvBatch(
+            scenario.plant, variations.copies(), episodes, episode_steps=steps, one_run=True
+        )
+        runs = (
+            ("one_by_one", evaluate_one_by_one, single, partial(lmi.act, explore=False)),
+            ("batched", evaluate, batch, partial(lmi.act_batch, explore=False)),
+        )
+        try:
+            for way, evaluation, env, act in runs:
+                t0 = time.perf_counter()
+                found, _, _ = evaluation(env, act, design, plan, 0, condition)
+                walls[way] += time.perf_counter() - t0
+                rows[way].extend(found)
+        finally:
+            single.close()
+            batch.close()
+    return {
+        "cells": len(grid),
+        "episodes_per_cell": episodes,
+        "episode_steps": steps,
+        "robot_steps": sum(r["length"] for r in rows["batched"]),
+        "one_by_one_wall_s": walls["one_by_one"],
+        "batched_wall_s": walls["batched"],
+        "ratio_batched_map_to_one_by_one": walls["one_by_one"] / walls["batched"],
+        "same_rows": pd.DataFrame(rows["one_by_one"]).equals(pd.DataFrame(rows["batched"])),
+    }
