@@ -46,6 +46,7 @@ nav:
       - cartpole_mismatch: results/cartpole_mismatch.md
       - The A1 sweep: results/a1_sweep.md
       - The A1 on snow and wet (Fig. 4): results/a1_fig4.md
+      - The A1's safe region: results/a1_safe_region.md
       - Safe baselines: results/safe_baselines.md
       - SB3 TD3 against drl: results/sb3_td3.md
       - cartpole_actuator: results/cartpole_actuator.md

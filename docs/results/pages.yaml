@@ -22,6 +22,8 @@ a1_sweep:
 a1_fig4:
   - scenario: scenarios/wet_road.yaml
   - scenario: scenarios/snow_road.yaml
+a1_safe_region:
+  - scenario: scenarios/wet_road.yaml
 safe_baselines:
   - scenario: scenarios/cartpole_safe_baselines.yaml
 sb3_td3:
