@@ -5,10 +5,12 @@ and the comparisons against the reference on it."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+import yaml
 
 from benchmark import scenario_file
 from benchmark.report.comparison_statistics import Samples
@@ -21,6 +23,8 @@ from benchmark.report.safe_region import (
     share_markdown,
     share_table,
 )
+from benchmark.run.runner import run_scenario
+from benchmark.run.scenario import load_scenario
 
 GRID = scenario_file.TestGrid(
     parameters={"friction": [0.3, 0.6], "velocity_command": [-1.0, 1.0]},
@@ -158,3 +162,43 @@ def test_the_cell_comparisons_pair_the_same_episodes() -> None:
     same = compared[(compared["condition"] == "mu0.6_v-1.0") & (compared["rate"] == "failure_rate")]
     assert same.iloc[0]["difference"] == 0.0
     assert same.iloc[0]["verdict"] == "no detectable difference"
+
+
+def test_a_cartpole_run_with_a_test_grid_writes_its_map(tmp_path) -> None:
+    """The tiny cart-pole scenario with a 2 × 2 grid of cart friction × pole mass, lmi
+    and drl on two seeds: the cells run at the last checkpoint only, table.md shows the
+    written-out conditions and the safe-region section, and the map's tables and
+    figures are written, with a comparison per cell and rate."""
+    data = yaml.safe_load(
+        (Path(__file__).resolve().parent / "data" / "tiny_cartpole.yaml").read_text()
+    )
+    data["budget"]["smoke"]["seeds"] = [0, 1]
+    data["evaluation"].pop("envelope_grid")
+    data["test_grid"] = {
+        "parameters": {"friction_cart": [0.0, 5.0], "mass_pole": [0.1, 1.0]},
+        "labels": {"friction_cart": "fc", "mass_pole": "mp"},
+        "variations": {"beta_disturbance": {}},
+    }
+    path = tmp_path / "tiny_grid.yaml"
+    path.write_text(yaml.safe_dump(data))
+    summary = run_scenario(
+        load_scenario(path, "smoke"), workers=1, run_dir=tmp_path / "run", show_progress=False
+    )
+    root = summary.store.root
+    cells = ["fc0.0_mp0.1", "fc0.0_mp1.0", "fc5.0_mp0.1", "fc5.0_mp1.0"]
+    checkpoints = pd.read_csv(root / "checkpoints.csv")
+    assert set(checkpoints.loc[checkpoints["condition"].isin(cells), "step"]) == {200}
+    assert set(checkpoints.loc[checkpoints["condition"] == "beta", "step"]) == {0, 100, 200}
+    outcomes = pd.read_csv(root / "safe_region_cells.csv")
+    assert sorted(set(outcomes["condition"])) == cells
+    assert len(outcomes) == 2 * 2 * 4 and set(outcomes["episodes"]) == {4}
+    compared = pd.read_csv(root / "safe_region_cell_comparisons.csv")
+    assert len(compared) == 4 * 2 and set(compared["agent"]) == {"drl"}
+    shares = pd.read_csv(root / "safe_region_share.csv")
+    assert list(shares["agent"]) == ["lmi", "drl", "lmi", "drl"]
+    table = (root / "table.md").read_text()
+    assert "## Safe region" in table and "| beta |" in table
+    assert not any(f"| {cell} |" in table for cell in cells)
+    for figure in ("safe_region_lmi", "safe_region_drl", "safe_region_drl_vs_lmi"):
+        assert (root / "plots" / f"{figure}.png").is_file()
+    assert not (root / "plots" / f"curves_{cells[0]}.png").exists()
