@@ -194,6 +194,11 @@ def test_a_cartpole_run_with_a_test_grid_writes_its_map(tmp_path) -> None:
     assert len(outcomes) == 2 * 2 * 4 and set(outcomes["episodes"]) == {4}
     compared = pd.read_csv(root / "safe_region_cell_comparisons.csv")
     assert len(compared) == 4 * 2 and set(compared["agent"]) == {"drl"}
+    seed_shares = pd.read_csv(root / "safe_region_seed_shares.csv")
+    assert sorted(zip(seed_shares["agent"], seed_shares["seed"], strict=True)) == [
+        ("drl", 0), ("drl", 1), ("lmi", 0), ("lmi", 1)
+    ]  # fmt: skip
+    assert set(seed_shares["cells_measured"]) == {4}
     shares = pd.read_csv(root / "safe_region_share.csv")
     assert list(shares["agent"]) == ["lmi", "drl", "lmi", "drl"]
     table = (root / "table.md").read_text()

@@ -21,7 +21,8 @@ reference's, with the statistics of :mod:`benchmark.report.comparisons` (the epi
 resampled within seeds, paired by seed and episode).
 
 :func:`write_safe_region` writes ``safe_region_cells.csv``, ``safe_region_cell_comparisons.csv``,
-``safe_region_share.csv``, the share table's Markdown section, and per agent the figure
+``safe_region_seed_shares.csv`` (the shares per agent and seed), ``safe_region_share.csv``
+(:func:`share_table`), the share table's Markdown section, and per agent the figure
 ``safe_region_<agent>`` (heatmaps of the mean over seeds) and, beside the reference, the
 figure ``safe_region_<agent>_vs_<reference>`` (the difference, each cell marked by its
 verdict: ``+`` better, ``-`` worse, ``=`` no detectable difference, ``?`` not compared).
@@ -197,8 +198,9 @@ def share_markdown(table: pd.DataFrame, reference: str | None, cells: int) -> st
             else "."
         ),
         "",
-        "| share | agent | seeds | mean ± std [95 %] | difference [95 %] | p | verdict |",
-        "|---|---|---|---|---|---|---|",
+        "| share | agent | seeds | mean ± std [95 %] | difference [95 %] | p | verdict "
+        "| seeds to decide |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in table.to_dict("records"):
         versus = r.get("verdict")
@@ -208,9 +210,10 @@ def share_markdown(table: pd.DataFrame, reference: str | None, cells: int) -> st
             f"{_number(r['std'])} [{_number(r['ci95_low'])}, {_number(r['ci95_high'])}] | "
             + (
                 f"{_number(r['difference'])} [{_number(r['difference_ci95_low'])}, "
-                f"{_number(r['difference_ci95_high'])}] | {_number(r['p_value'], 3)} | {versus} |"
+                f"{_number(r['difference_ci95_high'])}] | {_number(r['p_value'], 3)} | {versus} "
+                f"| {_number(r['seeds_to_decide'], 0)} |"
                 if compared
-                else "| | |"
+                else "| | | |"
             )
         )
     notes = [f"- `{name}`: the share of {what}." for name, (_, what) in SHARES.items()]
@@ -307,7 +310,8 @@ def write_safe_region(
     cells = [c.name for c in grid.conditions()]
     rows = grid_episodes(episodes, cells)
     outcomes = cell_outcomes(rows)
-    shares = share_table(region_shares(outcomes, cells), agents, reference)
+    per_seed = region_shares(outcomes, cells)
+    shares = share_table(per_seed, agents, reference)
     ran = [a for a in agents if a in set(outcomes["agent"])]
     compared = (
         cell_comparisons(rows, ran, cells, reference)
@@ -317,6 +321,7 @@ def write_safe_region(
     for name, table in (
         ("safe_region_cells", outcomes),
         ("safe_region_cell_comparisons", compared),
+        ("safe_region_seed_shares", per_seed),
         ("safe_region_share", shares),
     ):
         atomic_write(store.root / f"{name}.csv", lambda tmp, t=table: t.to_csv(tmp, index=False))
