@@ -49,7 +49,7 @@ import torch
 from torch import nn
 
 from agents.api import Exploration
-from agents.phyn import PhyNetwork
+from agents.phyn import PhyNetwork, Product
 
 NOISE_TABLE_UPDATES = 1000
 """Updates whose target-smoothing noise is drawn at once (one draw instead of three
@@ -451,6 +451,27 @@ class DDPG:
             self.critic_target_flat.lerp_(self.critic_flat, config.tau)
             losses["actor_loss"] = -float(q.mean())
         return losses
+
+    def update_products(self) -> tuple[list[Product], list[Product]]:
+        """The matrix products of :meth:`update` on a full batch: those of its critic
+        part, run every update (the targets' forwards, each critic's forward and
+        backward), and those of its actor part, run every ``policy_delay`` updates (the
+        actor's forward, the first critic's forward and its input gradient, the actor's
+        backward)."""
+        batch = self.config.batch_size
+        critic_part = self.actor_target.forward_products(batch)
+        for net in self._critic_target_nets:
+            critic_part += net.forward_products(batch)
+        for net in self._critic_nets:
+            critic_part += net.forward_products(batch) + net.backward_products(batch)
+        critic = self._critic_nets[0]
+        actor_part = [
+            *self.actor.forward_products(batch),
+            *critic.forward_products(batch),
+            *critic.backward_products(batch, parameter_grads=False, input_grad=True),
+            *self.actor.backward_products(batch),
+        ]
+        return critic_part, actor_part
 
     def state_dict(self) -> dict[str, Any]:
         """Networks, targets, optimiser states and counters (not the replay buffer)."""

@@ -51,6 +51,9 @@ import torch
 from torch import nn
 
 ACTIVATIONS = ("relu", "tanh", "identity")
+Product = tuple[int, int, int]
+"""A matrix product ``(rows, inner, columns)``: ``rows × inner`` by ``inner × columns``,
+``rows · inner · columns`` multiply-adds."""
 ODD_ACTIVATIONS = ("tanh", "identity")
 """Activations with ``act(−z) = −act(z)``: the only ones an odd network may use."""
 
@@ -411,6 +414,32 @@ class PhyNetwork(nn.Module):
         if known is not None:
             g = torch.addmm(g, grad_y, known)
         return self.augment.backward(x, g)
+
+    def forward_products(self, batch: int) -> list[Product]:
+        """The matrix products of :meth:`forward_cached` on ``batch`` rows, one
+        ``(rows, inner, columns)`` each: every layer's, then the known part's."""
+        products = [(batch, layer.weight.shape[1], layer.weight.shape[0]) for layer in self.layers]
+        if self.known is not None:
+            products.append((batch, self.known.shape[1], self.known.shape[0]))
+        return products
+
+    def backward_products(
+        self, batch: int, parameter_grads: bool = True, input_grad: bool = False
+    ) -> list[Product]:
+        """The matrix products of :meth:`backward` with these arguments on ``batch`` rows:
+        per layer from the last, the weight gradient ``gᵀz`` (with ``parameter_grads``)
+        and the input gradient ``g (M ⊙ W)`` (for every layer but the first unless
+        ``input_grad``), then the known part's input gradient."""
+        products: list[Product] = []
+        for t in range(len(self.layers) - 1, -1, -1):
+            n_outputs, n_inputs = self.layers[t].weight.shape
+            if parameter_grads:
+                products.append((n_outputs, batch, n_inputs))
+            if input_grad or t > 0:
+                products.append((batch, n_outputs, n_inputs))
+        if input_grad and self.known is not None:
+            products.append((batch, self.known.shape[0], self.known.shape[1]))
+        return products
 
     def numpy_forward(self) -> Callable[[np.ndarray], np.ndarray]:
         """:meth:`forward` as a numpy function of ``(..., n_inputs)`` float32 arrays.

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import copy
-from collections.abc import Iterator
+from collections import Counter
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
@@ -349,3 +350,41 @@ def test_the_fast_update_equals_the_autograd_reference(network: str, twin: bool)
     for fast, slow in pairs:
         for a, b in zip(fast.parameters(), slow.parameters(), strict=True):
             torch.testing.assert_close(a, b, rtol=1e-10, atol=1e-12)
+
+
+def _recorded_products(run: Callable[[], object]) -> Counter:
+    """The ``(rows, inner, columns)`` of every ``mm`` and ``addmm`` that ``run`` calls,
+    as the profiler records their operands' shapes."""
+    with torch.profiler.profile(record_shapes=True) as profile:
+        run()
+    products: Counter = Counter()
+    for event in profile.events():
+        if event.name in ("aten::mm", "aten::addmm"):
+            # addmm(bias, a, b, beta, alpha); mm(a, b) or mm(a, b, out)
+            first = 1 if event.name == "aten::addmm" else 0
+            (rows, inner), (_, columns) = event.input_shapes[first : first + 2]
+            products[(rows, inner, columns)] += 1
+    return products
+
+
+@pytest.mark.parametrize("network", ["mlp", "phyn"])
+@pytest.mark.parametrize("twin", [False, True], ids=["ddpg", "td3"])
+def test_the_update_products_are_the_products_the_update_runs(network: str, twin: bool) -> None:
+    ddpg, _ = reference_pair(network, twin)
+    rows = np.random.default_rng(3).uniform(-1, 1, (ddpg.config.batch_size, 2 * 3 + 1 + 2))
+    critic_part, actor_part = ddpg.update_products()
+    delay = ddpg.config.policy_delay
+    recorded = _recorded_products(lambda: [ddpg.update(rows) for _ in range(delay)])
+    assert recorded == Counter(critic_part * delay + actor_part)
+
+
+def test_the_update_products_count_each_gradient_the_update_needs() -> None:
+    # A 3-16-16-1 actor and a 4-16-16-1 critic on 32 rows: a forward is 320 (actor) and
+    # 336 (critic) multiply-adds per row; a backward with weight gradients adds the
+    # forward's again, and the input gradients of every layer but the first (256 + 16).
+    ddpg, _ = reference_pair("mlp", twin=False)
+    critic_part, actor_part = ddpg.update_products()
+    critic_macs = 320 + 336 + 336 + (336 + 272)  # targets, critic forward and backward
+    actor_macs = 320 + 336 + 336 + (320 + 272)  # actor, critic, critic's input grad, actor
+    assert sum(m * k * n for m, k, n in critic_part) == 32 * critic_macs
+    assert sum(m * k * n for m, k, n in actor_part) == 32 * actor_macs
