@@ -6,7 +6,10 @@ two measurements taken back to back in the same process.
 1. Environment step: µs per ``step`` of the FMU cart-pole env (through
    ``gymnasium.make``), of a raw FMU ``doStep`` (the plant adapter), and of Gymnasium's
    ``CartPole-v1``; target: FMU env / CartPole-v1 ≤ 1.0.
-2. Training throughput (``benchmark.perf.training``) and peak memory of a worker.
+2. Training throughput (``benchmark.perf.training``), with the FLOPs of one update
+   against the matrix-product rate at the same shapes (``training_flop_share``), and
+   peak memory of a worker; seeds in lockstep against one after another
+   (``benchmark.perf.lockstep``).
 3. The A1's real-time factor with the full controller beside bare ``mj_step``
    (``benchmark.perf.a1``).
 4. Evaluation (``benchmark.perf.evaluation``): the 80×80 envelope grid of a trained
@@ -201,6 +204,7 @@ def main() -> int:
     print(json.dumps(report["env_step"], indent=2), flush=True)
     for name, module, function in (
         ("training", "benchmark.perf.training", "measure_training"),
+        ("lockstep", "benchmark.perf.lockstep", "measure_lockstep"),
         ("a1", "benchmark.perf.a1", "measure_a1"),
         ("a1_qp", "benchmark.perf.a1", "measure_a1_qp"),
         ("a1_breakdown", "benchmark.perf.a1", "a1_evaluation_breakdown"),

@@ -23,7 +23,7 @@ forward's, so a backward is 2× its forward less the products a gradient does no
 the first layer's input gradient and, in the actor step, the critic's weight
 gradients; the actor part counts once per ``policy_delay`` updates). Elementwise work
 (biases, activations, Adam, the soft target update: of order the parameters and the
-batch times the widths, about 1 % of these FLOPs) is not counted: it is time the
+batch times the widths, a few per cent of these FLOPs) is not counted: it is time the
 products' rate does not buy. ``matmul_flops_per_s`` is this machine's rate at the same
 products measured in the same run, between the training segments: ``torch.mm`` at each
 shape on one thread, each product in the faster of its two layouts (``A B`` or
