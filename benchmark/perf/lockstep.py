@@ -101,25 +101,22 @@ class SeedBatchNetwork:
         return cache[-1], cache
 
     def backward(
-        self,
-        cache: list[torch.Tensor],
-        grad_y: torch.Tensor,
-        parameter_grads: bool = True,
-        input_grad: bool = False,
+        self, cache: list[torch.Tensor], grad_y: torch.Tensor, input_only: bool = False
     ) -> torch.Tensor | None:
         """Back-propagate ``∂L/∂y`` ``(N, B, out)`` as :meth:`PhyNetwork.backward
-        <agents.phyn.PhyNetwork.backward>` does: with ``parameter_grads`` write every
-        gradient block; returns ``∂L/∂x`` ``(N, B, in)`` if ``input_grad``."""
+        <agents.phyn.PhyNetwork.backward>` does: write every gradient block and return
+        None, or, ``input_only`` (the critic in the actor step), return ``∂L/∂x``
+        ``(N, B, in)`` alone."""
         g = grad_y
         for t in range(len(self.layers) - 1, -1, -1):
             weight, weight_grad, _, bias_grad, activation = self.layers[t]
             g = ACTIVATION_BACKWARD[activation](cache[t + 1], g)
-            if parameter_grads:
+            if not input_only:
                 torch.bmm(g.transpose(1, 2), cache[t], out=weight_grad)
                 torch.sum(g, 1, keepdim=True, out=bias_grad)
-            if input_grad or t > 0:
+            if input_only or t > 0:
                 g = torch.bmm(g, weight)
-        return g if input_grad else None
+        return g if input_only else None
 
     def per_seed(self) -> torch.Tensor:
         """Every seed's parameters, ``(N, P)`` (layer by layer, weights then bias)."""
@@ -210,9 +207,7 @@ class SeedBatchDDPG:
 
         policy_action, actor_cache = self.actor.forward_cached(obs)
         _, cache = self.critic.forward_cached(torch.cat([obs, policy_action], 2))
-        grad_input = self.critic.backward(
-            cache, self._actor_loss_grad, parameter_grads=False, input_grad=True
-        )
+        grad_input = self.critic.backward(cache, self._actor_loss_grad, input_only=True)
         self.actor.backward(actor_cache, grad_input[:, :, self._obs_dim :].contiguous())
         self.actor_optimizer.step()
         self.actor_target.flat.lerp_(self.actor.flat, config.tau)
