@@ -14,7 +14,8 @@ an environment of its own seeded as the seed's alone is.
 
 :func:`measure_lockstep` gives the throughput ratio (target ≥ 1.5× for an opt-in
 executor) and how far the batched updates drift from each seed's own over the first
-updates (rounding of batched products).
+updates (rounding of batched products), beside how far the seeds' own training drifts
+from a one-rounding change of its critic.
 
 Only ``drl``'s networks (MLPs, one critic, an actor step every update) are batched.
 """
@@ -321,36 +322,60 @@ def lockstep_throughput(
     return out
 
 
+NUDGE = 1e-7
+"""The relative change of every critic weight of the reference copy in
+:func:`lockstep_drift`: about one float32 rounding."""
+
+
+def _parameters(cores: Sequence[DDPG]) -> dict[str, torch.Tensor]:
+    """The seeds' actor and critic parameters, ``(N, P)`` each."""
+    return {
+        "actor": SeedBatchNetwork([c.actor for c in cores], with_grad=False).per_seed(),
+        "critic": SeedBatchNetwork([c.critics[0].net for c in cores], with_grad=False).per_seed(),
+    }
+
+
+def _drift(mine: dict[str, torch.Tensor], theirs: dict[str, torch.Tensor]) -> dict[str, float]:
+    """Per network, the largest parameter difference over each seed's largest parameter."""
+    return {
+        name: float(((mine[name] - b).abs().amax(1) / b.abs().amax(1)).max())
+        for name, b in theirs.items()
+    }
+
+
 def lockstep_drift(updates: int = 1000, seeds: int = SEEDS, warmup: int = 300) -> dict[str, Any]:
-    """How far ``updates`` batched updates drift from each seed's own: two copies of
-    every seed (built and trained alike, so equal bit for bit) train ``warmup`` steps,
-    then one copy's cores update alone and the other's in the batch, ``updates`` times
-    on the same draws; the largest parameter difference over each seed's largest
-    parameter, per network."""
+    """How far ``updates`` batched updates drift from each seed's own, beside how far
+    the seeds' own training drifts from one rounding: three copies of every seed (built
+    and trained alike, so equal bit for bit) train ``warmup`` steps; then one copy's
+    cores update in the batch, one alone, and one alone after every critic weight is
+    scaled by ``1 + NUDGE``, ``updates`` times on the same draws. The drift is the
+    largest parameter difference from the copy alone over each seed's largest
+    parameter, per network (``batched``, and ``nudged``: the training's own
+    sensitivity to a rounding)."""
     copies = []
-    for _ in range(2):
+    for _ in range(3):
         runs = _agents(range(seeds), {"buffer_capacity": 10_000})
         for seed, (env, agent) in enumerate(runs):
             train(env, agent, start_episode(env, TrainingStats(), seed), warmup, TrainingStats())
             env.close()
         copies.append([agent.ddpg for _, agent in runs])
-    batched, alone = copies
+    batched, alone, nudged = copies
+    for core in nudged:
+        core.critic_flat.data.mul_(1 + NUDGE)
     batch = SeedBatchDDPG(batched)
     for _ in range(updates):
         batch.update()
-        for core in alone:
+        for core in alone + nudged:
             core.update()
-    drift = {}
-    for name, batched, own in (
-        ("actor", batch.actor, [c.actor for c in alone]),
-        ("critic", batch.critic, [c.critics[0].net for c in alone]),
-    ):
-        other = SeedBatchNetwork(own, with_grad=False).per_seed()
-        mine = batched.per_seed()
-        scale = other.abs().amax(1)
-        drift[f"{name}_max_relative"] = float(((mine - other).abs().amax(1) / scale).max())
-        drift[f"{name}_identical"] = bool(torch.equal(mine, other))
-    return {"updates": updates, "seeds": seeds, **drift}
+    own = _parameters(alone)
+    return {
+        "updates": updates,
+        "seeds": seeds,
+        "batched": _drift(
+            {"actor": batch.actor.per_seed(), "critic": batch.critic.per_seed()}, own
+        ),
+        "nudged": _drift(_parameters(nudged), own),
+    }
 
 
 def measure_lockstep() -> dict[str, Any]:
