@@ -368,7 +368,7 @@ class DDPG:
         noisy = action + sigma * self.rng.standard_normal(action.shape)
         return np.minimum(np.maximum(noisy, -1.0), 1.0)  # np.clip's, in less time
 
-    def smoothing_noise(self) -> np.ndarray:
+    def _smoothing_noise(self) -> np.ndarray:
         """Target-policy smoothing noise ``clip(N(0, σ), ±c)`` for one update, ``(B, m)``,
         drawn for :data:`NOISE_TABLE_UPDATES` updates at a time."""
         k = self.critic_updates % NOISE_TABLE_UPDATES
@@ -387,7 +387,7 @@ class DDPG:
     ) -> torch.Tensor:
         """TD targets ``r + γ · not_done · min_i Q_target_i(s', a')``, ``(B, 1)``."""
         with torch.no_grad():
-            noise = torch.from_numpy(self.smoothing_noise()[: len(reward)])
+            noise = torch.from_numpy(self._smoothing_noise()[: len(reward)])
             next_action = (self.actor_target.forward(obs_next) + noise).clamp_(-1.0, 1.0)
             # Sub-modules are called through .forward: no hooks are used, and __call__
             # costs microseconds per call.

@@ -69,7 +69,7 @@ def our_ddpg(data: dict, eps: tuple[float, float] | None) -> DDPG:
             if optimizer.optimizer is not None:
                 optimizer.optimizer.param_groups[0]["eps"] = float(value)
     noise = np.clip(data["noise"], -0.5, 0.5).astype(np.float32)
-    ddpg.smoothing_noise = lambda: noise
+    ddpg._smoothing_noise = lambda: noise
     ddpg.buffer.size = BATCH  # the rows are given: no prefill to wait for
     return ddpg
 

@@ -316,8 +316,8 @@ def reference_pair(network: str, twin: bool) -> tuple[DDPG, ReferenceDDPG]:
 def test_the_fast_update_equals_the_autograd_reference(network: str, twin: bool) -> None:
     ddpg, reference = reference_pair(network, twin)
     noises = []
-    draw = ddpg.smoothing_noise
-    ddpg.smoothing_noise = lambda: noises.append(draw()) or noises[-1]
+    draw = ddpg._smoothing_noise
+    ddpg._smoothing_noise = lambda: noises.append(draw()) or noises[-1]
     rng = np.random.default_rng(2)
     d, m, batch = 3, 1, 32
     for _ in range(6):

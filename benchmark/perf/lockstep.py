@@ -183,9 +183,11 @@ class SeedBatchDDPG:
         config, batch = self.config, self.config.batch_size
         if self.cores[0].buffer.size < config.prefill:
             return []
-        for i, core in enumerate(self.cores):  # each seed's draws, in its update's order
+        # Each seed's draws from its own buffer, generator and noise table, in the order
+        # its own update makes them.
+        for i, core in enumerate(self.cores):
             self._rows[i] = core.buffer.sample(core.rng, batch)
-            self._noise[i] = core.smoothing_noise()
+            self._noise[i] = core._smoothing_noise()
             core.critic_updates += 1
         obs, action, reward, next_obs, not_done = (
             torch.from_numpy(np.ascontiguousarray(part))

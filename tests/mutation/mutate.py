@@ -155,7 +155,7 @@ MODULES: dict[str, tuple[str, list[str] | None, list[str]]] = {
         "agents/ddpg.py",
         [
             "agents.ddpg.xǁDDPGǁtargets__mutmut_*",
-            "agents.ddpg.xǁDDPGǁsmoothing_noise__mutmut_*",
+            "agents.ddpg.xǁDDPGǁ_smoothing_noise__mutmut_*",
             "agents.ddpg.xǁReplayBufferǁadd__mutmut_*",
             "agents.ddpg.xǁReplayBufferǁadd_one__mutmut_*",
         ],
