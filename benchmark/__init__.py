@@ -15,4 +15,4 @@ Importing the package loads nothing else. Its layers, each importing only those 
 * :mod:`benchmark.cli` (``python -m benchmark``) and :mod:`benchmark.perf` (``make perf``).
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"

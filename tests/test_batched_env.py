@@ -295,11 +295,9 @@ def test_beta_tables_are_drawn_only_as_far_as_a_promised_episode_goes():
         for i in range(size):
             expected = [v for v in alone[i].variations if isinstance(v, BetaDisturbance)][0].table
             table = beta_table(batch, i)
-            if starts[i] is None:  # the reset's start is drawn after the tables: all drawn
-                np.testing.assert_array_equal(table, expected)
-            else:
-                assert table.shape == (SHORT, expected.shape[1])  # the rows read only
-                np.testing.assert_array_equal(table, expected[:SHORT])
+            # the rows read only, a drawn start or not
+            assert table.shape == (SHORT, expected.shape[1])
+            np.testing.assert_array_equal(table, expected[:SHORT])
         act = noisy_feedback(4, SHORT, size, noise=1.0)
         assert_same_records(
             step_alone(alone, first, act, SHORT), step_batched(batch, first, act, SHORT)
@@ -359,15 +357,23 @@ def test_the_table_batch_holds_the_rows_read_and_grows_for_a_whole_table():
         {"beta_disturbance": {}, "observation_latency": {"steps": 2, "random": True}},
     ],
 )
-def test_beta_tables_are_drawn_whole_where_another_variation_draws_after_them(variations):
+def test_beta_tables_are_drawn_short_where_another_variation_draws_after_them(variations):
+    """The table has a generator of its own, so drawing it short changes no other draw:
+    the episode is the one-at-a-time environment's, whose table is whole."""
     batch = PlantEnvBatch("cartpole", variations, 1, episode_steps=100)
     reference = PlantEnv("cartpole", variations, episode_steps=100)
     try:
         start = {"error": np.array([0.1, 0.0, 0.2, 0.0])}
-        batch.reset(0, seed=3, options=start, steps=SHORT)
-        reference.reset(seed=3, options=start)
+        first = [reference.reset(seed=3, options=start)[0]]
+        np.testing.assert_array_equal(
+            batch.reset(0, seed=3, options=start, steps=SHORT)[0], first[0]
+        )
         expected = [v for v in reference.variations if isinstance(v, BetaDisturbance)][0].table
-        np.testing.assert_array_equal(beta_table(batch, 0), expected)
+        np.testing.assert_array_equal(beta_table(batch, 0), expected[:SHORT])
+        act = noisy_feedback(6, SHORT, 1, noise=1.0)
+        assert_same_records(
+            step_alone([reference], first, act, SHORT), step_batched(batch, first, act, SHORT)
+        )
     finally:
         batch.close()
         reference.close()

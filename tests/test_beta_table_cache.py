@@ -1,8 +1,8 @@
 """The Beta table cache of a batched evaluation (:class:`BetaTableCache`): a cell evaluates
-its test environment at every checkpoint, and from the second on a grid start takes its
+its test environment at every checkpoint, and from the second on every episode takes its
 Beta table from the cache instead of drawing it, with every row as a fresh environment's
-and as the one-at-a-time reference's; where another variation draws, or the environment
-draws the start, nothing is taken from the cache."""
+and as the one-at-a-time reference's, whatever else draws from the episode's generator
+(a table has a generator of its own)."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from benchmark.run.evaluation import EvaluationPlan, evaluate
 from benchmark.run.evaluation_oracle import evaluate_one_by_one
 from benchmark.scenario_file import EnvelopeGrid
 from tests.cartpole_agents import built_agent, opened_cartpole
-from tests.test_batched_evaluation import assert_same_rows
+from tests.test_batched_evaluation import assert_same_rows, same_value
 
 GRID = EnvelopeGrid(states=("x", "theta"), size=5, steps=60)
 EPISODES, STEPS = 3, 100
@@ -33,13 +33,13 @@ cartpole = pytest.fixture(opened_cartpole, scope="module", name="cartpole")
 def counted_draws(monkeypatch) -> list[int]:
     """A list that grows by one at every Beta table drawn from a generator."""
     calls: list[int] = []
-    draw = BetaDisturbance._draw
+    draw = BetaDisturbance._independent
 
-    def counted(self, rng, a, b):
+    def counted(self, rng, a, b, rows):
         calls.append(1)
-        return draw(self, rng, a, b)
+        return draw(self, rng, a, b, rows)
 
-    monkeypatch.setattr(BetaDisturbance, "_draw", counted)
+    monkeypatch.setattr(BetaDisturbance, "_independent", counted)
     return calls
 
 
@@ -77,43 +77,36 @@ def assert_as_on_fresh_environments(rows, variations, cartpole, draws) -> None:
         assert_same_rows(rows, expected)
 
 
-@pytest.mark.parametrize("beta", [{}, {"per_episode": True}])
-def test_a_second_checkpoint_takes_the_grid_tables_from_the_cache(cartpole, draws, beta):
-    variations = {"beta_disturbance": beta}
-    env = fresh(variations, batched=True)
-    try:
-        first, first_draws = evaluated(env, cartpole, CHECKPOINTS[0], draws)
-        second, second_draws = evaluated(env, cartpole, CHECKPOINTS[1], draws)
-    finally:
-        env.close()
-    episodes = 2 * EPISODES + GRID.size**2
-    assert len(first) == len(second) == episodes
-    assert first_draws == episodes
-    # only the episodes whose start the environment draws ("reset") draw their tables again
-    assert second_draws == EPISODES == sum(r["kind"] == "reset" for r in second)
-    assert_as_on_fresh_environments(second, variations, cartpole, draws)
-    outcomes = [r["outcome"] for r in second]
-    assert outcomes != [r["outcome"] for r in first]  # the two checkpoints act differently
-
-
 @pytest.mark.parametrize(
     "variations",
     [
+        {"beta_disturbance": {}},
+        {"beta_disturbance": {"per_episode": True}},
         {"beta_disturbance": {}, "actuator_noise": {"std": 0.5}},
         {"beta_disturbance": {}, "actuation_latency": {"steps": 2, "random": True}},
     ],
 )
-def test_nothing_is_cached_where_another_variation_draws(cartpole, draws, variations):
+def test_a_second_checkpoint_takes_every_table_from_the_cache(cartpole, draws, variations):
+    """Every episode of a second checkpoint (Ω, reset and grid starts) takes its table from
+    the cache, also where the environment draws the start or another variation draws
+    from the episode's generator, and its rows are a fresh environment's. Ω and reset
+    episode ``k`` share their seed and length, so their table: at the first checkpoint
+    the reset episodes take the Ω episodes' already."""
     env = fresh(variations, batched=True)
     try:
-        evaluated(env, cartpole, CHECKPOINTS[0], draws)
+        first, first_draws = evaluated(env, cartpole, CHECKPOINTS[0], draws)
         second, second_draws = evaluated(env, cartpole, CHECKPOINTS[1], draws)
         (beta,) = [v for v in env._variations if isinstance(v.copies[0], BetaDisturbance)]
-        assert beta.cache.hits == 0 and beta.cache.bytes == 0
+        episodes = 2 * EPISODES + GRID.size**2
+        assert beta.cache.misses == episodes - EPISODES
+        assert beta.cache.hits == EPISODES + episodes
     finally:
         env.close()
-    assert second_draws == len(second)
+    assert len(first) == len(second) == episodes
+    assert (first_draws, second_draws) == (episodes - EPISODES, 0)
     assert_as_on_fresh_environments(second, variations, cartpole, draws)
+    # the two checkpoints act differently
+    assert any(not same_value(a["return"], b["return"]) for a, b in zip(first, second, strict=True))
 
 
 def test_the_one_at_a_time_reference_draws_every_table(cartpole, draws):
@@ -132,23 +125,27 @@ def test_the_one_at_a_time_reference_draws_every_table(cartpole, draws):
 def test_a_hit_leaves_the_generator_as_the_draws_would_and_the_cap_holds():
     copy = BetaDisturbance(0.5, (0.5, 5.0), False, 2, 30)
 
-    def drawn(cache: BetaTableCache | None) -> tuple[np.ndarray, float]:
-        copy.prepare_reset(10, cache)
+    def drawn(rows: int | None, cache: BetaTableCache | None) -> tuple[np.ndarray, float]:
+        copy.prepare_reset(rows, cache)
         rng = np.random.default_rng(7)
         copy.reset(rng)
         return copy.table, rng.random()  # the next draw shows the generator's state
 
-    expected, after = drawn(None)
-    assert expected.shape == (10, 2) and np.isfinite(expected).all()
+    whole, after = drawn(None, None)
+    expected, short_after = drawn(10, None)
+    assert whole.shape == (30, 2) and np.isfinite(whole).all()
+    # a short table is the whole one's first rows, and the generator goes on as after it
+    np.testing.assert_array_equal(expected, whole[:10])
+    assert short_after == after
     cache = BetaTableCache()
     for hits in (0, 1, 2):
-        table, next_draw = drawn(cache)
+        table, next_draw = drawn(10, cache)
         np.testing.assert_array_equal(table, expected)
         assert next_draw == after and cache.hits == hits and cache.misses == 1
     assert cache.bytes == 10 * 2 * 8
     full = BetaTableCache(max_bytes=10 * 2 * 8 - 1)  # no room for the table: drawn each time
     for _ in range(2):
-        np.testing.assert_array_equal(drawn(full)[0], expected)
+        np.testing.assert_array_equal(drawn(10, full)[0], expected)
     assert full.hits == 0 and full.misses == 2 and full.bytes == 0
 
 

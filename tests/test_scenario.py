@@ -46,6 +46,18 @@ BAD = {
         lambda d: d["test"][0]["variations"].update(parameters={"mass_kart": 1}),
         "variations.parameters.mass_kart",
     ),
+    "bad_beta_law": (
+        lambda d: d["test"][0]["variations"]["beta_disturbance"].update(law="theirs"),
+        "field 'test.0.variations.beta_disturbance.law': found 'theirs', expected Input "
+        "should be 'independent' or 'authors'",
+    ),
+    "authors_law_per_episode": (
+        lambda d: d["test"][0]["variations"]["beta_disturbance"].update(
+            law="authors", per_episode=True
+        ),
+        "field 'test.0.variations.beta_disturbance.per_episode': found True, expected false "
+        "(or absent) with law authors",
+    ),
     "bad_grid_state": (
         lambda d: d["evaluation"]["envelope_grid"].update(states=["x", "phi"]),
         "evaluation.envelope_grid.states",

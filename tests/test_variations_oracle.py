@@ -230,6 +230,49 @@ def test_beta_parameters_are_drawn_over_their_whole_range_once_or_per_episode():
     assert beta.ab != before  # per episode
 
 
+def authors_disturbance(a: float, b: float) -> tuple[float, float]:
+    """One step of the authors' law, as their code computes it (``get_unk_unk_dis``): a
+    generator seeded 1 made for the call, ``−B + B`` per channel, times 2."""
+    rng = np.random.default_rng(seed=1)
+    uu1 = -rng.beta(a, b) + rng.beta(a, b)
+    uu2 = -rng.beta(a, b) + rng.beta(a, b)
+    return 2.0 * uu1, 2.0 * uu2
+
+
+def test_the_authors_beta_law_draws_a_and_b_every_step_and_betas_from_seed_one():
+    """The first rows of an episode's table, by hand: the table generator is seeded by two
+    integers the episode's generator draws at the reset, each step draws its ``a`` then
+    its ``b`` from it as ``11 U``, and its disturbance is the authors' function of them."""
+    beta = BetaDisturbance(2.0, (0.0, 11.0), False, 2, 50, law="authors")
+    beta.reset(np.random.default_rng(42))
+    assert beta.table.shape == (50, 2) and beta.ab is None
+    episode = np.random.default_rng(42)
+    table_rng = np.random.default_rng(episode.integers(2**64, size=2, dtype=np.uint64))
+    for k in range(5):
+        a, b = 11 * table_rng.random(), 11 * table_rng.random()
+        assert beta.table[k].tolist() == list(authors_disturbance(a, b))
+    # the law's moments, of the authors' code simulated (issue 32): mean (+0.19, −0.064),
+    # std (0.22, 0.17), correlation −0.80; 20,000 steps bound each to about ±0.01 (4 sd)
+    long = BetaDisturbance(2.0, (0.0, 11.0), False, 2, 20_000, law="authors")
+    long.reset(np.random.default_rng(0))
+    assert long.table.mean(axis=0) == pytest.approx([0.19, -0.064], abs=0.01)
+    assert long.table.std(axis=0) == pytest.approx([0.22, 0.17], abs=0.01)
+    assert np.corrcoef(long.table.T)[0, 1] == pytest.approx(-0.80, abs=0.02)
+    assert np.all(np.abs(long.table) <= 2.0)
+
+
+def test_the_authors_beta_law_is_set_by_the_schema_and_refuses_per_episode():
+    spec = load_plant_definition("cartpole").spec
+    config = VariationConfig.model_validate({"beta_disturbance": {"law": "authors"}})
+    (beta,) = build_variations(config, spec, 100)
+    assert beta.law == "authors" and beta.scale == 2.0 and beta.ab_range == (0.0, 11.0)
+    (default,) = build_variations(VariationConfig.model_validate({"beta_disturbance": {}}), spec, 9)
+    assert default.law == "independent"
+    for bad in ({"law": "theirs"}, {"law": "authors", "per_episode": True}):
+        with pytest.raises(ValueError, match="law|per_episode"):
+            VariationConfig.model_validate({"beta_disturbance": bad})
+
+
 def test_push_starts_at_the_poisson_rate_with_either_sign():
     # duration 1: a row is ± magnitude where a push starts; p = 1 − exp(−3 Hz / 30 Hz)
     steps = 30_000

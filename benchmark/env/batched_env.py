@@ -38,7 +38,7 @@ import numpy as np
 from benchmark.env.batched_variations import batch_variations
 from benchmark.env.episode_slot import EpisodeSlot
 from benchmark.env.variation_config import VariationConfig, build_variations
-from benchmark.env.variations import BetaDisturbance, Variation, overrides
+from benchmark.env.variations import Variation, overrides
 from benchmark.errors import NONFINITE_ACTION
 from benchmark.plants.batched import PlantBatch, open_plant_batch
 from benchmark.plants.interface import PlantSpec
@@ -145,8 +145,6 @@ class PlantEnvBatch:
         self._low_boxes, self._high_boxes = np.zeros((2, 3, len(self.slots), n))
         self._n_disturbances = len(spec.disturbance_names)
         self._every = np.arange(len(self.slots))
-        drawing = [v for v in first.variations if v.draws()]
-        self._beta_draws_last = len(drawing) == 1 and isinstance(drawing[0], BetaDisturbance)
 
     @property
     def size(self) -> int:
@@ -173,19 +171,15 @@ class PlantEnvBatch:
         reset it again before it steps.
 
         ``steps``: the most steps the episode will take (an evaluation's plan), or None.
-        Given, with a start given and the Beta disturbance the only variation that
-        draws, nothing draws from the episode's generator after the Beta tables, so they
-        are drawn only as far as the episode goes (:meth:`BetaDisturbance.prepare_reset
-        <benchmark.env.variations.BetaDisturbance.prepare_reset>`): the same episode, for less.
-        The slot must then end the episode within ``steps``. Such a table is also kept,
-        and an episode reset again with the same seed and ``steps`` (the next checkpoint's
-        grid start) takes it instead of drawing it
-        (:class:`~benchmark.env.beta_table_cache.BetaTableCache`)."""
+        Given, the Beta disturbance's table is drawn only as far as the episode goes
+        (:class:`BetaDisturbance <benchmark.env.variations.BetaDisturbance>`: the same
+        rows as the whole table's, from the table's own generator), and the slot must end
+        the episode within ``steps``. Such a table is also kept, and an episode reset
+        again with the same seed and ``steps`` (the next checkpoint's) takes it instead
+        of drawing it (:class:`~benchmark.env.beta_table_cache.BetaTableCache`)."""
         slot = self.slots[index]
-        given = options is not None and "error" in options
-        short = steps if self._beta_draws_last and given else None
         for variation in self._variations:
-            variation.starting(index, short)
+            variation.starting(index, steps)
         observation, info = slot.reset(seed=seed, options=options)
         self.errors[index] = slot.error
         self.steps[index] = 0

@@ -78,7 +78,7 @@ class DisturbanceTableBatch(VariationBatch):
     (drawn by its copy at its reset) in one array ``(N, R, d)``, read for all rows at once.
 
     ``R`` is the most rows a table has had so far (``T``, or fewer where every episode
-    was short: :meth:`BetaDisturbance.prepare_reset
+    was promised fewer steps: :meth:`BetaDisturbance.prepare_reset
     <benchmark.env.variations.BetaDisturbance.prepare_reset>`), so a grid of short
     episodes over many slots holds only the rows it reads; a longer table grows the
     array. A slot's rows past its table are NaN (an episode stepped past its promise

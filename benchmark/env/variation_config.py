@@ -5,8 +5,9 @@ its building into the variations (:func:`build_variations`), checked against the
 from __future__ import annotations
 
 import math
+from typing import Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, ValidationInfo, field_validator
 
 from benchmark.config_file import Pair, Strict, vector_by_name
 from benchmark.env.variations import (
@@ -69,7 +70,20 @@ class SaturationConfig(Strict):
 class BetaConfig(Strict):
     scale: float = 2.0
     ab_range: Range = (0.0, 11.0)
+    law: Literal["independent", "authors"] = Field(
+        "independent",
+        description="independent: a, b once per run (or per episode), fresh Beta draws at "
+        "every step (METHOD §3); authors: the authors' code's law, a, b drawn at every step "
+        "and the Beta draws from a generator seeded 1 made afresh at every step",
+    )
     per_episode: bool = False
+
+    @field_validator("per_episode")
+    @classmethod
+    def _check_per_episode(cls, per_episode: bool, info: ValidationInfo) -> bool:
+        if per_episode and info.data.get("law") == "authors":
+            raise ValueError("false (or absent) with law authors: its a, b are drawn every step")
+        return per_episode
 
 
 class PushConfig(Strict):
@@ -168,7 +182,11 @@ def _disturbances(
     out: list[Variation] = []
     if config.beta_disturbance:
         b = config.beta_disturbance
-        out.append(BetaDisturbance(b.scale, b.ab_range, b.per_episode, len(inputs), episode_steps))
+        out.append(
+            BetaDisturbance(
+                b.scale, b.ab_range, b.per_episode, len(inputs), episode_steps, law=b.law
+            )
+        )
     if config.push:
         push = config.push
         magnitude = vector_by_name(push.magnitude, inputs, 0.0, source, "variations.push.magnitude")

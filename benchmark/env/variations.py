@@ -35,11 +35,6 @@ class Variation:
     def reset(self, rng: np.random.Generator) -> None:
         self.rng = rng
 
-    def draws(self) -> bool:
-        """Whether the variation takes draws from the episode's generator (at its reset,
-        for the parameters or at a step); one that does not say is taken to."""
-        return True
-
     def parameters(self, rng: np.random.Generator) -> dict[str, float]:
         return {}
 
@@ -63,9 +58,6 @@ class PlantParameters(Variation):
 
     def __init__(self, values: Mapping[str, float | tuple[float, float]]) -> None:
         self.values = dict(values)
-
-    def draws(self) -> bool:
-        return any(isinstance(value, tuple) for value in self.values.values())
 
     def parameters(self, rng: np.random.Generator) -> dict[str, float]:
         out = {}
@@ -107,9 +99,6 @@ class ActuationLatency(Variation):
     def reset(self, rng: np.random.Generator) -> None:
         self.line.reset(rng)
 
-    def draws(self) -> bool:
-        return self.line.random
-
     def action(self, action: np.ndarray) -> np.ndarray:
         return self.line(action)
 
@@ -122,9 +111,6 @@ class ObservationLatency(Variation):
 
     def reset(self, rng: np.random.Generator) -> None:
         self.line.reset(rng)
-
-    def draws(self) -> bool:
-        return self.line.random
 
     def observation(self, error: np.ndarray) -> np.ndarray:
         return self.line(error)
@@ -156,9 +142,6 @@ class ActuatorSaturation(Variation):
     def __init__(self, limit: np.ndarray) -> None:
         self.limit = limit
 
-    def draws(self) -> bool:
-        return False
-
     def action(self, action: np.ndarray) -> np.ndarray:
         return np.clip(action, -self.limit, self.limit)
 
@@ -185,22 +168,39 @@ class TableDisturbance(Variation):
         self.table = into
 
 
-class BetaDisturbance(TableDisturbance):
-    """METHOD §3: each step adds ``scale (Beta(a,b) − Beta(a,b))`` to each disturbance
-    input, with ``a, b ~ U[ab_low, ab_high]`` drawn once per run (or per episode).
-    Draws for a whole episode are made at reset, so a step only reads a row.
+BETA_LAWS = ("independent", "authors")
+"""The laws of :class:`BetaDisturbance` (its class docstring)."""
+AUTHORS_BETA_SEED = 1
+"""The seed of the generator the authors' law makes afresh at every step."""
 
-    In a batch (:meth:`prepare_reset`, before each reset), the table may be drawn only
-    as far as the episode goes: with ``rows``, the most steps the coming episode takes
-    when no draw from its generator follows this variation's, the table is the
-    difference of two tables of Beta draws, the second drawn after the first, so its rows
-    past the episode's end are read by nothing and feed no later draw; they are neither
-    drawn nor kept, and the table has ``rows`` rows (at most ``T``). The rows read are the
-    same numbers. Such a table is taken from the batch's :class:`BetaTableCache` where
-    it was drawn before. An environment alone draws every table in full.
+
+class BetaDisturbance(TableDisturbance):
+    """A disturbance of Beta draws added to each disturbance input at every step, by one
+    of two laws (:data:`BETA_LAWS`):
+
+    * ``"independent"`` (METHOD §3): step ``k`` adds ``scale (B1 − B2)`` to each input,
+      ``B1, B2 ~ Beta(a, b)`` independent at every step and input, with
+      ``a, b ~ U[ab_low, ab_high]`` drawn once per run (or per episode);
+    * ``"authors"`` (the authors' code, ``get_unk_unk_dis``): ``a, b ~ U[ab_low,
+      ab_high]`` drawn anew at every step, and the Beta draws of that step are the first
+      ``2d`` draws of Beta(a, b) from a generator made afresh with seed
+      :data:`AUTHORS_BETA_SEED`: input ``j`` adds ``scale (B_{2j+1} − B_{2j})``. So a
+      step's disturbance is a function of its ``(a, b)`` alone, and its inputs are
+      correlated.
+
+    The draws of an episode come from its own table generator (``default_rng`` of two
+    64-bit integers that the episode's generator draws at reset, after ``(a, b)`` for the
+    independent law), row after row (step ``k``'s numbers are the generator's ``k``-th
+    ``2d``, or for the authors' law its ``k``-th ``(a, b)``). So the first rows of
+    a table are the same numbers whatever its length, and no other draw depends on its
+    length: at reset the table is drawn as far as the episode goes, its ``rows``
+    (:meth:`prepare_reset`; without them the whole ``T``), and a step only reads a row.
+    Such a table is taken from the batch's :class:`BetaTableCache` where it was drawn
+    before.
 
     Attributes:
-        ab: the ``(a, b)`` in use (None before the first reset).
+        ab: the ``(a, b)`` of the independent law in use (None before the first reset,
+            and for the authors' law).
         rows, cache: the coming reset's rows and cache (:meth:`prepare_reset`; None:
             the whole table, drawn).
     """
@@ -212,12 +212,18 @@ class BetaDisturbance(TableDisturbance):
         per_episode: bool,
         n_inputs: int,
         episode_steps: int,
+        law: str = "independent",
     ) -> None:
+        if law not in BETA_LAWS:
+            raise ValueError(f"a Beta law of {BETA_LAWS}, not {law!r}")
         self.scale, self.ab_range, self.per_episode = scale, ab_range, per_episode
+        self.law = law
         self.shape = (episode_steps, n_inputs)
         self.ab: tuple[float, float] | None = None
         self.rows: int | None = None
         self.cache: BetaTableCache | None = None
+        self._fixed = np.random.default_rng(AUTHORS_BETA_SEED)
+        self._fixed_state = self._fixed.bit_generator.state
 
     def prepare_reset(
         self,
@@ -226,36 +232,58 @@ class BetaDisturbance(TableDisturbance):
         run_ab: tuple[float, float] | None = None,
     ) -> None:
         """What a batch knows before the next :meth:`reset`: the most ``rows`` the coming
-        episode reads (None: all ``T``; class docstring), the ``cache`` its short tables
-        are kept in (None: none), and ``run_ab``, the run's ``(a, b)`` where the batch's
-        episodes are one run's and its first episode has drawn them (None: this copy's
-        own)."""
+        episode reads (None: all ``T``), the ``cache`` its tables are kept in (None:
+        none), and ``run_ab``, the run's ``(a, b)`` where the batch's episodes are one
+        run's and its first episode has drawn them (None: this copy's own)."""
         self.rows, self.cache = rows, cache
         if run_ab is not None:
             self.ab = run_ab
 
     def reset(self, rng: np.random.Generator) -> None:
-        # Every reset draws (a, b), kept only where they are new: each episode then takes
-        # the same draws from its generator, so an episode's start and disturbance depend
-        # on its seed alone, not on whether it is the first episode this variation saw.
-        low, high = self.ab_range
-        ab = (float(rng.uniform(low, high)), float(rng.uniform(low, high)))
-        if self.ab is None or self.per_episode:
-            self.ab = ab
-        a, b = max(self.ab[0], 1e-3), max(self.ab[1], 1e-3)
-        if self.rows is None or self.cache is None:
-            self.table = self._draw(rng, a, b)
-        else:
-            self.table = self.cache.table(rng, a, b, self.rows, self._draw)
-
-    def _draw(self, rng: np.random.Generator, a: float, b: float) -> np.ndarray:
-        """The episode's table ``(T, d)``, or its first ``rows`` rows, drawn from ``rng``
-        (class docstring)."""
-        first = rng.beta(a, b, self.shape)
         rows = self.shape[0] if self.rows is None else min(self.rows, self.shape[0])
-        if rows == self.shape[0]:
-            return self.scale * (first - rng.beta(a, b, self.shape))
-        return self.scale * (first[:rows] - rng.beta(a, b, (rows, self.shape[1])))
+        if self.law == "independent":
+            # Every reset draws (a, b), kept only where they are new: each episode then
+            # takes the same draws from its generator, so an episode's start and
+            # disturbance depend on its seed alone, not on whether it is the first
+            # episode this variation saw.
+            ab = tuple(rng.uniform(*self.ab_range, 2).tolist())
+            if self.ab is None or self.per_episode:
+                self.ab = ab
+            a, b = max(self.ab[0], 1e-3), max(self.ab[1], 1e-3)
+        else:
+            a = b = 0.0
+        seed = tuple(rng.integers(2**64, size=2, dtype=np.uint64).tolist())
+
+        def draw() -> np.ndarray:
+            table_rng = np.random.default_rng(seed)
+            if self.law == "independent":
+                return self._independent(table_rng, a, b, rows)
+            return self._authors(table_rng, rows)
+
+        if self.cache is None or self.rows is None:
+            self.table = draw()
+        else:
+            self.table = self.cache.table((self.law, seed, a, b, rows), draw)
+
+    def _independent(self, rng: np.random.Generator, a: float, b: float, rows: int) -> np.ndarray:
+        """``rows`` rows ``(rows, d)`` of the independent law: each row's ``2d`` draws,
+        ``B1`` then ``B2`` of every input, in turn."""
+        pairs = rng.beta(a, b, (rows, 2, self.shape[1]))
+        return self.scale * (pairs[:, 0] - pairs[:, 1])
+
+    def _authors(self, rng: np.random.Generator, rows: int) -> np.ndarray:
+        """``rows`` rows ``(rows, d)`` of the authors' law: each row's ``(a, b)`` from
+        ``rng``, then its Beta draws from the fixed generator, made afresh."""
+        low, high = self.ab_range
+        ab = low + (high - low) * rng.random((rows, 2))
+        ab = np.maximum(ab, np.finfo(np.float64).tiny)  # Beta(0, b) is undefined
+        fixed, state = self._fixed, self._fixed_state
+        table = np.empty((rows, self.shape[1]))
+        for k, (a, b) in enumerate(ab.tolist()):
+            fixed.bit_generator.state = state
+            draws = fixed.beta(a, b, 2 * self.shape[1])
+            table[k] = draws[1::2] - draws[::2]
+        return self.scale * table
 
 
 class Push(TableDisturbance):
