@@ -15,6 +15,7 @@ from benchmark.safety.rewards import (
     reward_forms,
     safety_embedded_reward,
     theorem53_holds,
+    theorem53_holds_for,
 )
 
 
@@ -86,6 +87,7 @@ def test_theorem53_test_is_its_definition_and_keeps_the_envelope(cartpole_design
     holds = theorem53_holds(cartpole_design, s, s_next)
     reward = safety_embedded_reward(cartpole_design, s, s_next)
     np.testing.assert_array_equal(holds, reward >= cartpole_design.alpha - 1.0)
+    np.testing.assert_array_equal(theorem53_holds_for(cartpole_design, reward), holds)
     # Both outcomes occur, and wherever the test holds the next state stays in Ω.
     assert 0 < holds.sum() < len(holds)
     assert np.all(cartpole_design.contains(s_next[holds]))

@@ -246,13 +246,17 @@ class BetaDisturbance(TableDisturbance):
             # takes the same draws from its generator, so an episode's start and
             # disturbance depend on its seed alone, not on whether it is the first
             # episode this variation saw.
-            ab = tuple(rng.uniform(*self.ab_range, 2).tolist())
+            # low + width U is rng.uniform(low, high)'s number, at half its cost
+            low, high = self.ab_range
+            ab = (low + (high - low) * rng.random(), low + (high - low) * rng.random())
             if self.ab is None or self.per_episode:
                 self.ab = ab
             a, b = max(self.ab[0], 1e-3), max(self.ab[1], 1e-3)
         else:
             a = b = 0.0
-        seed = tuple(rng.integers(2**64, size=2, dtype=np.uint64).tolist())
+        # the two 64-bit integers of rng.integers(2**64, size=2, dtype=np.uint64), for a
+        # tenth of its cost
+        seed = tuple(rng.bit_generator.random_raw(2).tolist())
 
         def draw() -> np.ndarray:
             table_rng = np.random.default_rng(seed)

@@ -67,7 +67,7 @@ from agents.assurance_metrics import TRAINING_COUNTS as ASSURANCE_TRAINING_COUNT
 from benchmark.errors import NONFINITE_ACTION
 from benchmark.plants.task import TaskSpec
 from benchmark.safety.design import SafetyDesign
-from benchmark.safety.rewards import safety_embedded_reward, theorem53_holds
+from benchmark.safety.rewards import safety_embedded_reward, theorem53_holds_for
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -125,7 +125,7 @@ def episode_metrics(
     inside = design.contains(errors)
     if steps:
         rewards = safety_embedded_reward(design, errors[:-1], errors[1:])
-        holds = theorem53_holds(design, errors[:-1], errors[1:])
+        holds = theorem53_holds_for(design, rewards)
         ret, share = float(rewards.sum()), float(holds.mean())
     else:
         ret, share = math.nan, math.nan
@@ -385,7 +385,7 @@ def episode_metrics_batch(
         start_inside, all_inside = inside[:, 0].tolist(), inside.all(axis=1).tolist()
         rewards = safety_embedded_reward(design, errors[:, :-1], after)
         returns = rewards.sum(axis=1).tolist()
-        shares = theorem53_holds(design, errors[:, :-1], after).mean(axis=1).tolist()
+        shares = theorem53_holds_for(design, rewards).mean(axis=1).tolist()
         if tracked_index is not None:
             tracking = np.sqrt(np.mean(after[:, :, tracked_index] ** 2, axis=1)).tolist()
         else:

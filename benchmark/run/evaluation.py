@@ -265,6 +265,7 @@ class EpisodeRows:
         progress: Callable[[int], None] | None = None,
     ) -> None:
         self.spec, self.task, self.design = spec, task, design
+        self.start_columns = [f"start_{name}" for name in spec.state_names]
         self.tracked = spec.state_index(task.tracked_state) if task.tracked_state else None
         self.episodes = episodes
         self.kept_kind = plan.start_kinds[0] if plan.start_kinds else None
@@ -278,8 +279,7 @@ class EpisodeRows:
     def head(self, p: int, errors: np.ndarray) -> dict:
         """The row's first entries: its kind, its index and its start."""
         row = {"kind": self.episodes[p].kind, "episode": self.episodes[p].index}
-        names = self.spec.state_names
-        row.update({f"start_{name}": float(errors[0, i]) for i, name in enumerate(names)})
+        row.update(zip(self.start_columns, errors[0].tolist(), strict=True))
         return row
 
     def done(self, p: int, episode: Rollout) -> None:

@@ -53,4 +53,10 @@ def theorem53_holds(design: SafetyDesign, s: np.ndarray, s_next: np.ndarray) -> 
     For ``s`` in the envelope it guarantees ``s'`` in the envelope: ``s'ᵀPs' =
     sᵀĀᵀPĀs − r ≤ alpha·sᵀPs − r ≤ alpha − (alpha − 1) = 1``.
     """
-    return safety_embedded_reward(design, s, s_next) >= design.alpha - 1.0
+    return theorem53_holds_for(design, safety_embedded_reward(design, s, s_next))
+
+
+def theorem53_holds_for(design: SafetyDesign, rewards: np.ndarray) -> np.ndarray:
+    """:func:`theorem53_holds` of the transitions whose :func:`safety_embedded_reward`
+    are ``rewards`` (any shape), without computing them again."""
+    return rewards >= design.alpha - 1.0
