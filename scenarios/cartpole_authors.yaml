@@ -3,7 +3,9 @@
 # * the plant file scenarios/plants/cartpole_authors.yaml: their resets, their episode end
 #   (|x| >= 1.0 or theta_dot > 15, one-sided; leaving the safety box does not end it) and
 #   their fixed design F_s, P_s with the residual 1.2 * F_s s;
-# * one explicit Euler step per 1/30 s (integrator: 1), the Beta disturbance inside it;
+# * one explicit Euler step per 1/30 s (integrator: 1), the Beta disturbance inside it, by
+#   their law (law: authors, their get_unk_unk_dis): a, b redrawn every step, the Beta
+#   draws of a generator seeded 1 made afresh every step (docs/scenarios.md);
 # * 1000-step episodes, no exploration noise, target-policy smoothing on (the defaults);
 # * Phy-DRL as they ran it: residual + safety-embedded reward with MLPs (both ICLR configs
 #   set use_taylor_nn: false); pure DRL: u = 15 a, CLF reward sᵀP_s s - s'ᵀP_s s'.
@@ -34,13 +36,13 @@ budget:
   smoke: {total_steps: 3000, eval_interval: 1500, seeds: [0], eval_episodes: 3, grid_size: 8}
 train:
   variations:
-    beta_disturbance: {scale: 2.0, ab_range: [0.0, 11.0]}
+    beta_disturbance: {scale: 2.0, ab_range: [0.0, 11.0], law: authors}
     parameters: {integrator: 1}
   terminate_on_violation: false
 test:
   - name: beta_disturbance
     variations:
-      beta_disturbance: {scale: 2.0, ab_range: [0.0, 11.0]}
+      beta_disturbance: {scale: 2.0, ab_range: [0.0, 11.0], law: authors}
       parameters: {integrator: 1}
 evaluation:
   episodes: 10
