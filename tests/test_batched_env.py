@@ -22,6 +22,7 @@ from benchmark.plants.plant_file import load_plant_definition
 CONDITIONS = {
     "nominal": {},
     "beta": {"beta_disturbance": {}},
+    "beta_authors": {"beta_disturbance": {"law": "authors"}, "actuator_noise": {"std": 0.5}},
     "beta_and_push": {
         "beta_disturbance": {"per_episode": True},
         "push": {"magnitude": {"dist_x_acc": 3.0}, "rate_hz": 3.0, "duration_steps": 2},

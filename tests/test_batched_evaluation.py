@@ -43,6 +43,7 @@ steps), 1.3e-5 over the 80×80 grid of a phydrl trained 3,000 steps (150 steps a
 GRID = EnvelopeGrid(states=("x", "theta"), size=6, steps=60)
 CONDITIONS = {
     "beta": {"beta_disturbance": {}},
+    "beta_authors": {"beta_disturbance": {"law": "authors"}},
     "latency_and_noise": {
         "actuation_latency": {"steps": 2, "random": True},
         "observation_noise": {"std": 0.02},

@@ -281,13 +281,13 @@ class BetaDisturbance(TableDisturbance):
         low, high = self.ab_range
         ab = low + (high - low) * rng.random((rows, 2))
         ab = np.maximum(ab, np.finfo(np.float64).tiny)  # Beta(0, b) is undefined
-        fixed, state = self._fixed, self._fixed_state
-        table = np.empty((rows, self.shape[1]))
-        for k, (a, b) in enumerate(ab.tolist()):
-            fixed.bit_generator.state = state
-            draws = fixed.beta(a, b, 2 * self.shape[1])
-            table[k] = draws[1::2] - draws[::2]
-        return self.scale * table
+        fixed, state, size = self._fixed.bit_generator, self._fixed_state, 2 * self.shape[1]
+        beta, steps = self._fixed.beta, []
+        for a, b in ab.tolist():
+            fixed.state = state
+            steps.append(beta(a, b, size))
+        draws = np.array(steps).reshape(rows, size)
+        return self.scale * (draws[:, 1::2] - draws[:, ::2])
 
 
 class Push(TableDisturbance):
