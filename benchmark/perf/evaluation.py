@@ -109,7 +109,7 @@ def _timed_evaluation(evaluation, env, act, design, plan: EvaluationPlan) -> dic
 def evaluate_both_ways(agent, design, episodes: int, kinds, grid) -> dict[str, dict[str, Any]]:
     """One evaluation one episode at a time, then batched, each on fresh environments; then
     the batched one again on the same batch (``batched_again``), as a cell's next
-    checkpoint evaluates it: its Beta tables of given starts come from the batch's cache
+    checkpoint evaluates it: its Beta tables come from the batch's cache
     (:class:`~benchmark.env.beta_table_cache.BetaTableCache`), whose size it gives."""
     plan = evaluation_plan(episodes, kinds, grid)
     single = PlantEnv("cartpole", BETA, episode_steps=EPISODE_STEPS)
