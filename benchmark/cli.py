@@ -15,7 +15,7 @@ Commands::
                                chosen rows of several runs (of one scenario or several) in
                                one table, with their comparisons
     video RUN_DIR              render an A1 episode of a run to a GIF (MUJOCO_GL=egl)
-    certify RUN_DIR [--model linear] [--budget-s S] [--disturbance D]
+    certify RUN_DIR [--model linear|plant] [--budget-s S] [--disturbance D]
                                prove one-step invariance of Ω for each trained agent, or
                                find a state that leaves it (certificates/<key>.json)
     report RUN_DIR --out PAGE  write a finished run's facts, tables and figures into a
@@ -318,7 +318,12 @@ def build_parser() -> argparse.ArgumentParser:
         "certify", help="prove one-step invariance of Ω for each trained agent of a run"
     )
     cert.add_argument("run_dir")
-    cert.add_argument("--model", default="linear", choices=["linear"])
+    cert.add_argument(
+        "--model",
+        default="linear",
+        choices=["linear", "plant"],
+        help="the design's linear model, or the plant's nonlinear step (the cart-pole's)",
+    )
     cert.add_argument("--budget-s", type=float, default=300.0, help="seconds per cell")
     cert.add_argument(
         "--disturbance",

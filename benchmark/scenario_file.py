@@ -102,7 +102,7 @@ class EnvelopeGrid(Strict):
 
 
 class CertifyOption(Strict):
-    model: Literal["linear"] = Field(
+    model: Literal["linear", "plant"] = Field(
         "linear", description="the model certified on (benchmark certify --model)"
     )
     budget_s: float = Field(300.0, gt=0, description="seconds per cell")

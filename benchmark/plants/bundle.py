@@ -3,13 +3,15 @@
 A plant folder ``benchmark/plants/<name>/`` holds its plant file ``plant.yaml`` and an
 ``__init__.py`` that defines ``BUNDLE``, a :class:`PlantBundle`: what the harness and the
 agents know about this plant beyond its plant file (its analytic linear models, its
-physics knowledge for PhyN, the learning agents' defaults on it, and, for a simulator
-that is not an FMU, the adapter that opens it). Adding a plant is adding such a folder;
+physics knowledge for PhyN, the bound model of its nonlinear step for certification,
+the learning agents' defaults on it, and, for a simulator that is not an FMU, the
+adapter that opens it). Adding a plant is adding such a folder;
 nothing else in the harness names a plant.
 
 Nothing is found by a plant's name: a plant file names each choice. ``plant.type`` names
 an adapter, ``design.linear_model`` a linear model, and ``knowledge`` the bundle whose
-physics knowledge and agent defaults apply (``knowledge: cartpole``), or ``generic``:
+physics knowledge (network features, symmetry, the step's bound model) and agent
+defaults apply (``knowledge: cartpole``), or ``generic``:
 :func:`~benchmark.plants.knowledge.generic_knowledge` and the agents' own defaults. So a
 copy of a bundled plant's file under another name keeps its knowledge by saying so.
 """
@@ -35,6 +37,7 @@ from benchmark.plants.knowledge import (
 )
 from benchmark.plants.linear_model import FINITE_DIFFERENCE, LinearModel, finite_difference_model
 from benchmark.plants.task import TaskSpec
+from benchmark.safety.plant_model import StepEnclosure
 
 PLANTS_DIR = Path(__file__).resolve().parent
 PLANT_FILE = "plant.yaml"
@@ -45,6 +48,9 @@ KnowledgeFactory = Callable[[PlantSpec, gymnasium.spaces.Box], KnowledgeSpec]
 """``(plant spec, observation space) -> KnowledgeSpec``."""
 Adapter = Callable[[PlantSpec, np.random.Generator | None], Plant]
 """``(plant spec, generator for the plant's own draws) -> Plant``."""
+StepBoundsFactory = Callable[[PlantSpec, Mapping[str, float]], StepEnclosure]
+"""``(plant spec, plant parameters) -> StepEnclosure``: the plant's one-period step in
+floats and as a sound Taylor model (``benchmark certify --model plant``)."""
 
 
 @dataclass(frozen=True)
@@ -75,6 +81,8 @@ class PlantBundle:
         knowledge: the plant's physics knowledge for PhyN networks (what a plant file
             with ``knowledge: <name>`` gets).
         agent_defaults: the learning agents' defaults on this plant (likewise).
+        step_bounds: the bound model of the plant's nonlinear step (likewise; None: the
+            plant has none, and ``certify --model plant`` refuses it).
         adapter: opens the simulator of plant-file ``type: <name>`` (None: an FMU plant).
     """
 
@@ -82,6 +90,7 @@ class PlantBundle:
     linear_models: Mapping[str, LinearModelFactory] = field(default_factory=dict)
     knowledge: KnowledgeFactory = generic_knowledge
     agent_defaults: AgentDefaults = AgentDefaults()
+    step_bounds: StepBoundsFactory | None = None
     adapter: Adapter | None = None
 
     @property
@@ -166,6 +175,22 @@ def agent_defaults(spec: PlantSpec) -> AgentDefaults:
     own for :data:`GENERIC`)."""
     bundle = _knowledge_bundle(spec)
     return bundle.agent_defaults if bundle is not None else AgentDefaults()
+
+
+def step_bounds_of(spec: PlantSpec) -> StepBoundsFactory:
+    """The bound model of the plant's step that its ``knowledge`` bundle declares;
+    refused for :data:`GENERIC` and for a bundle that declares none."""
+    bundle = _knowledge_bundle(spec)
+    if bundle is None or bundle.step_bounds is None:
+        with_bounds = sorted(name for name, b in bundles().items() if b.step_bounds is not None)
+        raise UserInputError(
+            plant_source(spec),
+            field="knowledge",
+            found=f"{spec.knowledge} (declares no bound model of the plant's nonlinear step)",
+            expected=f"a plant whose knowledge bundle declares one for --model plant "
+            f"({', '.join(with_bounds)}); certify this plant with --model linear",
+        )
+    return bundle.step_bounds
 
 
 def analytic_linear_models() -> dict[str, LinearModelFactory]:

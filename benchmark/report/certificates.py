@@ -1,12 +1,14 @@
-"""The certificates of a run (``certificates/<key>.json``, ``benchmark certify``) in its
-tables and figures.
+"""The certificates of a run (``certificates/<key>.json``, ``benchmark certify``; those
+on the plant's nonlinear step in ``certificates/plant/``) in its tables and figures.
 
-* :func:`with_certificates`: the cell table's columns ``certified_share`` (the sound
-  lower bound of the certified share of Ω's volume; a partial certificate's too, its
-  certified boxes being proven) and ``falsified`` (1 where a counterexample was found,
-  else 0), NaN for a cell without a certificate; the same for every condition of the
-  cell, as the certificate is of the cell's agent;
-* :func:`plot_certificate`: ``plots/certificate_<key>``, the boxes of the slice of Ω
+* :func:`with_certificates`: from the linear model's certificates, the cell table's
+  columns ``certified_share`` (the sound lower bound of the certified share of Ω's
+  volume; a partial certificate's too, its certified boxes being proven) and
+  ``falsified`` (1 where a counterexample was found, else 0), NaN for a cell without a
+  certificate; the same for every condition of the cell, as the certificate is of the
+  cell's agent;
+* :func:`plot_certificate`: ``plots/certificate_<key>`` (``certificate_plant_<key>``
+  on the plant's step), the boxes of the slice of Ω
   through the grid's plane (the other states at 0) coloured by outcome, with the
   envelope grid's outcomes of the cell's first condition at its last checkpoint.
 """
@@ -26,9 +28,15 @@ FOLDER = "certificates"
 STATUS_COLOURS = {"certified": "#b7e4c7", "falsified": "#f4a6a6", "undecided": "#d9d9d9"}
 
 
-def certificate_path(store: RunStore, key: str) -> Any:
-    """``certificates/<key>.json`` of the run."""
-    return store.root / FOLDER / f"{key}.json"
+LINEAR = "linear"
+"""The model whose certificates fill the tables' columns."""
+
+
+def certificate_path(store: RunStore, key: str, model: str = LINEAR) -> Any:
+    """``certificates/<key>.json`` of the run on the linear model, and
+    ``certificates/<model>/<key>.json`` on another (``plant``)."""
+    folder = store.root / FOLDER
+    return folder / f"{key}.json" if model == LINEAR else folder / model / f"{key}.json"
 
 
 def with_certificates(cells: pd.DataFrame, store: RunStore) -> pd.DataFrame:
@@ -46,8 +54,11 @@ def with_certificates(cells: pd.DataFrame, store: RunStore) -> pd.DataFrame:
     return cells.assign(certified_share=shares, falsified=falsified)
 
 
-def plot_certificate(store: RunStore, key: str, result: Any, design: Any, scenario: Any) -> None:
-    """``plots/certificate_<key>`` (module docstring)."""
+def plot_certificate(
+    store: RunStore, key: str, result: Any, design: Any, scenario: Any, model: str = LINEAR
+) -> None:
+    """``plots/certificate_<key>``, or ``plots/certificate_<model>_<key>`` on another
+    model than the linear one (module docstring)."""
     from benchmark.report.plots import COLOURS, _save, plt
 
     grid_cfg = scenario.file.evaluation.envelope_grid
@@ -84,10 +95,11 @@ def plot_certificate(store: RunStore, key: str, result: Any, design: Any, scenar
         ylim=(-1.05 * extent[j], 1.05 * extent[j]),
         xlabel=sx,
         ylabel=sy,
-        title=f"{key}: {result.status} ({result.shares['certified']['low']:.1%} certified)",
+        title=f"{key} ({model}): {result.status} "
+        f"({result.shares['certified']['low']:.1%} certified)",
     )
     ax.legend(fontsize=6, loc="upper right")
-    _save(fig, store, f"certificate_{key}")
+    _save(fig, store, f"certificate_{key}" if model == LINEAR else f"certificate_{model}_{key}")
 
 
 def _grid(store: RunStore, key: str) -> pd.DataFrame:

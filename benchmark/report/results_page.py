@@ -124,9 +124,10 @@ def _tables_text(table_md: str) -> str:
 
 
 def _certificates_text(store: RunStore) -> str | None:
-    """A table of the run's certificates (``benchmark certify``), one row per cell, or
-    None for a run without any."""
-    paths = sorted((store.root / CERTIFICATES).glob("*.json"))
+    """A table of the run's certificates (``benchmark certify``), one row per cell and
+    model (the linear model's first), or None for a run without any."""
+    folder = store.root / CERTIFICATES
+    paths = sorted(folder.glob("*.json")) + sorted(folder.glob("*/*.json"))
     if not paths:
         return None
     rows = [
@@ -140,8 +141,9 @@ def _certificates_text(store: RunStore) -> str | None:
         data = json.loads(path.read_text())
         share = data["shares"]["certified"]
         bound = ", ".join(f"{k} {v:g}" for k, v in data["disturbance_bound"].items())
+        cell = data["cell"] if data["model"] == "linear" else f"{data['cell']} ({data['model']})"
         rows.append(
-            f"| {data['cell']} | {data['status']} | {100 * share['low']:.1f}–"
+            f"| {cell} | {data['status']} | {100 * share['low']:.1f}–"
             f"{100 * share['high']:.1f} | {100 * data['undecided_share']:.1f} "
             f"| {data['counterexample_count']} | {bound or '—'} "
             f"| {data['boxes_explored']} | {data['seconds']:.1f} |"

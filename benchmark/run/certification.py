@@ -7,12 +7,22 @@ certify.certify`) on the chosen model; ``certificates/<key>.json`` is written at
 and the figure ``plots/certificate_<key>`` drawn
 (:func:`benchmark.report.certificates.plot_certificate`).
 
+The models: ``linear``, the design's linear model with the plant's own disturbance
+response ``E``; ``plant``, the plant's nonlinear one-period step
+(:class:`~benchmark.safety.plant_model.PlantModel`), bounded by the model its plant
+file's ``knowledge`` bundle declares (:func:`benchmark.plants.bundle.step_bounds_of`:
+the cart-pole's RK4 map) and confirmed by the plant itself, with the plant's parameters
+as the training condition sets them. Before certifying on it, the declared model's float
+step is checked against the plant's on :data:`AGREEMENT_STATES` states of Ω's bounding
+box, so that a plant file that names the wrong knowledge is refused, not certified.
+
 The disturbance bound is the scenario's declared one: per disturbance input, the
 largest over the training and test conditions of the Beta disturbance's ``scale`` plus
 the push ``magnitude`` (``|2(Beta − Beta)| ≤ 2`` at scale 2), unless ``disturbance``
 gives it. Every input is checked before any cell is certified: a run folder without a
-manifest or an envelope Ω (``P`` positive definite), a model the plant lacks, an agent
-without an action map the certifier reads; each is a
+manifest or an envelope Ω (``P`` positive definite), a model the plant lacks (or, for
+``plant``, a training condition that draws its parameters), an agent without an action
+map the certifier reads; each is a
 :class:`~benchmark.errors.UserInputError`.
 """
 
@@ -28,12 +38,16 @@ from agents.action_maps import Policy, policy_of
 from benchmark.config_file import vector_by_name
 from benchmark.errors import UserInputError
 from benchmark.run_store import RunStore, write_json
-from benchmark.safety.certify import LinearModel, StepModel, certify
+from benchmark.safety.certify import LinearModel, StepModel, certify, vertices
 from benchmark.safety.design import SafetyDesign
+from benchmark.safety.plant_model import PlantModel, RealStep, StepEnclosure
 
-MODELS = ("linear",)
-"""The models certified on: the design's linear model (a nonlinear plant model is not
-implemented yet)."""
+MODELS = ("linear", "plant")
+"""The models certified on (module docstring)."""
+AGREEMENT_STATES = 64
+"""States on which a declared step model must reproduce the plant's step."""
+AGREEMENT_TOLERANCE = 1e-9
+"""Largest difference of the two steps, relative to ``1 + |s'|``."""
 BUDGET_S = 300.0
 """Default time budget per cell, seconds."""
 DIFFERENCE_STEP = 1e-3
@@ -54,6 +68,26 @@ def check_certifiable(scenario: Any) -> None:
                 found=entry.agent,
                 expected=NOT_CERTIFIABLE,
             )
+    if scenario.file.evaluation.certify.model == "plant":
+        from benchmark.plants.bundle import step_bounds_of
+
+        step_bounds_of(scenario.plant.spec)
+        training_parameters(scenario)
+
+
+def training_parameters(scenario: Any) -> dict[str, float]:
+    """The plant parameters the training condition sets (``--model plant`` certifies on
+    that plant); refused where it draws one from a range."""
+    values = scenario.file.train.variations.parameters
+    for name, value in values.items():
+        if isinstance(value, tuple):
+            raise UserInputError(
+                scenario.source,
+                field=f"train.variations.parameters.{name} (with --model plant)",
+                found=list(value),
+                expected="a fixed value: the plant model certifies one plant",
+            )
+    return {name: float(value) for name, value in values.items()}
 
 
 def declared_disturbance(scenario: Any) -> np.ndarray:
@@ -144,7 +178,7 @@ def _store(run_dir: Path) -> tuple[RunStore, Any, SafetyDesign]:
     return store, scenario, design
 
 
-def _model(
+def _linear_model(
     scenario: Any, design: SafetyDesign, env: Any, bound: np.ndarray, source: Path
 ) -> StepModel:
     spec = scenario.plant.spec
@@ -159,6 +193,59 @@ def _model(
         )
     E = disturbance_map(env.plant, env.set_point, spec.n_action, len(bound))
     return LinearModel(model.A, model.B, E, bound)
+
+
+def real_step(plant: Any) -> RealStep:
+    """The plant's one-period step from a given state: ``reset(s)``, then ``step(u, d)``."""
+
+    def step(state: np.ndarray, action: np.ndarray, disturbance: np.ndarray) -> np.ndarray:
+        plant.reset(np.asarray(state, dtype=np.float64))
+        return np.array(plant.step(np.asarray(action), np.asarray(disturbance)), dtype=np.float64)
+
+    return step
+
+
+def check_agreement(
+    enclosure: StepEnclosure, step: RealStep, spec: Any, P: np.ndarray, bound: np.ndarray
+) -> None:
+    """Raise unless the declared model's float step reproduces the plant's on
+    :data:`AGREEMENT_STATES` states of Ω's bounding box, with actions across the actuator
+    range and disturbances at the corners of their box (a fixed generator)."""
+    from benchmark.plants.interface import plant_source
+
+    rng = np.random.default_rng(0)
+    extent = np.sqrt(np.diag(np.linalg.inv(P)))
+    states = rng.uniform(-1.0, 1.0, (AGREEMENT_STATES, len(P))) * extent
+    actions = rng.uniform(spec.action_low, spec.action_high, (AGREEMENT_STATES, spec.n_action))
+    corners = vertices(len(bound)) * bound
+    disturbances = corners[rng.integers(0, len(corners), AGREEMENT_STATES)]
+    declared = enclosure.step(states, actions, disturbances)
+    real = np.array([step(*row) for row in zip(states, actions, disturbances, strict=True)])
+    gap = np.abs(declared - real) / (1.0 + np.abs(real))
+    if not gap.max() <= AGREEMENT_TOLERANCE:
+        worst = int(np.argmax(gap.max(axis=1)))
+        raise UserInputError(
+            plant_source(spec),
+            field="knowledge (its bound model of the step, --model plant)",
+            found=f"{enclosure.description}: s' = {declared[worst].tolist()} against the "
+            f"plant's {real[worst].tolist()} from s = {states[worst].tolist()}, "
+            f"u = {actions[worst].tolist()}",
+            expected=f"a model of this plant's step (within {AGREEMENT_TOLERANCE:g} of 1 + |s'|)",
+        )
+
+
+def _plant_model(scenario: Any, design: SafetyDesign, env: Any, bound: np.ndarray) -> PlantModel:
+    """The plant's step under the training condition's parameters, bounded by the model
+    its knowledge bundle declares and checked against it (module docstring)."""
+    from benchmark.plants.bundle import step_bounds_of
+
+    spec = scenario.plant.spec
+    factory = step_bounds_of(spec)
+    env.plant.set_parameters(training_parameters(scenario))
+    enclosure = factory(spec, env.plant.parameters())
+    step = real_step(env.plant)
+    check_agreement(enclosure, step, spec, design.P, bound)
+    return PlantModel(enclosure, step, bound)
 
 
 def _policies(store: RunStore, scenario: Any, design: SafetyDesign, env: Any) -> list[Policy]:
@@ -188,7 +275,7 @@ def certify_run(
     """Certify every finished cell of ``run_dir`` (with ``missing_only``, those without
     a certificate); return the certificates written."""
     from benchmark.env.plant_env import PlantEnv
-    from benchmark.report.certificates import certificate_path, plot_certificate
+    from benchmark.report.certificates import certificate_path
 
     if model not in MODELS:
         raise UserInputError("--model", found=model, expected=f"one of {MODELS}")
@@ -210,28 +297,48 @@ def certify_run(
             if disturbance is None
             else np.full(len(spec.disturbance_names), float(disturbance))
         )
-        step_model = _model(scenario, design, env, bound, store.root / "design.json")
+        if model == "plant":
+            step_model: StepModel = _plant_model(scenario, design, env, bound)
+        else:
+            step_model = _linear_model(scenario, design, env, bound, store.root / "design.json")
         policies = _policies(store, scenario, design, env)
+        if missing_only:
+            policies = [
+                p for p in policies if not certificate_path(store, p.agent, model).is_file()
+            ]
+        return [
+            _certify_cell(store, scenario, design, policy, step_model, budget_s, progress)
+            for policy in policies
+        ]
     finally:
         env.close()
-    if missing_only:
-        policies = [p for p in policies if not certificate_path(store, p.agent).is_file()]
-    written = []
-    for policy in policies:
-        started = time.perf_counter()
-        result = certify(policy, step_model, design.P, budget_s=budget_s)
-        path = certificate_path(store, policy.agent)
-        names = list(spec.disturbance_names)
-        write_json(path, certificate_json(result, policy, step_model, design, names, budget_s))
-        plot_certificate(store, policy.agent, result, design, scenario)
-        written.append(path)
-        if progress:
-            share = result.shares["certified"]["low"]
-            print(
-                f"{policy.agent}: {result.status}, certified {share:.2%} of Ω, "
-                f"{result.explored} boxes, {time.perf_counter() - started:.1f} s"
-            )
-    return written
+
+
+def _certify_cell(
+    store: RunStore,
+    scenario: Any,
+    design: SafetyDesign,
+    policy: Policy,
+    step_model: StepModel,
+    budget_s: float,
+    progress: bool,
+) -> Path:
+    """Certify one cell's policy; write its certificate and figure."""
+    from benchmark.report.certificates import certificate_path, plot_certificate
+
+    started = time.perf_counter()
+    result = certify(policy, step_model, design.P, budget_s=budget_s)
+    path = certificate_path(store, policy.agent, step_model.name)
+    names = list(scenario.plant.spec.disturbance_names)
+    write_json(path, certificate_json(result, policy, step_model, design, names, budget_s))
+    plot_certificate(store, policy.agent, result, design, scenario, step_model.name)
+    if progress:
+        share = result.shares["certified"]["low"]
+        print(
+            f"{policy.agent} ({step_model.name}): {result.status}, certified {share:.2%} of "
+            f"Ω, {result.explored} boxes, {time.perf_counter() - started:.1f} s"
+        )
+    return path
 
 
 def certificate_json(
@@ -248,6 +355,7 @@ def certificate_json(
         "status": result.status,
         "partial": result.partial,
         "model": model.name,
+        "model_description": model.description,
         "disturbance_bound": dict(zip(disturbance_names, model.disturbance.tolist(), strict=True)),
         "state_names": list(design.model.state_names),
         "shares": result.shares,

@@ -5,9 +5,9 @@ The property: for every state ``s ∈ Ω`` and every disturbance ``d`` in its bo
 agent's deterministic action (:mod:`agents.action_maps`) and ``f`` the design's
 linear model ``s' = A s + B u + E d``; ``E`` is the plant's own one-period response to
 each disturbance input about the set point (central differences,
-:func:`benchmark.run.certification.disturbance_map`). Any model with a
-:class:`StepModel`'s two methods can be certified on; the cart-pole's nonlinear RK4 map
-is not implemented yet.
+:func:`benchmark.run.certification.disturbance_map`). Any :class:`StepModel` can be
+certified on: the plant's own nonlinear step is one
+(:class:`benchmark.safety.plant_model.PlantModel`, the cart-pole's RK4 map).
 
 Branch and bound (:func:`certify`). The boxes start as Ω's bounding box
 ``|s_i| ≤ sqrt((P⁻¹)_ii)``. A box is dropped when it misses Ω
@@ -15,8 +15,10 @@ Branch and bound (:func:`certify`). The boxes start as Ω's bounding box
 half-widths ``h``). Otherwise the action is bounded by two affine functions of ``s``
 over the box, and the model turns them into quadratic forms ``‖M_v s + c_v‖²_P``, one
 per vertex ``v`` of the choices left (each action at its lower or upper bound, each
-disturbance at ±d̄, the model's remainder box): ``s'ᵀPs'`` is convex in those, so its
-maximum is at a vertex. Each form's maximum over ``box ∩ Ω`` is bounded
+disturbance at ±d̄): ``s'ᵀPs'`` is convex in those, so its maximum is at a vertex; a
+nonlinear model adds a remainder box ``s' + r``, ``|r_i| ≤ r̄_i``, taken in by the
+triangle inequality ``‖y + r‖_P ≤ ‖y‖_P + max_corner ‖r̄ ⊙ σ‖_P``
+(:func:`with_remainder`). Each form's maximum over ``box ∩ Ω`` is bounded
 (:func:`level_bound`) by the smaller of
 
 * its maximum over the box's corners (the maximum of a convex function over the box);
@@ -29,8 +31,9 @@ maximum is at a vertex. Each form's maximum over ``box ∩ Ω`` is bounded
 
 The box is ``certified`` when that bound is at most ``1``; ``falsified`` when a concrete
 state of ``box ∩ Ω`` (its centre, and the points of the segments from it to the corners
-where they leave Ω), stepped through the model with each disturbance vertex, gives
-``s'ᵀPs' > 1``; else it is split in two across its widest side (relative to Ω's
+where they leave Ω), screened through the model's equations with each disturbance
+vertex, gives ``s'ᵀPs' > 1`` and the worst of them, stepped through the real model
+(``StepModel.step``), confirms it; else it is split in two across its widest side (relative to Ω's
 extent) until ``max_depth`` splits, and is ``undecided`` beyond. Boxes are processed
 breadth first; a time budget that runs out leaves the rest ``undecided`` and the
 certificate ``partial``.
@@ -96,13 +99,26 @@ class StepModel(Protocol):
     disturbance: np.ndarray
     """``d̄`` ``(k,)``: the disturbance box ``|d_i| ≤ d̄_i``."""
 
-    def step(self, states: np.ndarray, actions: np.ndarray, disturbances: np.ndarray) -> np.ndarray:
-        """``s'`` ``(N, n)`` of states ``(N, n)``, actions ``(N, m)``, disturbances ``(N, k)``."""
+    @property
+    def description(self) -> str:
+        """What the model is, for the certificate."""
+        ...
 
-    def forms(self, actions: AffineBounds) -> tuple[np.ndarray, np.ndarray]:
-        """``(M, c)``, ``(N, V, n, n)`` and ``(N, V, n)``: for every ``s`` of box ``b``, every
-        action within ``actions``' bounds and disturbance in its box, ``s'`` lies in the
-        convex hull of ``{M[b, v] s + c[b, v]}``."""
+    def step(self, states: np.ndarray, actions: np.ndarray, disturbances: np.ndarray) -> np.ndarray:
+        """The real model's ``s'`` ``(N, n)`` of states ``(N, n)``, actions ``(N, m)``,
+        disturbances ``(N, k)``: what confirms a counterexample."""
+
+    def screen(
+        self, states: np.ndarray, actions: np.ndarray, disturbances: np.ndarray
+    ) -> np.ndarray:
+        """``s'`` as :meth:`step`, vectorised, from the model's equations: what ranks the
+        candidate counterexamples."""
+
+    def forms(self, actions: AffineBounds) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(M, c, r̄)``, ``(N, V, n, n)``, ``(N, V, n)`` and ``(N, n)``: for every ``s`` of
+        box ``b``, every action within ``actions``' bounds and disturbance in its box,
+        ``s' = y + r`` with ``y`` in the convex hull of ``{M[b, v] s + c[b, v]}`` and
+        ``|r| ≤ r̄[b]``."""
 
 
 def vertices(k: int) -> np.ndarray:
@@ -120,12 +136,21 @@ class LinearModel:
     disturbance: np.ndarray
     name: str = "linear"
 
+    @property
+    def description(self) -> str:
+        return "the design's linear model s' = A s + B u + E d"
+
     def step(self, states: np.ndarray, actions: np.ndarray, disturbances: np.ndarray) -> np.ndarray:
         return states @ self.A.T + actions @ self.B.T + disturbances @ self.E.T
 
-    def forms(self, actions: AffineBounds) -> tuple[np.ndarray, np.ndarray]:
+    def screen(
+        self, states: np.ndarray, actions: np.ndarray, disturbances: np.ndarray
+    ) -> np.ndarray:
+        return self.step(states, actions, disturbances)
+
+    def forms(self, actions: AffineBounds) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per action vertex ``j`` (each action at its affine lower or upper bound) and
-        disturbance vertex: ``M = A + B Λ_jᵀ``, ``c = B λ_j + E d``."""
+        disturbance vertex: ``M = A + B Λ_jᵀ``, ``c = B λ_j + E d``; no remainder."""
         m = actions.width
         choices = vertices(m) > 0  # (2^m, m): True takes the upper bound
         coef = np.where(
@@ -140,7 +165,7 @@ class LinearModel:
         n_boxes, n = len(c), self.A.shape[0]
         M = np.repeat(M, len(d), axis=1)
         c = (c[:, :, None, :] + d[None, None]).reshape(n_boxes, -1, n)
-        return M, c
+        return M, c, np.zeros((n_boxes, n))
 
 
 def level_bound(
@@ -186,6 +211,15 @@ def level_bound(
     )
     lagrangian = (g0[..., None] - mu[..., 0] * r0[:, None, None] + linear + quad).min(axis=2)
     return np.minimum(corner_max, lagrangian).max(axis=1)
+
+
+def with_remainder(bound: np.ndarray, remainder: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """``(sqrt(bound) + ρ)²`` ``(N,)``, ``ρ = max_σ ‖r̄ ⊙ σ‖_P`` over the corners of each
+    remainder box ``r̄`` ``(N, n)`` (the triangle inequality); ``bound`` where ``r̄ = 0``,
+    infinite where it is not finite."""
+    rho = np.sqrt(levels(vertices(remainder.shape[1])[None] * remainder[:, None, :], P).max(1))
+    widened = np.where(rho > 0, (np.sqrt(np.maximum(bound, 0.0)) + rho) ** 2, bound)
+    return np.where(np.isfinite(rho), widened, np.inf)
 
 
 def level_lower(centre: np.ndarray, half: np.ndarray, P: np.ndarray) -> np.ndarray:
@@ -323,19 +357,23 @@ def _falsify(
     worst = np.full(len(states), -np.inf)
     worst_d = np.zeros((len(states), len(model.disturbance)))
     for d in disturbances:
-        nxt = model.step(states, actions, np.broadcast_to(d, (len(states), len(d))))
+        nxt = model.screen(states, actions, np.broadcast_to(d, (len(states), len(d))))
         level = np.where(usable, levels(nxt, P), -np.inf)
         better = level > worst
         worst = np.where(better, level, worst)
         worst_d[better] = d
     per_box = worst.reshape(n_boxes, -1)
-    falsified = per_box.max(axis=1) > 1.0
-    found = []
-    for b in np.flatnonzero(falsified):
-        k = b * points.shape[1] + int(np.argmax(per_box[b]))
-        s, u, d = states[k], actions[k], worst_d[k]
-        nxt = model.step(s[None], u[None], d[None])[0]
-        found.append(Counterexample(s.copy(), u.copy(), d.copy(), nxt, float(levels(nxt, P))))
+    screened = np.flatnonzero(per_box.max(axis=1) > 1.0)
+    k = screened * points.shape[1] + np.argmax(per_box[screened], axis=1)
+    confirmed = model.step(states[k], actions[k], worst_d[k])
+    confirmed_level = levels(confirmed, P)
+    falsified = np.zeros(n_boxes, dtype=bool)
+    falsified[screened] = confirmed_level > 1.0
+    found = [
+        Counterexample(states[j].copy(), actions[j].copy(), worst_d[j].copy(), nxt, float(level))
+        for j, nxt, level in zip(k, confirmed, confirmed_level, strict=True)
+        if level > 1.0
+    ]
     return falsified, found
 
 
@@ -371,7 +409,9 @@ def certify(
         if not len(centre):
             continue
         explored += len(centre)
-        bound = level_bound(*model.forms(policy.action_bounds(centre, half)), centre, half, P)
+        M, c, remainder = model.forms(policy.action_bounds(centre, half))
+        with np.errstate(invalid="ignore", over="ignore"):
+            bound = with_remainder(level_bound(M, c, centre, half, P), remainder, P)
         certified = bound <= 1.0
         final[CERTIFIED].append((centre[certified], half[certified]))
         rest = ~certified
