@@ -302,6 +302,8 @@ def certify_run(
         else:
             step_model = _linear_model(scenario, design, env, bound, store.root / "design.json")
         policies = _policies(store, scenario, design, env)
+        if model == "plant":
+            _check_action_ranges(policies, spec)
         if missing_only:
             policies = [
                 p for p in policies if not certificate_path(store, p.agent, model).is_file()
@@ -312,6 +314,20 @@ def certify_run(
         ]
     finally:
         env.close()
+
+
+def _check_action_ranges(policies: list[Policy], spec: Any) -> None:
+    """Raise unless every policy clips its action within the plant's actuator range (the
+    plant model's input is the force the plant applies, which it clips to that range)."""
+    for policy in policies:
+        if np.any(policy.low < spec.action_low) or np.any(policy.high > spec.action_high):
+            raise UserInputError(
+                policy.agent,
+                field="action bounds (--model plant)",
+                found=f"[{policy.low.tolist()}, {policy.high.tolist()}]",
+                expected=f"within the plant's actuator range [{spec.action_low.tolist()}, "
+                f"{spec.action_high.tolist()}]",
+            )
 
 
 def _certify_cell(

@@ -22,7 +22,8 @@ methods", at order 1):
   (``|f'| ≤ 1``); a result of radius above 1 is replaced by ``0 ± 1``;
 * reciprocals ``1/x`` of a range that excludes 0: the tangent at ``x₀``, the error
   ``(x − x₀)² / (x₀² x)`` having the sign of ``x`` and at most
-  ``ρ² / (x₀² (|x₀| − ρ))``; a range that meets 0 gives an infinite remainder.
+  ``ρ² / (x₀² (|x₀| − ρ))``; a range that meets 0 gives an infinite remainder, and so
+  does every result computed from it (``0 · ∞`` taken as ``∞``): no enclosure there.
 
 Float rounding. The value, gradient and remainder are computed in float64; every
 operation adds :data:`ROUNDING` times the magnitudes it combined (``|x₀| + ρ_x`` per
@@ -86,8 +87,10 @@ class Taylor:
     def _with(
         self, value: np.ndarray, gradient: np.ndarray, remainder: np.ndarray, scale: np.ndarray
     ) -> Taylor:
-        """A result, its remainder widened by the rounding margin of ``scale``."""
-        return Taylor(value, gradient, remainder + ROUNDING * (scale + remainder), self.half)
+        """A result, its remainder widened by the rounding margin of ``scale`` (a NaN, from
+        ``0 · ∞``, is ``∞``)."""
+        widened = remainder + ROUNDING * (scale + remainder)
+        return Taylor(value, gradient, np.where(np.isnan(widened), np.inf, widened), self.half)
 
     def __add__(self, other: Taylor | float) -> Taylor:
         if isinstance(other, Taylor):
@@ -122,13 +125,14 @@ class Taylor:
         x0, y0 = self.value, other.value
         sx, sy = self.spread, other.spread
         rx, ry = self.remainder, other.remainder
-        second = sx * sy + (np.abs(x0) + sx) * ry + (np.abs(y0) + sy) * rx + rx * ry
-        return self._with(
-            x0 * y0,
-            x0[:, None] * other.gradient + y0[:, None] * self.gradient,
-            second,
-            self._magnitude() * other._magnitude(),
-        )
+        with np.errstate(invalid="ignore"):
+            second = sx * sy + (np.abs(x0) + sx) * ry + (np.abs(y0) + sy) * rx + rx * ry
+            return self._with(
+                x0 * y0,
+                x0[:, None] * other.gradient + y0[:, None] * self.gradient,
+                second,
+                self._magnitude() * other._magnitude(),
+            )
 
     __rmul__ = __mul__
 
@@ -158,9 +162,10 @@ class Taylor:
         ``limit`` (``|f| ≤ limit``), where the result's radius exceeds ``limit``, the form
         ``0 ± limit``, which is narrower."""
         rho = self.radius
-        remainder = np.abs(slope) * self.remainder + curvature * rho * rho / 2
-        scale = np.abs(value) + np.abs(slope) * self._magnitude() + remainder
-        out = self._with(value, slope[:, None] * self.gradient, remainder, scale)
+        with np.errstate(invalid="ignore"):
+            remainder = np.abs(slope) * self.remainder + curvature * rho * rho / 2
+            scale = np.abs(value) + np.abs(slope) * self._magnitude() + remainder
+            out = self._with(value, slope[:, None] * self.gradient, remainder, scale)
         if limit is None:
             return out
         wide = out.radius > limit
@@ -193,7 +198,8 @@ class Taylor:
             error = np.where(safe, rho * rho * inverse * inverse / gap, 0.0)
         slope = -inverse * inverse
         value = inverse + np.sign(x0) * error / 2
-        remainder = np.abs(slope) * self.remainder + error / 2
-        scale = np.abs(value) + np.abs(slope) * self._magnitude() + remainder
-        out = self._with(value, slope[:, None] * self.gradient, remainder, scale)
+        with np.errstate(invalid="ignore"):
+            remainder = np.abs(slope) * self.remainder + error / 2
+            scale = np.abs(value) + np.abs(slope) * self._magnitude() + remainder
+            out = self._with(value, slope[:, None] * self.gradient, remainder, scale)
         return Taylor(out.value, out.gradient, np.where(safe, out.remainder, np.inf), self.half)
