@@ -34,7 +34,7 @@ from benchmark.run.certification import check_agreement, real_step, training_par
 from benchmark.safety.certify import CERTIFIED, FALSIFIED, certify, levels, vertices
 from benchmark.safety.lmi_design import design_safety
 from benchmark.safety.plant_model import PlantModel
-from benchmark.safety.taylor import Taylor
+from benchmark.taylor import Taylor
 from tests.test_certify import BOX, FEATURES, FORCE, bump_policy
 
 PARAMETERS = {  # the FMU's defaults (METHOD §3)

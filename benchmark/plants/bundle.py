@@ -36,8 +36,8 @@ from benchmark.plants.knowledge import (
     task_asymmetry,
 )
 from benchmark.plants.linear_model import FINITE_DIFFERENCE, LinearModel, finite_difference_model
+from benchmark.plants.step_bounds import StepEnclosure
 from benchmark.plants.task import TaskSpec
-from benchmark.safety.plant_model import StepEnclosure
 
 PLANTS_DIR = Path(__file__).resolve().parent
 PLANT_FILE = "plant.yaml"

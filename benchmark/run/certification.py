@@ -37,10 +37,11 @@ import numpy as np
 from agents.action_maps import Policy, policy_of
 from benchmark.config_file import vector_by_name
 from benchmark.errors import UserInputError
+from benchmark.plants.step_bounds import StepEnclosure
 from benchmark.run_store import RunStore, write_json
 from benchmark.safety.certify import LinearModel, StepModel, certify, vertices
 from benchmark.safety.design import SafetyDesign
-from benchmark.safety.plant_model import PlantModel, RealStep, StepEnclosure
+from benchmark.safety.plant_model import PlantModel, RealStep
 
 MODELS = ("linear", "plant")
 """The models certified on (module docstring)."""

@@ -1,17 +1,18 @@
 """The plant's own nonlinear one-period step as a model to certify on.
 
-A plant that declares a bound model of its step (a :class:`StepEnclosure`: the
-cart-pole's RK4 map, :mod:`benchmark.plants.cartpole.step_bounds`) is certified on it
+A plant that declares a bound model of its step (a
+:class:`~benchmark.plants.step_bounds.StepEnclosure`: the cart-pole's RK4 map,
+:mod:`benchmark.plants.cartpole.step_bounds`) is certified on it
 through :class:`PlantModel`, a :class:`~benchmark.safety.certify.StepModel`:
 
 * ``forms``: the enclosure, a first-order Taylor model
-  (:mod:`benchmark.safety.taylor`) of ``s' = f(s, u, d)`` over the box of states, the
+  (:mod:`benchmark.taylor`) of ``s' = f(s, u, d)`` over the box of states, the
   action's interval over it and the disturbance box, is
   ``s' ∈ f₀ + J_s (s − ŝ) + J_u (u − û) + J_d d ± r``. It is affine in ``u``, so with
   the action between its two affine bounds ``Λᵀs + λ`` the next state lies in the hull of
   ``(J_s + J_u Λᵀ) s + f₀ − J_s ŝ − J_u û + J_u λ + J_d d`` over the action's and the
   disturbance's vertices, plus the remainder box ``±r`` (widened by the rounding of
-  these sums, :data:`~benchmark.safety.taylor.ROUNDING` of their magnitudes);
+  these sums, :data:`~benchmark.taylor.ROUNDING` of their magnitudes);
 * ``screen``: the enclosure's own float step, vectorised, to rank candidate states;
 * ``step``: the real plant (``reset(s)`` then ``step(u, d)``), which confirms every
   counterexample.
@@ -21,31 +22,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 
+from benchmark.plants.step_bounds import StepEnclosure
 from benchmark.safety.bounds import AffineBounds
 from benchmark.safety.certify import vertices
-from benchmark.safety.taylor import ROUNDING, Taylor
-
-
-class StepEnclosure(Protocol):
-    """A plant's one-period step in floats and as a Taylor model."""
-
-    description: str
-    """What the model is (equations, integrator, parameters), for the certificate."""
-
-    def step(self, states: np.ndarray, actions: np.ndarray, disturbances: np.ndarray) -> np.ndarray:
-        """``s'`` ``(N, n)`` in floats of states ``(N, n)``, actions ``(N, m)`` and
-        disturbances ``(N, k)``."""
-        ...
-
-    def enclose(self, centre: np.ndarray, half: np.ndarray) -> list[Taylor]:
-        """The ``n`` next-state components over boxes of inputs ``(s, u, d)``
-        (``centre ± half``, ``(N, n + m + k)``), as sound Taylor models."""
-        ...
-
+from benchmark.taylor import ROUNDING
 
 RealStep = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 """The real plant's step: ``(state (n,), action (m,), disturbance (k,)) -> s' (n,)``."""

@@ -12,7 +12,7 @@ over one control period ``h`` by ``n = ceil(h / solver_step − 1e-9)`` classica
 substeps of ``h / n`` (``integrator: 0``), or by one explicit Euler step of ``h``
 (``integrator: 1``), the inputs held over the period. :meth:`CartPoleStep.step` runs it
 in float64, vectorised; :meth:`CartPoleStep.enclose` runs the same operations on
-:class:`~benchmark.safety.taylor.Taylor` models, which makes it a sound enclosure of
+:class:`~benchmark.taylor.Taylor` models, which makes it a sound enclosure of
 the exact map; the denominator ``l (4/3 − m_p cos² θ / M) ≥ l (4/3 − m_p / M) > 0``
 keeps the reciprocal's range off 0 wherever ``cos²``'s enclosure stays near ``[0, 1]``.
 The FMU's own float step differs from the exact map by its rounding, about 1e-15 of
@@ -30,7 +30,7 @@ import numpy as np
 
 from benchmark.errors import UserInputError
 from benchmark.plants.interface import PlantSpec, plant_source
-from benchmark.safety.taylor import Taylor
+from benchmark.taylor import Taylor
 
 STATE_NAMES = ("x", "x_dot", "theta", "theta_dot")
 PARAMETER_NAMES = (
