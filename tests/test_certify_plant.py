@@ -35,18 +35,9 @@ from benchmark.safety.certify import CERTIFIED, FALSIFIED, certify, levels, vert
 from benchmark.safety.lmi_design import design_safety
 from benchmark.safety.plant_model import PlantModel
 from benchmark.taylor import Taylor
+from tests.test_cartpole_fmu import PARAMETERS, PERIOD
 from tests.test_certify import BOX, FEATURES, FORCE, bump_policy
 
-PARAMETERS = {  # the FMU's defaults (METHOD §3)
-    "mass_cart": 0.94,
-    "mass_pole": 0.23,
-    "length_pole": 0.64,
-    "friction_cart": 5.0,
-    "friction_pole": 0.0011,
-    "gravity": 9.8,
-    "solver_step": 1.0 / 300.0,
-}
-PERIOD = 1.0 / 30.0
 SMALL = 0.2
 """Ω scaled to this fraction of the design's: ``sᵀ (P / SMALL²) s ≤ 1``."""
 
@@ -153,7 +144,9 @@ def test_the_taylor_model_contains_the_real_step_on_random_boxes(plant, box, eul
 
 
 def _physical() -> dict[str, float]:
-    return {k: v for k, v in PARAMETERS.items() if k != "solver_step"}
+    """The FMU's default physical parameters (METHOD §3)."""
+    names = ("mass_cart", "mass_pole", "length_pole", "friction_cart", "friction_pole")
+    return {name: PARAMETERS[name] for name in (*names, "gravity")}
 
 
 def _operands(box: tuple) -> tuple[list[Taylor], np.ndarray, np.ndarray]:

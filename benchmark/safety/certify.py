@@ -151,14 +151,7 @@ class LinearModel:
     def forms(self, actions: AffineBounds) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per action vertex ``j`` (each action at its affine lower or upper bound) and
         disturbance vertex: ``M = A + B Λ_jᵀ``, ``c = B λ_j + E d``; no remainder."""
-        m = actions.width
-        choices = vertices(m) > 0  # (2^m, m): True takes the upper bound
-        coef = np.where(
-            choices[None, :, None, :],
-            actions.upper_coef[:, None, :, :],
-            actions.lower_coef[:, None, :, :],
-        )  # (N, 2^m, n, m)
-        off = np.where(choices[None], actions.upper_off[:, None], actions.lower_off[:, None])
+        coef, off = action_vertices(actions)
         M = self.A[None, None] + np.einsum("im,bjnm->bjin", self.B, coef)
         c = off @ self.B.T  # (N, 2^m, n)
         d = vertices(len(self.disturbance)) * self.disturbance @ self.E.T  # (2^k, n)
@@ -166,6 +159,19 @@ class LinearModel:
         M = np.repeat(M, len(d), axis=1)
         c = (c[:, :, None, :] + d[None, None]).reshape(n_boxes, -1, n)
         return M, c, np.zeros((n_boxes, n))
+
+
+def action_vertices(actions: AffineBounds) -> tuple[np.ndarray, np.ndarray]:
+    """``(Λ, λ)`` ``(N, 2^m, n, m)`` and ``(N, 2^m, m)``: the ``2^m`` affine maps that take
+    each action at its lower or upper affine bound."""
+    choices = vertices(actions.width) > 0  # (2^m, m): True takes the upper bound
+    coef = np.where(
+        choices[None, :, None, :],
+        actions.upper_coef[:, None, :, :],
+        actions.lower_coef[:, None, :, :],
+    )
+    off = np.where(choices[None], actions.upper_off[:, None], actions.lower_off[:, None])
+    return coef, off
 
 
 def level_bound(

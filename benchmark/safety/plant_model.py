@@ -27,7 +27,7 @@ import numpy as np
 
 from benchmark.plants.step_bounds import StepEnclosure
 from benchmark.safety.bounds import AffineBounds
-from benchmark.safety.certify import vertices
+from benchmark.safety.certify import action_vertices, vertices
 from benchmark.taylor import ROUNDING
 
 RealStep = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
@@ -79,13 +79,7 @@ class PlantModel:
         J = np.stack([e.gradient for e in enclosed], axis=1)  # (N, n, n + m + k)
         remainder = np.stack([e.remainder for e in enclosed], axis=1)
         J_s, J_u, J_d = J[:, :, :n], J[:, :, n : n + m], J[:, :, n + m :]
-        choices = vertices(m) > 0  # (2^m, m): True takes the upper bound
-        coef = np.where(
-            choices[None, :, None, :],
-            actions.upper_coef[:, None, :, :],
-            actions.lower_coef[:, None, :, :],
-        )  # (N, 2^m, n, m)
-        off = np.where(choices[None], actions.upper_off[:, None], actions.lower_off[:, None])
+        coef, off = action_vertices(actions)
         M = J_s[:, None] + np.einsum("bim,bjnm->bjin", J_u, coef)
         base = f0 - np.einsum("bin,bn->bi", J_s, centre) - np.einsum("bim,bm->bi", J_u, u_hat)
         c = base[:, None] + np.einsum("bim,bjm->bji", J_u, off)  # (N, 2^m, n)
