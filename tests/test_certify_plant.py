@@ -279,3 +279,23 @@ def test_a_training_condition_that_draws_parameters_is_refused(tmp_path):
     scenario = load_scenario(path)
     with pytest.raises(UserInputError, match="train.variations.parameters.mass_pole"):
         training_parameters(scenario)
+
+
+@pytest.mark.parametrize("plant, refused", [("cartpole", False), ("cartpole_motor", True)])
+def test_the_certify_option_on_the_plant_model_needs_a_bound_model(tmp_path, plant, refused):
+    from benchmark.run.certification import check_certifiable
+    from benchmark.run.scenario import load_scenario
+
+    path = tmp_path / f"{plant}.yaml"
+    path.write_text(
+        f"version: 1\nname: c\ndescription: c\nplant: {plant}\nagents: [{{agent: lmi}}]\n"
+        "seeds: [0]\nbudget: {total_steps: 0, eval_interval: 1, smoke: {total_steps: 0, "
+        "eval_interval: 1}}\ntest: [{name: nominal}]\n"
+        "evaluation: {episodes: 1, certify: {model: plant}}\n"
+    )
+    scenario = load_scenario(path)
+    if refused:
+        with pytest.raises(UserInputError, match="declares no bound model"):
+            check_certifiable(scenario)
+    else:
+        check_certifiable(scenario)
