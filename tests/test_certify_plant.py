@@ -253,6 +253,20 @@ def test_a_partial_certificate_is_never_certified(design, enclosure, plant):
     assert result.partial and result.status == "partial"
 
 
+def test_a_counterexample_found_before_the_budget_ran_out_falsifies(design, enclosure, plant):
+    """With a disturbance that pushes the origin itself out, the first box holds a
+    counterexample; a clock that ticks once per box group stops the search after it,
+    before any box is split to its falsified depth."""
+    ticks = iter(range(100))
+    model = plant_model(enclosure, plant, bound=50.0)
+    result = certify(lmi(design), model, design.P, budget_s=1.5, clock=lambda: next(ticks))
+    assert result.partial and result.counterexample_count == 0
+    assert result.counterexamples and result.status == FALSIFIED
+    example = result.counterexamples[0]
+    again = real_step(plant)(example.state, example.action, example.disturbance)
+    assert levels(again, design.P) > 1.0
+
+
 def test_a_plant_without_a_bound_model_is_refused():
     spec = load_plant_definition("cartpole_motor").spec
     with pytest.raises(UserInputError, match="declares no bound model"):

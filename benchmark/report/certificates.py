@@ -47,7 +47,7 @@ def with_certificates(cells: pd.DataFrame, store: RunStore) -> pd.DataFrame:
         if path.is_file():
             data = json.loads(path.read_text())
             shares.append(float(data["certified_share"]))
-            falsified.append(1.0 if data["counterexample_count"] else 0.0)
+            falsified.append(1.0 if data["status"] == "falsified" else 0.0)
         else:
             shares.append(math.nan)
             falsified.append(math.nan)

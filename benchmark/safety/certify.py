@@ -308,8 +308,10 @@ class Result:
     Attributes:
         boxes: final boxes by status: ``(centre, half)`` arrays ``(k, n)``.
         counterexamples: the worst counterexamples found (at most
-            :data:`MAX_COUNTEREXAMPLES`), by decreasing ``s'ᵀPs'``.
-        counterexample_count: all found (one per falsified box).
+            :data:`MAX_COUNTEREXAMPLES`), by decreasing ``s'ᵀPs'``, including those of
+            boxes that a budget running out left undecided before they were split to
+            ``falsified_depth``.
+        counterexample_count: the final falsified boxes (one counterexample each).
         explored: boxes bounded.
         partial: the time budget ran out before every box was decided or split to
             ``max_depth``.
@@ -328,7 +330,7 @@ class Result:
     def status(self) -> str:
         """``falsified`` with a counterexample; else ``partial`` if the budget ran out;
         ``certified`` where every box is; else ``undecided``."""
-        if self.counterexample_count:
+        if self.counterexample_count or self.counterexamples:
             return FALSIFIED
         if self.partial:
             return "partial"
