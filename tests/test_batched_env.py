@@ -9,6 +9,8 @@ variation (their draws come from each episode's own generator, in the same order
 
 from __future__ import annotations
 
+import ctypes
+
 import numpy as np
 import pytest
 
@@ -18,6 +20,16 @@ from benchmark.env.variations import BetaDisturbance
 from benchmark.plants.batched import FMUPlantBatch, PlantBatch, open_plant_batch
 from benchmark.plants.fmu import FMUPlant
 from benchmark.plants.plant_file import load_plant_definition
+
+GET_FLOAT64 = ctypes.CFUNCTYPE(
+    ctypes.c_int,
+    ctypes.c_void_p,
+    ctypes.c_void_p,
+    ctypes.c_size_t,
+    ctypes.POINTER(ctypes.c_double),
+    ctypes.c_size_t,
+)
+"""``fmi3GetFloat64``'s signature."""
 
 CONDITIONS = {
     "nominal": {},
@@ -174,21 +186,25 @@ def test_a_plant_failure_ends_one_episode_and_not_the_others():
             batch.reset(i, seed=i)
         plant = batch.plants.plants[1]
         plant._fmu.setFloat64([plant._param_ref["solver_step"]], [-1.0])  # doStep fails
-        advance_rows = batch.plants._advance_rows
+        arrays = batch.plants._arrays().contents  # the compiled loop's arrays and functions
+        get = GET_FLOAT64(arrays.get)
+        nan_at = int(batch.plants._handles[2])
 
-        def nan_state_with_status_ok(rows):  # an FMU that reports NaN without an error status
-            failures = advance_rows(rows)
-            batch.plants.states[2, 2] = np.nan
-            return failures
+        @GET_FLOAT64
+        def nan_state_with_status_ok(instance, refs, n, values, n_values):  # an FMU that
+            status = get(instance, refs, n, values, n_values)  # reports NaN, status OK
+            if instance == nan_at:
+                values[2] = np.nan
+            return status
 
-        batch.plants._advance_rows = nan_state_with_status_ok
+        arrays.get = ctypes.cast(nan_state_with_status_ok, ctypes.c_void_p).value
         result = batch.step(np.arange(3), np.ones((3, 1)))
         assert list(result.terminated) == [False, True, True]
         assert not result.violations[0] and result.violations[1] and result.violations[2]
         assert "doStep" in result.failures[1] and "status" in result.failures[1]
         assert result.failures[2].startswith("FMU cartpole: non-finite state [")
         assert "nan" in result.failures[2]
-        batch.plants._advance_rows = advance_rows
+        arrays.get = ctypes.cast(get, ctypes.c_void_p).value
         # the failed slots keep their last error; slot 0 stepped as it would alone
         reference.reset(seed=0)
         obs, *_ = reference.step(np.array([1.0]))

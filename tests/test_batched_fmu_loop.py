@@ -1,19 +1,19 @@
 """The compiled stepping loop of the FMU batch (``benchmark/plants/fmu_loop.c``) against
-the instances' own calls from Python (:meth:`FMUPlant.advance`), on the cart-pole (FMI
-3.0) and the test oscillator (FMI 2.0): the same states bit for bit, the same failure
-reasons, and step counters that the instances' own steps go on from (both FMUs refuse a
-``doStep`` whose communication point is not their time).
+plants of their own stepped through their own calls from Python (:meth:`FMUPlant.step`),
+on the cart-pole (FMI 3.0) and the test oscillator (FMI 2.0): the same states bit for
+bit, the same failure reasons, and step counters that the instances' own steps go on
+from (both FMUs refuse a ``doStep`` whose communication point is not their time).
 """
 
 from __future__ import annotations
 
-import logging
-
 import numpy as np
 import pytest
 
-from benchmark.plants import batched, fmu_loop
-from benchmark.plants.batched import FMUPlantBatch
+from benchmark.errors import PlantFailure
+from benchmark.plants import c_library, fmu_loop
+from benchmark.plants.batched import FMUPlantBatch, PlantBatch
+from benchmark.plants.fmu import FMUPlant
 from benchmark.plants.plant_file import load_plant_definition
 from tests.test_fmi2_plant import fmu_path, oscillator_spec  # noqa: F401 (fmu_path: a fixture)
 
@@ -30,16 +30,28 @@ def oscillator_breaks(plant, disturbance: np.ndarray) -> None:
     disturbance[:] = 1e308
 
 
-def stepped(spec, breaks, compiled: bool, monkeypatch) -> dict:
+class OwnPlants(PlantBatch):
+    """``N`` plants of their own, each stepped through its own :meth:`FMUPlant.step`."""
+
+    def step(self, rows, actions, disturbances=None) -> dict[int, str]:
+        failures = {}
+        for j, i in enumerate(rows.tolist()):
+            try:
+                self.states[i] = self.plants[i].step(actions[j], disturbances[j])
+            except PlantFailure as failure:
+                failures[i] = failure.reason
+        return failures
+
+
+def stepped(spec, breaks, compiled: bool) -> dict:
     """``SIZE`` instances from spread starts, stepped ``STEPS`` times on seeded rows,
     actions and disturbances, instance 1 broken before step ``BROKEN_AT`` (and left out
     after its failure): every state and failure, each instance's step count, and
     instance 0's own step after the batch's."""
-    if not compiled:
-        monkeypatch.setattr(batched, "compiled_loop", lambda fmi3: None)
-    batch = FMUPlantBatch(spec, SIZE)
-    monkeypatch.undo()
-    assert batch.compiled == compiled
+    if compiled:
+        batch = FMUPlantBatch(spec, SIZE)
+    else:
+        batch = OwnPlants([FMUPlant(spec) for _ in range(SIZE)])
     rng = np.random.default_rng(5)
     out: dict = {"states": [], "failures": []}
     try:
@@ -56,7 +68,8 @@ def stepped(spec, breaks, compiled: bool, monkeypatch) -> dict:
                 breaks(batch.plants[1], disturbances[np.flatnonzero(rows == 1)[0]])
             failures = batch.step(rows, actions, disturbances)
             failed |= set(failures)
-            out["states"].append(batch.states.copy())
+            states = [p._state for i, p in enumerate(batch.plants) if i not in failed]
+            out["states"].append(np.array(states))
             out["failures"].append(failures)
         out["steps"] = [plant._k for plant in batch.plants]
         out["own_step"] = batch.plants[0].step(np.ones(spec.n_action)).copy()
@@ -66,13 +79,13 @@ def stepped(spec, breaks, compiled: bool, monkeypatch) -> dict:
 
 
 @pytest.mark.parametrize("plant", ["cartpole", "oscillator"])
-def test_the_compiled_loop_steps_as_the_instances_own_calls(plant, fmu_path, monkeypatch):  # noqa: F811
+def test_the_compiled_loop_steps_as_the_instances_own_calls(plant, fmu_path):  # noqa: F811
     if plant == "cartpole":
         spec, breaks = load_plant_definition("cartpole").spec, cartpole_breaks
     else:
         spec, breaks = oscillator_spec(fmu_path), oscillator_breaks
-    compiled = stepped(spec, breaks, True, monkeypatch)
-    python = stepped(spec, breaks, False, monkeypatch)
+    compiled = stepped(spec, breaks, True)
+    python = stepped(spec, breaks, False)
     for a, b in zip(compiled["states"], python["states"], strict=True):
         np.testing.assert_array_equal(a, b)
     assert compiled["failures"] == python["failures"]
@@ -86,19 +99,19 @@ def test_the_compiled_loop_steps_as_the_instances_own_calls(plant, fmu_path, mon
 
 def test_the_loop_is_built_once_into_the_cache(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    loop = fmu_loop.compiled_loop.__wrapped__(True)
+    loop = fmu_loop.compiled_loop.__wrapped__()
     built = list((tmp_path / "phydrl-bench").iterdir())
     assert loop is not None and len(built) == 1 and built[0].suffix == ".so"
+    assert built[0].name.startswith("fmu_loop-")
     monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
-    assert fmu_loop.compiled_loop.__wrapped__(False) is not None  # found, not rebuilt
+    assert fmu_loop.compiled_loop.__wrapped__() is not None  # found, not rebuilt
 
 
-def test_without_a_compiler_batches_step_from_python(tmp_path, monkeypatch, caplog):
+def test_without_a_compiler_the_loop_is_refused_naming_it(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
-    with caplog.at_level(logging.WARNING, logger=fmu_loop.__name__):
-        assert fmu_loop.compiled_loop.__wrapped__(True) is None
-    assert "no C compiler" in caplog.text and "step from Python" in caplog.text
+    with pytest.raises(c_library.CompilerMissing, match="no C compiler .*no-such-compiler"):
+        fmu_loop.compiled_loop.__wrapped__()
     assert not (tmp_path / "phydrl-bench").exists() or not any(
         (tmp_path / "phydrl-bench").iterdir()
     )

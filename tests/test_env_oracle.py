@@ -230,10 +230,10 @@ def test_a_plant_failure_ends_the_step_as_a_violation_with_no_reward():
     env.reset(seed=0, options={"error": np.array([0.1, 0.0, 0.0, 0.0])})
     before = env.error.copy()
 
-    def failing_step(action, disturbance=None):
-        raise PlantFailure("FMU cartpole: doStep returned FMI status 3")
+    def failing_step(rows, actions, disturbances=None):  # the plant batch's step of slot 0
+        return {0: "FMU cartpole: doStep returned FMI status 3"}
 
-    env.plant.step = failing_step
+    env._batch.plants.step = failing_step
     obs, reward, terminated, truncated, info = env.step(np.zeros(1))
     assert info == {"violation": True, "failure": "FMU cartpole: doStep returned FMI status 3"}
     assert reward == 0.0 and terminated and not truncated

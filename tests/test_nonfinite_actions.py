@@ -78,7 +78,7 @@ def test_the_environment_refuses_a_nonfinite_action_before_the_plant(cartpole):
         def no_step(*args):
             raise AssertionError("the plant was stepped with a non-finite action")
 
-        env.plant.step = no_step
+        env._batch.plants.step = no_step
         for bad in (np.nan, np.inf, -np.inf):
             obs, reward, terminated, truncated, info = env.step(np.array([bad]))
             assert info == {"violation": False, "failure": NONFINITE_ACTION}
@@ -87,7 +87,7 @@ def test_the_environment_refuses_a_nonfinite_action_before_the_plant(cartpole):
             np.testing.assert_array_equal(env.error, before)
             assert env.steps == steps
     finally:
-        del env.plant.step
+        del env._batch.plants.step
         env.close()
 
 

@@ -44,6 +44,7 @@ from benchmark.plants.batched import PlantBatch, open_plant_batch
 from benchmark.plants.interface import PlantSpec
 from benchmark.plants.plant_file import PlantDefinition, load_plant_definition
 from benchmark.plants.task import TaskSpec
+from benchmark.plants.task_kernel import ENDED_FAILED, ENDED_UNBOUNDED, Settle
 
 
 class BatchStep(NamedTuple):
@@ -145,6 +146,16 @@ class PlantEnvBatch:
         self._low_boxes, self._high_boxes = np.zeros((2, 3, len(self.slots), n))
         self._n_disturbances = len(spec.disturbance_names)
         self._every = np.arange(len(self.slots))
+        self._settle = Settle(
+            self.plants.states,
+            self._set_points,
+            self.errors,
+            (self._low_boxes, self._high_boxes),
+            self.steps,
+            first.task.wrap_mask,
+            steps,
+            terminate_on_violation,
+        )
         drawing = [v for v in first.variations if v.draws()]
         self._beta_draws_last = len(drawing) == 1 and isinstance(drawing[0], BetaDisturbance)
 
@@ -199,64 +210,92 @@ class PlantEnvBatch:
         """One control period of the slots ``rows`` (``(k,)`` distinct indices of running
         episodes; None: every slot, in order) with actions ``(k, m)`` (module docstring;
         a row with a non-finite action is refused, :meth:`_refusing`)."""
-        if rows is None:
-            at, rows = slice(None), self._every  # every slot: views, not copies
-        else:
-            at = rows = np.asarray(rows, dtype=np.int64)
+        every = rows is None
+        rows = self._every if every else np.ascontiguousarray(rows, dtype=np.int64)
         applied = np.asarray(actions, dtype=np.float64)
         if np.count_nonzero(np.isfinite(applied)) < applied.size:
             return self._refusing(rows, applied, ~np.isfinite(applied).all(axis=1))
+        k = len(rows)
+        observations, failures = self._advance(rows, every, applied)
+        settled = self._settle
+        return BatchStep(
+            observations,
+            settled.rewards[:k].copy(),
+            settled.terminated[:k].copy(),
+            settled.truncated[:k].copy(),
+            settled.violations[:k].copy(),
+            failures,
+            np.zeros(k, dtype=bool),
+        )
+
+    def step_alone(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """:meth:`step` of a batch of one slot with ``action`` ``(m,)``, as Gymnasium's
+        ``Env.step`` returns it (:meth:`PlantEnv.step <benchmark.env.plant_env.PlantEnv.step>`):
+        the observation ``(n,)``, the reward, terminated, truncated and the info's
+        ``violation`` and ``failure``."""
+        applied = np.asarray(action, dtype=np.float64).reshape(1, -1)
+        if np.count_nonzero(np.isfinite(applied)) < applied.size:
+            part = self.step(None, applied)
+            info = {"violation": part.violations.item(), "failure": part.failures[0]}
+            flags = part.rewards.item(), part.terminated.item(), part.truncated.item()
+            return part.observations[0], *flags, info
+        observations, failures = self._advance(self._every, True, applied)
+        settled = self._settle
+        info = {"violation": bool(settled.violations[0]), "failure": failures[0]}
+        ended = bool(settled.terminated[0]), bool(settled.truncated[0])
+        return observations[0], float(settled.rewards[0]), *ended, info
+
+    def _advance(
+        self, rows: np.ndarray, every: bool, applied: np.ndarray
+    ) -> tuple[np.ndarray, list[str | None]]:
+        """The step of the rows ``rows`` (``every``: all slots, in order) with finite
+        actions: the action and disturbance variations, the plant step, the settling of
+        the rows in one compiled call (:class:`~benchmark.plants.task_kernel.Settle`: the
+        step counted, the errors, their classification, rewards, violations and endings,
+        into its arrays, entry ``j`` for row ``j``), then the failures' reasons and the
+        observations ``(k, n)``, a fresh array, after the observation variations."""
         for variation in self._action_hooks:
             applied = variation.action(rows, applied)
         disturbances = None
         if self._dist_hooks:
             disturbances = np.zeros((len(rows), self._n_disturbances))
             for variation in self._dist_hooks:
-                variation.disturbance(rows, self.steps[at], disturbances)
-        steps = self.steps[at] + 1
-        self.steps[at] = steps
-        truncated = steps >= self.episode_steps
-        plant_failures = self.plants.step(rows, applied, disturbances)
-        task = self.slots[0].task
-        errors = task.error_of(self.plants.states[at], self._set_points[at])
-        low, high = self._low_boxes[:, at], self._high_boxes[:, at]
+                variation.disturbance(rows, self.steps[rows], disturbances)
+        if every:  # the plant batch's own buffer: passed without a conversion
+            self.plants.actions[...] = applied
+            applied = self.plants.actions
+        plant_failures = self.plants.step(None if every else rows, applied, disturbances)
+        failed = None
         if plant_failures:
             failed = np.isin(rows, list(plant_failures))
-            errors[failed] = self.errors[rows[failed]]  # a failed step keeps the last error
-        self.errors[at] = errors
-        where = task.classify(errors, (low, high))
-        violations, unbounded, fallen = where.unsafe, where.out_of_bounds, where.fallen
-        if plant_failures:
-            violations, unbounded = violations | failed, unbounded & ~failed
-            ended_badly = failed | unbounded | fallen
-        else:
-            failed, ended_badly = None, unbounded | fallen
-        terminated = ended_badly | violations if self.terminate_on_violation else ended_badly
-        failures: list[str | None] = [None] * len(rows)
-        for j in ended_badly.nonzero()[0].tolist():
-            i = int(rows[j])
-            if failed is not None and failed[j]:
-                failures[j] = plant_failures[i]
-            elif unbounded[j]:
-                state = self.plants.states[i].tolist()
-                failures[j] = f"{self.plant_spec.name}: state {state} outside its declared bounds"
-            else:
-                failures[j] = "fall"
-        observations = errors  # a fresh array: the batch keeps its own copy of the errors
+        k = len(rows)
+        at = None if every else rows.ctypes.data
+        ended = self._settle(k, at, None if failed is None else failed.ctypes.data)
+        failures: list[str | None] = [None] * k
+        if ended:
+            for j in np.flatnonzero(self._settle.ended[:k]).tolist():
+                i, how = int(rows[j]), int(self._settle.ended[j])
+                if how == ENDED_FAILED:
+                    failures[j] = plant_failures[i]
+                elif how == ENDED_UNBOUNDED:
+                    state = self.plants.states[i].tolist()
+                    failures[j] = (
+                        f"{self.plant_spec.name}: state {state} outside its declared bounds"
+                    )
+                else:
+                    failures[j] = "fall"
+        observations = self.errors.copy() if every else self.errors[rows]
         if self._obs_hooks:
+            low, high = self._low_boxes[2, rows], self._high_boxes[2, rows]  # the declared bounds
             stepped = rows if failed is None else rows[~failed]
             seen = observations if failed is None else observations[~failed]
             for variation in self._obs_hooks:
                 seen = variation.observation(stepped, seen)
             if failed is None:
-                observations = np.clip(seen, low[2], high[2])  # the declared bounds
+                observations = np.clip(seen, low, high)
             else:
-                observations[~failed] = np.clip(seen, low[2, ~failed], high[2, ~failed])
-        rewards = 1.0 - violations  # 0.0 for a violation, else 1.0
-        refused = np.zeros(len(rows), dtype=bool)
-        return BatchStep(
-            observations, rewards, terminated, truncated, violations, failures, refused
-        )
+                observations[~failed] = np.clip(seen, low[~failed], high[~failed])
+        return observations, failures
 
     def _refusing(self, rows: np.ndarray, actions: np.ndarray, refused: np.ndarray) -> BatchStep:
         """:meth:`step` of the rows whose action is finite; each refused row (``(k,)``

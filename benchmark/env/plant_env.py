@@ -47,16 +47,16 @@ from benchmark.env.batched_env import PlantEnvBatch
 from benchmark.env.episode_slot import EpisodeSlot
 from benchmark.env.variation_config import VariationConfig
 from benchmark.env.variations import Variation
-from benchmark.plants.batched import PlantBatch
 from benchmark.plants.interface import Plant, PlantSpec
-from benchmark.plants.plant_file import PlantDefinition, load_plant_definition, open_plant
+from benchmark.plants.plant_file import PlantDefinition, load_plant_definition
 from benchmark.plants.task import TaskSpec
 
 
 class PlantEnv(gym.Env):
     """A plant, its task and its variations as a Gymnasium environment: the control loop
-    of :class:`~benchmark.env.batched_env.PlantEnvBatch` with one slot, on a plant of its
-    own (:func:`~benchmark.plants.plant_file.open_plant`), which :meth:`close` closes.
+    of :class:`~benchmark.env.batched_env.PlantEnvBatch` with one slot, on a batched plant
+    of one instance of its own (:func:`~benchmark.plants.batched.open_plant_batch`), which
+    :meth:`close` closes.
 
     Args:
         definition: a plant definition, or the name or path of a plant file.
@@ -82,7 +82,6 @@ class PlantEnv(gym.Env):
             variations,
             terminate_on_violation=terminate_on_violation,
             episode_steps=episode_steps,
-            open_plants=own_plant,
         )
         self._slot: EpisodeSlot = self._batch.slots[0]
         self.definition: PlantDefinition = definition
@@ -152,25 +151,13 @@ class PlantEnv(gym.Env):
         return self._batch.reset(0, seed=seed, options=options)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """One control period with ``action`` ``(m,)``: the batch's step of its one slot."""
-        action = np.asarray(action, dtype=np.float64).reshape(1, -1)
-        observations, rewards, terminated, truncated, violations, failures, _ = self._batch.step(
-            None, action
-        )
-        info = {"violation": violations.item(), "failure": failures[0]}
-        return observations[0], rewards.item(), terminated.item(), truncated.item(), info
+        """One control period with ``action`` ``(m,)``: the batch's step of its one slot
+        (:meth:`PlantEnvBatch.step_alone <benchmark.env.batched_env.PlantEnvBatch.step_alone>`)."""
+        return self._batch.step_alone(action)
 
     def close(self) -> None:
         """Close the plant."""
         self._batch.close()
-
-
-def own_plant(spec: PlantSpec, size: int) -> PlantBatch:
-    """The batched plant of a :class:`PlantEnv` (``size`` 1): a plant of its own,
-    stepped through its own ``step``."""
-    if size != 1:
-        raise ValueError(f"an environment runs one plant, not {size}")
-    return PlantBatch([open_plant(spec)])
 
 
 def register_envs() -> None:

@@ -18,11 +18,9 @@ Two kinds (:func:`open_plant_batch` picks one):
 * :class:`FMUPlantBatch`: ``N`` instances of an FMU on one extracted, resolved
   :class:`~benchmark.plants.fmu_model.FMUModel`, each reading and writing its row of the
   batch's state and input arrays (and its step counter and instance address, entries of
-  two more). A step clips and writes every action in one array operation, makes the
-  three FMI calls of every instance in one call of a compiled loop
-  (:mod:`benchmark.plants.fmu_loop`; without a C compiler, from Python through each
-  instance's pre-bound calls, :meth:`~benchmark.plants.fmu.FMUPlant.advance`) and checks
-  every state's finiteness in one: no per-instance Python.
+  two more). A step writes the clipped actions, makes the three FMI calls and checks the
+  state's finiteness for every instance in one call of a compiled loop
+  (:mod:`benchmark.plants.fmu_loop`): no per-instance Python.
 * :class:`PlantBatch` itself, over any plants (the A1's MuJoCo adapter, a plant type
   added later): a loop over the instances' own ``step``. It gives every plant the
   batched interface; what it saves is the agent's and the loop's per-step work, not the
@@ -31,12 +29,13 @@ Two kinds (:func:`open_plant_batch` picks one):
 
 from __future__ import annotations
 
+import ctypes
 from collections.abc import Sequence
 
 import numpy as np
 
 from benchmark.errors import PlantFailure
-from benchmark.plants.fmu_loop import NO_INSTANCE, STAGES, compiled_loop
+from benchmark.plants.fmu_loop import NO_INSTANCE, NONFINITE, STAGES, FMUBatchArrays, compiled_loop
 from benchmark.plants.interface import Plant, PlantSpec
 
 FMU_BATCH_SIZE = 512
@@ -56,6 +55,8 @@ class PlantBatch:
         spec: the plants' spec.
         plants: the ``N`` instances; reset and set parameters through them.
         states: the state of each instance after its last step, ``(N, n)``.
+        actions: ``(N, m)``, a buffer of the batch's own for a caller's actions: a step of
+            every instance may pass it, filled, as its ``actions``.
     """
 
     def __init__(self, plants: Sequence[Plant]) -> None:
@@ -64,6 +65,7 @@ class PlantBatch:
         self.plants = list(plants)
         self.spec: PlantSpec = self.plants[0].spec
         self.states = np.zeros((len(self.plants), self.spec.n_state))
+        self.actions = np.zeros((len(self.plants), self.spec.n_action))
 
     @property
     def size(self) -> int:
@@ -71,12 +73,15 @@ class PlantBatch:
         return len(self.plants)
 
     def step(
-        self, rows: np.ndarray, actions: np.ndarray, disturbances: np.ndarray | None = None
+        self,
+        rows: np.ndarray | None,
+        actions: np.ndarray,
+        disturbances: np.ndarray | None = None,
     ) -> dict[int, str]:
         """Advance the instances ``rows`` (``(k,)`` distinct indices) one control period.
 
         Args:
-            rows: which instances step.
+            rows: which instances step; None: all, in order.
             actions: ``(k, m)``, row ``j`` for instance ``rows[j]`` (each clipped by the
                 plant to its actuator range).
             disturbances: ``(k, d)`` additive disturbance accelerations, or None (the
@@ -87,7 +92,7 @@ class PlantBatch:
             :attr:`states` holds the new state of every other one.
         """
         failures: dict[int, str] = {}
-        for j, i in enumerate(rows.tolist()):
+        for j, i in enumerate(range(self.size) if rows is None else rows.tolist()):
             disturbance = None if disturbances is None else disturbances[j]
             try:
                 self.states[i] = self.plants[i].step(actions[j], disturbance)
@@ -115,6 +120,7 @@ class FMUPlantBatch(PlantBatch):
         from benchmark.plants.fmu import FMUPlant
         from benchmark.plants.fmu_model import FMUModel
 
+        self._loop = compiled_loop()  # first: no model extracted where it cannot be built
         self._model = FMUModel(spec)
         self.inputs = np.zeros((size, spec.n_action + len(spec.disturbance_names)))
         states = np.zeros((size, spec.n_state))
@@ -131,88 +137,77 @@ class FMUPlantBatch(PlantBatch):
         super().__init__(plants)
         self.states = states
         self._fmu_plants = plants
-        self._advance = [plant.advance for plant in plants]
-        self._m = spec.n_action
-        self._low, self._high = spec.action_low, spec.action_high
-        self._loop = compiled_loop(self._model.fmi3)
-        self._loop_arguments: tuple | None = None
         self._codes = np.zeros(size, dtype=np.int32)
-        self._advance_rows = self._advance_each if self._loop is None else self._advance_compiled
+        self._action_bounds = np.array([spec.action_low, spec.action_high], dtype=np.float64)
+        self._loop_arrays: ctypes.pointer | None = None
+        self._actions_at = self.actions.ctypes.data
 
-    @property
-    def compiled(self) -> bool:
-        """Whether the instances step through the compiled loop (else from Python)."""
-        return self._loop is not None
-
-    def _compiled_arguments(self) -> tuple:
-        """The arguments of the compiled loop after ``k`` and ``rows``, fixed for the
-        batch's life (the arrays' addresses, the model's functions and references)."""
-        if self._loop_arguments is None:
+    def _arrays(self) -> ctypes.pointer:
+        """The loop's arrays (:class:`~benchmark.plants.fmu_loop.FMUBatchArrays`), fixed for
+        the batch's life: made at the first step (the model's functions are then loaded)."""
+        if self._loop_arrays is None:
             model = self._model
             in_vr = np.asarray(model.input_refs, dtype=np.uint32)
             out_vr = np.asarray(model.state_refs, dtype=np.uint32)
             self._refs = in_vr, out_vr  # kept alive with the batch
-            self._loop_arguments = (
+            low, high = self._action_bounds
+            arrays = FMUBatchArrays(
                 self._handles.ctypes.data,
                 self._clock.ctypes.data,
                 float(self.spec.control_period),
                 *model.step_functions(),
                 in_vr.ctypes.data,
                 len(in_vr),
+                self.spec.n_action,
                 self.inputs.ctypes.data,
+                low.ctypes.data,
+                high.ctypes.data,
                 out_vr.ctypes.data,
                 len(out_vr),
                 self.states.ctypes.data,
                 self._codes.ctypes.data,
+                int(model.fmi3),
             )
-        return self._loop_arguments
+            self._loop_arrays = ctypes.pointer(arrays)
+        return self._loop_arrays
 
-    def _advance_compiled(self, rows: np.ndarray) -> dict[int, str]:
-        """Step ``rows`` in one call of the compiled loop; the failures' reasons are those
-        :meth:`FMUPlant.advance` gives."""
-        if not self._loop(len(rows), rows.ctypes.data, *self._compiled_arguments()):
+    def step(
+        self,
+        rows: np.ndarray | None,
+        actions: np.ndarray,
+        disturbances: np.ndarray | None = None,
+    ) -> dict[int, str]:
+        """:meth:`PlantBatch.step`, in one call of the compiled loop
+        (:mod:`benchmark.plants.fmu_loop`); :attr:`actions` itself is passed without a
+        conversion."""
+        if rows is None:
+            k, at = self.size, None
+        else:
+            rows = np.ascontiguousarray(rows, dtype=np.int64)
+            k, at = len(rows), rows.ctypes.data
+        if actions is not self.actions:
+            actions = np.ascontiguousarray(actions, dtype=np.float64)
+        if disturbances is not None:
+            disturbances = np.ascontiguousarray(disturbances, dtype=np.float64)
+        pushed = None if disturbances is None else disturbances.ctypes.data
+        acting = self._actions_at if actions is self.actions else actions.ctypes.data
+        if not self._loop(self._arrays(), k, at, acting, pushed):
             return {}
         failures: dict[int, str] = {}
-        codes = self._codes[: len(rows)]
+        codes = self._codes[:k]
         for j in np.flatnonzero(codes).tolist():
-            i, stage, status = int(rows[j]), int(codes[j]) >> 8, int(codes[j]) & 0xFF
+            i = j if rows is None else int(rows[j])
+            stage, status = int(codes[j]) >> 8, int(codes[j]) & 0xFF
             if stage == NO_INSTANCE:
                 what = "stepped without an FMU instance"
+            elif stage == NONFINITE:
+                what = f"non-finite state {self.states[i].tolist()}"
             elif stage == 2:
                 t = int(self._clock[i]) * float(self.spec.control_period)
                 what = f"doStep at t={t:.6g} s returned FMI status {status}"
             else:
                 what = f"{STAGES[stage]} returned FMI status {status}"
             failures[i] = self._fmu_plants[i].failed(what)
-        return failures
-
-    def _advance_each(self, rows: np.ndarray) -> dict[int, str]:
-        """Step ``rows`` one after another, each through its instance's pre-bound calls."""
-        failures: dict[int, str] = {}
-        advance = self._advance
-        for i in rows.tolist():
-            reason = advance[i]()
-            if reason is not None:
-                failures[i] = reason
-        return failures
-
-    def step(
-        self, rows: np.ndarray, actions: np.ndarray, disturbances: np.ndarray | None = None
-    ) -> dict[int, str]:
-        """:meth:`PlantBatch.step`: the actions clipped and written, and the states'
-        finiteness checked, for all ``rows`` at once; three FMI calls per instance, all in
-        one call of the compiled loop where there is one."""
-        rows = np.ascontiguousarray(rows, dtype=np.int64)
-        self.inputs[rows, : self._m] = np.clip(actions, self._low, self._high)
-        if disturbances is not None:
-            self.inputs[rows, self._m :] = disturbances
-        failures = self._advance_rows(rows)
-        finite = np.isfinite(self.states[rows]).all(axis=1)
-        if not finite.all():
-            for i in rows[~finite].tolist():
-                if i not in failures:
-                    state = self.states[i].tolist()
-                    failures[i] = self._fmu_plants[i].failed(f"non-finite state {state}")
         return failures
 
     def close(self) -> None:

@@ -1,18 +1,22 @@
 /* One control period of many FMU instances in one call: the loop of
  * benchmark.plants.batched.FMUPlantBatch.step, in C (benchmark/plants/fmu_loop.py builds it).
  *
- * For each row j, instance i = rows[j]: set its inputs (inputs + i * n_in), doStep from
- * t = clock[i] * h over h, count the step (clock[i] += 1), get its state into
- * states + i * n_out. The calls and their order are FMUPlant.advance's. codes[j] is 0, or
- * (stage << 8) | status for the call that failed (stage 1 set, 2 doStep, 3 get; status
- * >= 2, Discard or worse), or NO_INSTANCE << 8 for an instance of address 0; the row's
- * later calls are then not made. Returns the number of rows with a code. */
+ * For each row j, instance i = rows[j] (j where rows is NULL): write its inputs (the action
+ * actions + j * m clipped to [action_low, action_high], then, where disturbances is not
+ * NULL, the disturbances + j * d), set them, doStep from t = clock[i] * h over h, count the
+ * step (clock[i] += 1), get its state into states + i * n_out, and check that it is finite.
+ * The calls and their order are FMUPlant.step's. codes[j] is 0, or (stage << 8) | status
+ * for the call that failed (stage 1 set, 2 doStep, 3 get; status >= 2, Discard or worse),
+ * NO_INSTANCE << 8 for an instance of address 0, or NONFINITE << 8 for a state that is not
+ * finite; the row's later calls are then not made. Returns the number of rows with a code. */
+#include <math.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
 #define FAILED 2
 #define NO_INSTANCE 4
+#define NONFINITE 5
 
 typedef int (*set3_f)(void *, const uint32_t *, size_t, const double *, size_t);
 typedef int (*get3_f)(void *, const uint32_t *, size_t, double *, size_t);
@@ -21,60 +25,75 @@ typedef int (*set2_f)(void *, const uint32_t *, size_t, const double *);
 typedef int (*get2_f)(void *, const uint32_t *, size_t, double *);
 typedef int (*do2_f)(void *, double, double, int);
 
-int64_t step_fmi3(int64_t k, const int64_t *rows, void *const *instances, int64_t *clock,
-                  double h, void *set, void *do_step, void *get, const uint32_t *in_vr,
-                  size_t n_in, const double *inputs, const uint32_t *out_vr, size_t n_out,
-                  double *states, int32_t *codes)
+/* A batch's arrays and the model's functions, fixed for its life. */
+typedef struct {
+    void *const *instances; /* (N,): each instance's address, 0 while it has none */
+    int64_t *clock;         /* (N,): steps since each instance's reset */
+    double h;               /* the control period, s */
+    void *set, *do_step, *get;
+    const uint32_t *in_vr;  /* (n_in,): the actions' then the disturbances' references */
+    size_t n_in, m;         /* inputs, of which actions */
+    double *inputs;         /* (N, n_in) */
+    const double *action_low, *action_high; /* (m,) */
+    const uint32_t *out_vr; /* (n_out,) */
+    size_t n_out;
+    double *states;         /* (N, n_out) */
+    int32_t *codes;         /* (N,) outputs, entry j for row j */
+    int32_t fmi3;
+} fmu_batch_t;
+
+static void write_inputs(const fmu_batch_t *b, double *in, const double *action,
+                         const double *disturbance)
 {
-    int64_t failed = 0;
-    for (int64_t j = 0; j < k; j++) {
-        int64_t i = rows[j];
-        void *c = instances[i];
-        int32_t code = 0;
-        int status;
-        bool event, terminate, early;
-        double last;
-        if (c == NULL) {
-            code = NO_INSTANCE << 8;
-        } else if ((status = ((set3_f)set)(c, in_vr, n_in, inputs + i * n_in, n_in)) >= FAILED) {
-            code = (1 << 8) | status;
-        } else if ((status = ((do3_f)do_step)(c, (double)clock[i] * h, h, false, &event,
-                                              &terminate, &early, &last)) >= FAILED) {
-            code = (2 << 8) | status;
-        } else {
-            clock[i] += 1;
-            status = ((get3_f)get)(c, out_vr, n_out, states + i * n_out, n_out);
-            if (status >= FAILED) code = (3 << 8) | status;
-        }
-        codes[j] = code;
-        failed += code != 0;
+    for (size_t a = 0; a < b->m; a++) {
+        double v = action[a], low = b->action_low[a], high = b->action_high[a];
+        in[a] = v < low ? low : v > high ? high : v;
     }
-    return failed;
+    if (disturbance)
+        for (size_t d = 0; d < b->n_in - b->m; d++) in[b->m + d] = disturbance[d];
 }
 
-int64_t step_fmi2(int64_t k, const int64_t *rows, void *const *instances, int64_t *clock,
-                  double h, void *set, void *do_step, void *get, const uint32_t *in_vr,
-                  size_t n_in, const double *inputs, const uint32_t *out_vr, size_t n_out,
-                  double *states, int32_t *codes)
+static int32_t advance(const fmu_batch_t *b, int64_t i)
+{
+    void *c = b->instances[i];
+    double *in = b->inputs + i * b->n_in, *out = b->states + i * b->n_out;
+    double t = (double)b->clock[i] * b->h;
+    int status;
+    if (c == NULL) return NO_INSTANCE << 8;
+    if (b->fmi3) {
+        bool event, terminate, early;
+        double last;
+        if ((status = ((set3_f)b->set)(c, b->in_vr, b->n_in, in, b->n_in)) >= FAILED)
+            return (1 << 8) | status;
+        status = ((do3_f)b->do_step)(c, t, b->h, false, &event, &terminate, &early, &last);
+        if (status >= FAILED) return (2 << 8) | status;
+        b->clock[i] += 1;
+        if ((status = ((get3_f)b->get)(c, b->out_vr, b->n_out, out, b->n_out)) >= FAILED)
+            return (3 << 8) | status;
+    } else {
+        if ((status = ((set2_f)b->set)(c, b->in_vr, b->n_in, in)) >= FAILED)
+            return (1 << 8) | status;
+        if ((status = ((do2_f)b->do_step)(c, t, b->h, 0)) >= FAILED) return (2 << 8) | status;
+        b->clock[i] += 1;
+        if ((status = ((get2_f)b->get)(c, b->out_vr, b->n_out, out)) >= FAILED)
+            return (3 << 8) | status;
+    }
+    for (size_t s = 0; s < b->n_out; s++)
+        if (!isfinite(out[s])) return NONFINITE << 8;
+    return 0;
+}
+
+int64_t step_batch(const fmu_batch_t *b, int64_t k, const int64_t *rows, const double *actions,
+                   const double *disturbances)
 {
     int64_t failed = 0;
+    const size_t d = b->n_in - b->m;
     for (int64_t j = 0; j < k; j++) {
-        int64_t i = rows[j];
-        void *c = instances[i];
-        int32_t code = 0;
-        int status;
-        if (c == NULL) {
-            code = NO_INSTANCE << 8;
-        } else if ((status = ((set2_f)set)(c, in_vr, n_in, inputs + i * n_in)) >= FAILED) {
-            code = (1 << 8) | status;
-        } else if ((status = ((do2_f)do_step)(c, (double)clock[i] * h, h, 0)) >= FAILED) {
-            code = (2 << 8) | status;
-        } else {
-            clock[i] += 1;
-            status = ((get2_f)get)(c, out_vr, n_out, states + i * n_out);
-            if (status >= FAILED) code = (3 << 8) | status;
-        }
-        codes[j] = code;
+        int64_t i = rows ? rows[j] : j;
+        write_inputs(b, b->inputs + i * b->n_in, actions + j * b->m,
+                     disturbances ? disturbances + j * d : NULL);
+        int32_t code = advance(b, i);
+        b->codes[j] = code;
         failed += code != 0;
     }
     return failed;

@@ -11,10 +11,12 @@ failure box (a fall) or outside the plant's declared bounds (a plant failure).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cache, cached_property
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
+
+from benchmark.plants import task_kernel
 
 
 class Classification(NamedTuple):
@@ -31,21 +33,8 @@ class Classification(NamedTuple):
     out_of_bounds: np.ndarray
 
 
-def _outside(error: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
-    """Whether any entry of ``error`` (``(..., n)``) leaves ``[low, high]`` (NaN does).
-
-    The ``any`` over the last axis is a boolean matrix product with ones (an or of
-    ands): the same flags, several times cheaper than a reduction over a few states."""
-    left = ~((error >= low) & (error <= high))
-    return left @ _ones(left.shape[-1])
-
-
-@cache
-def _ones(n: int) -> np.ndarray:
-    """``n`` Trues, read-only (made once per ``n``: ``np.ones`` costs as much as the product)."""
-    ones = np.ones(n, dtype=bool)
-    ones.flags.writeable = False
-    return ones
+_BITS = (task_kernel.UNSAFE, task_kernel.FALLEN, task_kernel.OUT_OF_BOUNDS)
+"""The kernel's flag of each of :class:`Classification`'s entries, in its order."""
 
 
 @dataclass(frozen=True)
@@ -84,11 +73,12 @@ class TaskSpec:
         """The error ``state − set_point`` (shape ``(..., n)``), with the angle states of
         :attr:`wrapped` wrapped into ``[−π, π)`` (a pole that turned over counts from
         upright again, as in the authors' code)."""
-        error = state - set_point
-        if self.wrapped:
-            index = list(self.wrapped)
-            error[..., index] = np.mod(error[..., index] + np.pi, 2.0 * np.pi) - np.pi
-        return error
+        return task_kernel.errors_of(state, set_point, self.wrap_mask)
+
+    @cached_property
+    def wrap_mask(self) -> np.ndarray:
+        """:attr:`wrapped` as the compiled kernel takes it: ``(n,)`` uint8, 1 where wrapped."""
+        return task_kernel.wrap_mask(len(self.set_point), self.wrapped)
 
     @cached_property
     def error_low(self) -> np.ndarray:
@@ -119,19 +109,23 @@ class TaskSpec:
         that each box's flags are one contiguous row), for errors whose set points are
         their own (a batch's episodes, each with its parameters); default this task's. A
         NaN entry compares false, so it counts as outside all three boxes."""
-        error = np.asarray(error, dtype=np.float64)
-        if boxes is None:
-            each = (slice(None),) + (None,) * (error.ndim - 1)  # (3, 1, ..., 1, n)
-            low, high = self.boxes[0][each], self.boxes[1][each]
-        else:
-            low, high = boxes
-        outside = _outside(error, low, high)  # (3, ...): indexed, as iterating it costs more
-        return Classification(outside[0], outside[1], outside[2])
+        low, high = self.boxes if boxes is None else boxes
+        flags = task_kernel.classify(error, np.asarray(low), np.asarray(high))
+        return Classification(*(_flagged(flags, bit) for bit in _BITS))
 
     def unsafe(self, error: np.ndarray) -> np.ndarray:
-        """:meth:`classify`'s ``unsafe`` alone (a third of its work): whether errors
-        ``(..., n)`` leave the safety box, ``(...)``."""
-        return _outside(np.asarray(error, dtype=np.float64), self.safety_low, self.safety_high)
+        """:meth:`classify`'s ``unsafe`` alone: whether errors ``(..., n)`` leave the safety
+        box, ``(...)``."""
+        low, high = self.boxes
+        return _flagged(task_kernel.classify(error, low, high), task_kernel.UNSAFE)
+
+
+def _flagged(flags: np.ndarray, bit: int) -> np.ndarray:
+    """Where ``flags`` (uint8 ``(...)``) have ``bit``: bool ``(...)``, a NumPy bool for
+    one error (as a reduction over its states gives)."""
+    if flags.ndim == 0:
+        return np.bool_(int(flags) & bit)
+    return flags & bit != 0
 
 
 @dataclass(frozen=True)
