@@ -71,15 +71,14 @@ def _rows(array: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
 def errors_of(states: np.ndarray, set_points: np.ndarray, wrap: np.ndarray) -> np.ndarray:
     """``states − set_points`` (broadcast, ``(..., n)``, float64), each state with ``wrap``
     (:func:`wrap_mask`) wrapped into ``[−π, π)`` as ``np.mod(e + π, 2π) − π``: a new array."""
-    states = np.asarray(states, dtype=np.float64)
-    set_points = np.asarray(set_points, dtype=np.float64)
-    shape = np.broadcast_shapes(states.shape, set_points.shape)
-    n = shape[-1]
-    states = _rows(states, shape)
-    if set_points.shape == (n,):
-        set_points, stride = np.ascontiguousarray(set_points), 0
+    states = np.ascontiguousarray(states, dtype=np.float64)
+    set_points = np.ascontiguousarray(set_points, dtype=np.float64)
+    shape, n = states.shape, set_points.shape[-1]
+    if set_points.shape == shape[-1:]:
+        stride = 0  # one set point for all
     else:
-        set_points, stride = _rows(set_points, shape), n
+        shape = np.broadcast_shapes(shape, set_points.shape)
+        states, set_points, stride = _rows(states, shape), _rows(set_points, shape), n
     errors = np.empty(shape)
     k = errors.size // n if n else 0
     _library().errors_of(
