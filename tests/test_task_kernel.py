@@ -128,3 +128,17 @@ def test_an_array_not_as_the_batch_keeps_it_is_refused():
     wrap = task_kernel.wrap_mask(3, ())
     with pytest.raises(ValueError, match="C-contiguous int64 array"):
         Settle(errors, errors, errors, boxes, np.zeros(2, dtype=np.int32), wrap, 5, False)
+
+
+def test_a_start_is_the_error_and_its_flags():
+    rng = np.random.default_rng(3)
+    low = np.array([[-1.0, -2.0, -3.0], [-2.0, -3.0, -4.0], [-5.0, -5.0, -5.0]])
+    high = -low
+    set_point = np.array([0.5, -0.5, 3.0])
+    wrap = task_kernel.wrap_mask(3, (2,))
+    start = task_kernel.Start(set_point, wrap, (low, high))
+    for state in [*rng.normal(0.0, 3.0, (200, 3)), rng.choice(EDGES, 3)]:
+        error, flags = start(state)
+        assert_same_doubles(error, numpy_errors(state, set_point, [2]))
+        outside = numpy_outside(error, low, high)
+        assert flags == outside[0] * 1 + outside[1] * 2 + outside[2] * 4

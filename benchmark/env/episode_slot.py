@@ -150,8 +150,7 @@ class EpisodeSlot:
         except PlantFailure as failure:
             self.error = e0.copy()
             return e0.copy(), {"violation": True, "failure": f"reset: {failure.reason}"}
-        self.error = task.error_of(state, self.set_point)
-        unsafe = bool(task.unsafe(self.error))
+        self.error, unsafe = task.start_of(state)
         return self._observe(), {"violation": unsafe, "failure": None}
 
     def _seed(self, seed: int | None) -> None:

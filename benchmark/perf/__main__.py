@@ -4,8 +4,9 @@ Not a test: figures depend on the machine and its load, so each target is a rati
 two measurements taken back to back in the same process.
 
 1. Environment step: µs per ``step`` of the FMU cart-pole env (through
-   ``gymnasium.make``), of a raw FMU ``doStep`` (the plant adapter), and of Gymnasium's
-   ``CartPole-v1``; target: FMU env / CartPole-v1 ≤ 1.0.
+   ``gymnasium.make``), of a raw FMU ``doStep`` (the plant adapter), of each zoo plant's
+   env and of Gymnasium's ``CartPole-v1``, the medians of alternating rounds; targets:
+   FMU env / CartPole-v1 ≤ 1.0, each zoo plant's ≤ 1.2.
 2. Training throughput (``benchmark.perf.training``) and peak memory of a worker.
 3. The A1's real-time factor with the full controller beside bare ``mj_step``
    (``benchmark.perf.a1``).
@@ -59,10 +60,12 @@ def _env_loop(env: gym.Env, action: np.ndarray) -> tuple:
     return step, lambda: env.reset(seed=0)
 
 
-def env_step_costs(n: int = 30000, repeats: int = 3) -> dict[str, float]:
-    """Best-of-``repeats`` µs per step of the loops, interleaved: the FMU cart-pole
-    environment, its raw FMU step, Gymnasium's ``CartPole-v1``, and each zoo plant's
-    environment (a zero action)."""
+def env_step_costs(n: int = 20000, rounds: int = 7) -> dict[str, float]:
+    """µs per step of the loops, each the median of ``rounds`` alternating rounds of ``n``
+    steps: the FMU cart-pole environment, its raw FMU step, Gymnasium's ``CartPole-v1``,
+    and each zoo plant's environment (a zero action). Each ratio to ``CartPole-v1`` is
+    the median of the rounds' ratios (a round's loops run back to back, so the machine's
+    drift between rounds cancels)."""
     ours = gym.make("benchmark.env:phydrl_bench/CartPole-v0")
     theirs = gym.make("CartPole-v1")
     zoo = {name: PlantEnv(name) for name in ZOO_PLANTS}
@@ -85,18 +88,20 @@ def env_step_costs(n: int = 30000, repeats: int = 3) -> dict[str, float]:
             for name, env in zoo.items()
         },
     }
-    best = dict.fromkeys(loops, np.inf)
-    for _ in range(repeats):
+    times: dict[str, list[float]] = {key: [] for key in loops}
+    for _ in range(rounds):
         for key, (step, reset) in loops.items():
-            best[key] = min(best[key], _per_step_us(step, reset, n))
+            times[key].append(_per_step_us(step, reset, n))
     for env in (ours, theirs, *zoo.values()):
         env.close()
-    gym_us = best["gym_cartpole_us"]
-    best["ratio_fmu_env_to_gym_cartpole"] = best["fmu_env_us"] / gym_us
-    best["ratio_raw_fmu_to_gym_cartpole"] = best["raw_fmu_step_us"] / gym_us
-    for name in ZOO_PLANTS:
-        best[f"ratio_{name}_env_to_gym_cartpole"] = best[f"{name}_env_us"] / gym_us
-    return best
+    gym_us = np.array(times["gym_cartpole_us"])
+    result = {key: float(np.median(values)) for key, values in times.items()}
+    ratios = {"ratio_fmu_env_to_gym_cartpole": "fmu_env_us"}
+    ratios["ratio_raw_fmu_to_gym_cartpole"] = "raw_fmu_step_us"
+    ratios.update({f"ratio_{name}_env_to_gym_cartpole": f"{name}_env_us" for name in ZOO_PLANTS})
+    for ratio, key in ratios.items():
+        result[ratio] = float(np.median(np.array(times[key]) / gym_us))
+    return result
 
 
 def harness_overhead() -> dict[str, float]:

@@ -75,6 +75,16 @@ class TaskSpec:
         upright again, as in the authors' code)."""
         return task_kernel.errors_of(state, set_point, self.wrap_mask)
 
+    def start_of(self, state: np.ndarray) -> tuple[np.ndarray, bool]:
+        """:meth:`error_of` one state ``(n,)`` against :attr:`set_point` (a new array), and
+        whether it is :meth:`unsafe`, in one call of the kernel (an episode's start)."""
+        error, flags = self._start(state)
+        return error, bool(flags & task_kernel.UNSAFE)
+
+    @cached_property
+    def _start(self) -> task_kernel.Start:
+        return task_kernel.Start(self.set_point, self.wrap_mask, self.boxes)
+
     @cached_property
     def wrap_mask(self) -> np.ndarray:
         """:attr:`wrapped` as the compiled kernel takes it: ``(n,)`` uint8, 1 where wrapped."""

@@ -77,6 +77,15 @@ void classify(int64_t k, int64_t n, const double *errors, const double *low,
                          box_stride);
 }
 
+/* The error (n,) of one state against one set point, and its flags in the boxes (3, n):
+ * an episode's start. */
+uint8_t start(int64_t n, const double *state, const double *set_point, const uint8_t *wrap,
+              const double *low, const double *high, double *error)
+{
+    error_of(n, state, set_point, wrap, error);
+    return where(n, error, low, high, n);
+}
+
 /* A batch's arrays, fixed for its life: N slots of n states. */
 typedef struct {
     int64_t n;

@@ -1,7 +1,8 @@
 """The task's arithmetic, compiled (``task_kernel.c``, built by
 :func:`~benchmark.plants.c_library.load_library`): the one definition of an error
 against its set point (:func:`errors_of`) and of where an error lies (:func:`classify`),
-which :class:`~benchmark.plants.task.TaskSpec` calls, and :class:`Settle`, the same two
+which :class:`~benchmark.plants.task.TaskSpec` calls, both at once for an episode's start
+(:class:`Start`), and :class:`Settle`, the same two
 on a batch's rows after a plant step with the step's outcomes (reward, violation,
 ending), which :meth:`PlantEnvBatch.step <benchmark.env.batched_env.PlantEnvBatch.step>`
 makes in one call. ``tests/test_task_kernel.py`` holds them equal to NumPy.
@@ -35,6 +36,8 @@ def _library() -> ctypes.CDLL:
     library = load_library(SOURCE)
     library.errors_of.argtypes = (_I, _I, _A, _A, _I, _A, _A)
     library.classify.argtypes = (_I, _I, _A, _A, _A, _I, _I, _A)
+    library.start.argtypes = (_I, _A, _A, _A, _A, _A, _A)
+    library.start.restype = ctypes.c_uint8
     library.settle.argtypes = (_P, _I, _P, _P)
     library.settle.restype = _I
     for name in ("errors_of", "classify"):
@@ -105,6 +108,39 @@ def classify(errors: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarra
         k, n, _memory(errors), _memory(low), _memory(high), row_stride, box_stride, _memory(flags)
     )
     return flags
+
+
+class Start:
+    """The error of one state against a task's set point and its flags, in one call (an
+    episode's start: ``task_kernel.c``'s ``start``), with the task's arrays bound once.
+
+    Args:
+        set_point: ``(n,)``.
+        wrap: the wrapped states (:func:`wrap_mask`).
+        boxes: the task's three boxes ``(low, high)``, each ``(3, n)``.
+    """
+
+    def __init__(
+        self, set_point: np.ndarray, wrap: np.ndarray, boxes: tuple[np.ndarray, np.ndarray]
+    ) -> None:
+        self._arrays = [
+            np.array(a, dtype=dtype)
+            for a, dtype in zip(
+                (set_point, wrap, *boxes),
+                (np.float64, np.uint8, np.float64, np.float64),
+                strict=True,
+            )
+        ]  # own copies, kept alive
+        self._n = len(set_point)
+        self._memory = [_memory(a) for a in self._arrays]
+        self._start = _library().start
+
+    def __call__(self, state: np.ndarray) -> tuple[np.ndarray, int]:
+        """The error ``(n,)`` of ``state`` ``(n,)`` (a new array) and its flags."""
+        state = np.ascontiguousarray(state, dtype=np.float64)
+        error = np.empty(self._n)
+        flags = self._start(self._n, _memory(state), *self._memory, _memory(error))
+        return error, flags
 
 
 class _Batch(ctypes.Structure):
