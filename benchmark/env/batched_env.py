@@ -9,10 +9,12 @@ that slot's reset (its seeded generator, its variation draws, its parameters and
 point, its start), so an episode starts exactly as it would alone.
 :meth:`PlantEnvBatch.step` steps the slots ``rows`` at once: a non-finite action
 refused, the action and disturbance variations
-(:class:`~benchmark.env.batched_variations.VariationBatch`), one batched plant step, the errors
-and their classification (:meth:`TaskSpec.classify
-<benchmark.plants.task.TaskSpec.classify>`) as array operations, the failures, then the
-observation variations. Its outcomes are those of the module docstring of
+(:class:`~benchmark.env.batched_variations.VariationBatch`), one batched plant step, then
+one compiled call for the rows' step counts, errors, classification, rewards, violations
+and endings (:class:`~benchmark.plants.task_kernel.Settle`, the kernel that
+:meth:`TaskSpec.classify <benchmark.plants.task.TaskSpec.classify>` calls), the failures'
+reasons, then the observation variations. A batch of one slot
+(:meth:`PlantEnvBatch.step_alone`) returns the same step as Gymnasium's ``Env.step`` does. Its outcomes are those of the module docstring of
 :mod:`benchmark.env.plant_env`, for each row; the draws are each slot's own, in the
 order one slot alone would make them, so a slot gives the same episode, bit for bit,
 as the same slot stepped alone (``tests/test_batched_env.py``). Slots not in ``rows``

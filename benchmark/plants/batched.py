@@ -42,6 +42,8 @@ FMU_BATCH_SIZE = 512
 """The most FMU instances a batch opens: an instance costs about 100 kB in this process
 (FMPy's bindings of the FMI functions, the instance itself), so an evaluation of more
 episodes reuses the instances (a pool over starts; ``make perf`` reports the memory)."""
+Rows = np.ndarray | None
+"""The instances a step advances: ``(k,)`` distinct indices, or None: all, in order."""
 LOOPED_BATCH_SIZE = 8
 """The most instances of a plant without a batched simulator (:class:`PlantBatch` over
 its own plants): batching then saves only the agent's and the loop's work, which eight
@@ -73,10 +75,7 @@ class PlantBatch:
         return len(self.plants)
 
     def step(
-        self,
-        rows: np.ndarray | None,
-        actions: np.ndarray,
-        disturbances: np.ndarray | None = None,
+        self, rows: Rows, actions: np.ndarray, disturbances: np.ndarray | None = None
     ) -> dict[int, str]:
         """Advance the instances ``rows`` (``(k,)`` distinct indices) one control period.
 
@@ -172,10 +171,7 @@ class FMUPlantBatch(PlantBatch):
         return self._loop_arrays
 
     def step(
-        self,
-        rows: np.ndarray | None,
-        actions: np.ndarray,
-        disturbances: np.ndarray | None = None,
+        self, rows: Rows, actions: np.ndarray, disturbances: np.ndarray | None = None
     ) -> dict[int, str]:
         """:meth:`PlantBatch.step`, in one call of the compiled loop
         (:mod:`benchmark.plants.fmu_loop`); :attr:`actions` itself is passed without a

@@ -3,9 +3,11 @@
 A :class:`TaskSpec` is plant-independent data read from a plant file's ``task`` section
 (a set point that follows a plant parameter is filled in by
 :meth:`~benchmark.plants.plant_file.PlantDefinition.task_for`). States are indexed by
-name in the plant's state order. :meth:`TaskSpec.classify` is the one definition of
-where an error lies: inside the safety box, outside it (a safety violation), outside the
-failure box (a fall) or outside the plant's declared bounds (a plant failure).
+name in the plant's state order. :meth:`TaskSpec.classify` says where an error lies:
+inside the safety box, outside it (a safety violation), outside the failure box (a fall)
+or outside the plant's declared bounds (a plant failure). It and :meth:`TaskSpec.error_of`
+are thin calls of the compiled kernel (:mod:`benchmark.plants.task_kernel`), their one
+definition, which the control loop's step calls too.
 """
 
 from __future__ import annotations
