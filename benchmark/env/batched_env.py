@@ -13,12 +13,12 @@ refused, the action and disturbance variations
 one compiled call for the rows' step counts, errors, classification, rewards, violations
 and endings (:class:`~benchmark.plants.task_kernel.Settle`, the kernel that
 :meth:`TaskSpec.classify <benchmark.plants.task.TaskSpec.classify>` calls), the failures'
-reasons, then the observation variations. A batch of one slot
-(:meth:`PlantEnvBatch.step_alone`) returns the same step as Gymnasium's ``Env.step`` does. Its outcomes are those of the module docstring of
-:mod:`benchmark.env.plant_env`, for each row; the draws are each slot's own, in the
-order one slot alone would make them, so a slot gives the same episode, bit for bit,
-as the same slot stepped alone (``tests/test_batched_env.py``). Slots not in ``rows``
-(ended episodes, or slots waiting for a start) do not step.
+reasons, then the observation variations (:meth:`PlantEnvBatch.step_alone`: the same
+step of a batch of one slot, as Gymnasium's ``Env.step`` returns it). Its outcomes are
+those of the module docstring of :mod:`benchmark.env.plant_env`, for each row; the draws
+are each slot's own, in the order one slot alone would make them, so a slot gives the
+same episode, bit for bit, as the same slot stepped alone (``tests/test_batched_env.py``).
+Slots not in ``rows`` (ended episodes, or slots waiting for a start) do not step.
 
 The slots are independent environments (the vector environment), or, with ``one_run``,
 the episodes of one environment's run (evaluation): a draw made once per run, which one
@@ -243,9 +243,9 @@ class PlantEnvBatch:
             return part.observations[0], *flags, info
         observations, failures = self._advance(self._every, True, applied)
         settled = self._settle
-        info = {"violation": bool(settled.violations[0]), "failure": failures[0]}
-        ended = bool(settled.terminated[0]), bool(settled.truncated[0])
-        return observations[0], float(settled.rewards[0]), *ended, info
+        info = {"violation": settled.violations.item(0), "failure": failures[0]}
+        ended = settled.terminated.item(0), settled.truncated.item(0)
+        return observations[0], settled.rewards.item(0), *ended, info
 
     def _advance(
         self, rows: np.ndarray, every: bool, applied: np.ndarray

@@ -7,10 +7,10 @@
   ``ratio_batched_grid_to_sequential`` of the two ``evaluate`` calls (metrics included),
   the same for the rollouts alone and for the process's CPU time (steadier than wall time
   on a shared machine), the per-episode costs that batching does not share (a slot's
-  reset with its Beta tables, the metrics), whether the FMU batch stepped through its
-  compiled loop, and whether the outcomes agree; then the batched grid again on the same
-  batch, as a cell's next checkpoint runs it (its Beta tables from the batch's cache):
-  its CPU time against the first's, whether its rows are the same, the cache's size;
+  reset with its Beta tables, the metrics), and whether the outcomes agree; then the
+  batched grid again on the same batch, as a cell's next checkpoint runs it (its Beta
+  tables from the batch's cache): its CPU time against the first's, whether its rows are
+  the same, the cache's size;
   and the work every evaluation of the grid does whichever way it runs
   (:func:`shared_work`: the plant's ``doStep`` calls, the Beta draws, the actor), which
   bounds the speed-up batching can give with the same numbers (``ceiling_ratio_first``,
@@ -129,7 +129,6 @@ def evaluate_both_ways(agent, design, episodes: int, kinds, grid) -> dict[str, d
         batched = _timed_evaluation(
             evaluate, batch, partial(agent.act_batch, explore=False), design, plan
         )
-        batched["compiled"] = getattr(batch.plants, "compiled", False)
         again = _timed_evaluation(
             evaluate, batch, partial(agent.act_batch, explore=False), design, plan
         )
@@ -251,7 +250,6 @@ def grid_evaluation(agent=None, design: SafetyDesign | None = None) -> dict[str,
         "ceiling_ratio_first": one["wall_s"] / floor_first,
         "ceiling_ratio_again": one["wall_s"] / floor_again,
         "beta_table_cache_mb": again["cache_mb"],
-        "fmu_loop": "compiled" if batched["compiled"] else "python",
         "per_episode_reset_ms": costs["reset_s"] * 1e3,
         "per_episode_metrics_ms": costs["metrics_s"] * 1e3,
         "share_of_batched_in_per_episode_costs": starts

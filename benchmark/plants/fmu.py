@@ -346,7 +346,7 @@ class FMUPlant:
 
     def _read_state(self) -> None:
         self._check(self._get(*self._get_state), "reading the state")
-        if not math.isfinite(sum(self._out_buf)):
+        if not math.isfinite(sum(self._state.tolist())):  # the same sum, a list's: faster
             self._fail(f"non-finite state {self._state.tolist()}")
 
     def advance(self) -> str | None:
