@@ -5,6 +5,8 @@ of a batch's rows after a plant step, bit for bit, on random values and on the e
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 
@@ -142,3 +144,15 @@ def test_a_start_is_the_error_and_its_flags():
         assert_same_doubles(error, numpy_errors(state, set_point, [2]))
         outside = numpy_outside(error, low, high)
         assert flags == outside[0] * 1 + outside[1] * 2 + outside[2] * 4
+
+
+def test_a_task_that_started_an_episode_pickles():
+    from benchmark.plants.plant_file import load_plant_definition
+
+    task = load_plant_definition("cartpole").task
+    state = np.array([0.1, -0.2, 0.05, 0.3])
+    before = task.start_of(state)
+    again = pickle.loads(pickle.dumps(task))  # as the runner sends it to a worker
+    after = again.start_of(state)
+    assert_same_doubles(after[0], before[0])
+    assert after[1] == before[1]

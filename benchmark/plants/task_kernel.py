@@ -135,6 +135,11 @@ class Start:
         self._memory = [_memory(a) for a in self._arrays]
         self._start = _library().start
 
+    def __reduce__(self) -> tuple:
+        """Pickled as its arrays (a task sent to a worker), bound again where it lands."""
+        set_point, wrap, low, high = self._arrays
+        return Start, (set_point, wrap, (low, high))
+
     def __call__(self, state: np.ndarray) -> tuple[np.ndarray, int]:
         """The error ``(n,)`` of ``state`` ``(n,)`` (a new array) and its flags."""
         state = np.ascontiguousarray(state, dtype=np.float64)
