@@ -115,3 +115,19 @@ def test_without_a_compiler_the_loop_is_refused_naming_it(tmp_path, monkeypatch)
     assert not (tmp_path / "phydrl-bench").exists() or not any(
         (tmp_path / "phydrl-bench").iterdir()
     )
+
+
+def test_rows_and_arrays_the_loop_would_read_past_are_refused():
+    batch = FMUPlantBatch(load_plant_definition("cartpole").spec, 2)
+    try:
+        for plant in batch.plants:
+            plant.reset(np.zeros(4))
+        with pytest.raises(IndexError, match="rows"):
+            batch.step(np.array([0, 2]), np.zeros((2, 1)))
+        with pytest.raises(ValueError, match="actions of shape"):
+            batch.step(np.array([0, 1]), np.zeros((1, 1)))
+        with pytest.raises(ValueError, match="disturbances of shape"):
+            batch.step(None, np.zeros((2, 1)), np.zeros((2, 1)))
+        assert batch.step(None, np.zeros((2, 1)), np.zeros((2, 2))) == {}
+    finally:
+        batch.close()

@@ -138,12 +138,14 @@ class FMUPlantBatch(PlantBatch):
         self._fmu_plants = plants
         self._codes = np.zeros(size, dtype=np.int32)
         self._action_bounds = np.array([spec.action_low, spec.action_high], dtype=np.float64)
-        self._loop_arrays: ctypes.pointer | None = None
+        self._loop_arrays: FMUBatchArrays | None = None
+        self._loop_reference: object = None
         self._actions_at = self.actions.ctypes.data
 
-    def _arrays(self) -> ctypes.pointer:
-        """The loop's arrays (:class:`~benchmark.plants.fmu_loop.FMUBatchArrays`), fixed for
-        the batch's life: made at the first step (the model's functions are then loaded)."""
+    def _arrays(self) -> object:
+        """A reference to the loop's arrays (:class:`~benchmark.plants.fmu_loop.FMUBatchArrays`,
+        passed by ``ctypes.byref``), fixed for the batch's life: made at the first step (the
+        model's functions are then loaded)."""
         if self._loop_arrays is None:
             model = self._model
             in_vr = np.asarray(model.input_refs, dtype=np.uint32)
@@ -167,8 +169,8 @@ class FMUPlantBatch(PlantBatch):
                 self._codes.ctypes.data,
                 int(model.fmi3),
             )
-            self._loop_arrays = ctypes.pointer(arrays)
-        return self._loop_arrays
+            self._loop_arrays, self._loop_reference = arrays, ctypes.byref(arrays)
+        return self._loop_reference
 
     def step(
         self, rows: Rows, actions: np.ndarray, disturbances: np.ndarray | None = None
@@ -181,10 +183,14 @@ class FMUPlantBatch(PlantBatch):
         else:
             rows = np.ascontiguousarray(rows, dtype=np.int64)
             k, at = len(rows), rows.ctypes.data
+            if k and not (rows.min() >= 0 and rows.max() < self.size):
+                raise IndexError(f"rows {rows.tolist()} of a batch of {self.size}")
         if actions is not self.actions:
             actions = np.ascontiguousarray(actions, dtype=np.float64)
+        _check_shape("actions", actions, (k, self.spec.n_action))
         if disturbances is not None:
             disturbances = np.ascontiguousarray(disturbances, dtype=np.float64)
+            _check_shape("disturbances", disturbances, (k, len(self.spec.disturbance_names)))
         pushed = None if disturbances is None else disturbances.ctypes.data
         acting = self._actions_at if actions is self.actions else actions.ctypes.data
         if not self._loop(self._arrays(), k, at, acting, pushed):
@@ -212,6 +218,12 @@ class FMUPlantBatch(PlantBatch):
             super().close()
         finally:
             self._model.close()
+
+
+def _check_shape(name: str, array: np.ndarray, shape: tuple[int, int]) -> None:
+    """``array`` has ``shape`` (the compiled loop reads exactly that much of it)."""
+    if array.shape != shape:
+        raise ValueError(f"{name} of shape {shape}, not {array.shape}")
 
 
 def batch_size_limit(spec: PlantSpec) -> int:
