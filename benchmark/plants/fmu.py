@@ -353,8 +353,8 @@ class FMUPlant:
         """One control period from the inputs already in the input buffer (the action,
         clipped, then the disturbances), without raising: the new state is in the state
         buffer, not yet checked for finiteness. Returns None, or why the step failed
-        (:meth:`failed`). :meth:`step` is this with the inputs written first; a batch
-        writes every instance's inputs at once and then advances each."""
+        (:meth:`failed`). :meth:`step` is this with the inputs written first; a batch's
+        compiled loop (:mod:`benchmark.plants.fmu_loop`) makes the same calls."""
         status = self._set(*self._set_inputs)
         if status >= _FAILED:
             return self.failed(f"setting the inputs returned FMI status {status}")
