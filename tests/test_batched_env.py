@@ -186,7 +186,8 @@ def test_a_plant_failure_ends_one_episode_and_not_the_others():
             batch.reset(i, seed=i)
         plant = batch.plants.plants[1]
         plant._fmu.setFloat64([plant._param_ref["solver_step"]], [-1.0])  # doStep fails
-        arrays = batch.plants._arrays().contents  # the compiled loop's arrays and functions
+        batch.plants._arrays()  # made: the compiled loop's arrays and functions
+        arrays = batch.plants._loop_arrays
         get = GET_FLOAT64(arrays.get)
         nan_at = int(batch.plants._handles[2])
 
