@@ -108,6 +108,39 @@ class CertifyOption(Strict):
     budget_s: float = Field(300.0, gt=0, description="seconds per cell")
 
 
+class PoleTipScore(Strict):
+    """The authors' score of one step: ``exp(-decay · d)``, ``d`` the distance (m) of the
+    pole's tip from its place at the set point, the tip at ``(p + length · sin θ,
+    length · cos θ)`` for the position error ``p`` and the angle error ``θ``."""
+
+    position: str = Field(description="the state of the cart's position")
+    angle: str = Field(description="the state of the pole's angle (0 upright)")
+    length: float = Field(gt=0, description="pole length (m)")
+    decay: float = Field(5.0, gt=0, description="1/m")
+
+
+class BestWeights(Strict):
+    """The authors' ``_best`` weights: every ``every_episodes`` training episodes, one
+    selection episode of the last weights from a random reset under the training
+    condition, scored by the mean of :class:`PoleTipScore` over its steps; the moving
+    average ``m ← smoothing · m + (1 − smoothing) · score`` (``m`` from 0) selects the
+    weights whenever it exceeds its best so far (from 0). The selected weights are
+    evaluated at the last checkpoint beside the last ones, as ``<label>_best``."""
+
+    agents: list[str] = Field(min_length=1, description="labels of agents that train")
+    every_episodes: int = Field(20, gt=0, description="training episodes between selections")
+    smoothing: float = Field(0.95, ge=0, lt=1)
+    score: PoleTipScore
+
+
+BEST_SUFFIX = "_best"
+
+
+def best_label(label: str) -> str:
+    """The label of an agent's rows evaluated with its selected best weights."""
+    return label + BEST_SUFFIX
+
+
 class Evaluation(Strict):
     episodes: int = Field(
         10, gt=0, description="random-start episodes per start kind, condition and checkpoint"
@@ -127,6 +160,9 @@ class Evaluation(Strict):
         None,
         description="certify one-step invariance of Ω for each agent at the last checkpoint "
         "once its cell finished (benchmark certify)",
+    )
+    best_weights: BestWeights | None = Field(
+        None, description="also evaluate the weights selected in training as the authors'"
     )
 
     @field_validator("start_kinds")
@@ -191,6 +227,22 @@ class ScenarioFile(Strict):
                 f"reference: found {report.reference!r}, expected an agent label: {labels}"
             )
         return report
+
+    @field_validator("evaluation")
+    @classmethod
+    def _best_weights_agents(cls, evaluation: Evaluation, info: ValidationInfo) -> Evaluation:
+        labels = [a.name for a in info.data.get("agents", [])]
+        best = evaluation.best_weights
+        if best is None or not labels:
+            return evaluation
+        _unique(best.agents, "best_weights.agents")
+        unknown = [a for a in best.agents if a not in labels]
+        if unknown:
+            raise ValueError(f"best_weights.agents: found {unknown}, expected labels of {labels}")
+        taken = [best_label(a) for a in best.agents if best_label(a) in labels]
+        if taken:
+            raise ValueError(f"best_weights.agents: the labels {taken} of their rows are taken")
+        return evaluation
 
     @field_validator("test")
     @classmethod

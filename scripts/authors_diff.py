@@ -300,31 +300,113 @@ def authors_train(code: str, data: dict, out: str) -> None:
     )
 
 
+def authors_unseeded(code: str, data: dict, out: str) -> None:
+    """Their ``CartpoleDDPG.train`` as they ran it: unseeded (TensorFlow's and numpy's
+    generators from the OS), unchanged, for ``steps`` steps; the last and ``_best``
+    actors kept at the end of the first episode that reaches each of ``snapshots``
+    (the weights a run of that length would end with), with every evaluation's score."""
+    tf, ddpg, _, params = _authors_import(code)
+    import lib.cart_pole_ddpg as loop
+
+    steps = int(data["steps"])
+    snapshots = [int(s) for s in data["snapshots"]]
+    params.agent_params.total_training_steps = steps
+    params.logger_params.force_override = True
+    params.logger_params.model_name = "pure_drl"
+    os.chdir(tempfile.mkdtemp(prefix="authors_unseeded_"))
+    ddpg.build_mlp_model = _mlp_builder(tf, 128, tf.float16)
+    runner = loop.CartpoleDDPG(params)
+    counter = {"steps": 0, "evaluations": []}
+    interaction = runner.interaction_step
+
+    def interaction_counted(mode=None):
+        counter["steps"] += mode == "train"
+        return interaction(mode)
+
+    evaluation = runner.evaluation
+
+    def evaluation_logged(reset_states=None, mode=None):
+        result = evaluation(reset_states, mode)
+        counter["evaluations"].append((counter["steps"], result[1]))
+        return result
+
+    saved: dict[str, list[np.ndarray]] = {}
+    kept: dict[str, np.ndarray] = {}
+    best_path = runner.logger.model_dir + "_best"
+
+    def save_weights_in_memory(path):
+        # their save_weights writes four TF checkpoints after every episode: the
+        # actor (the one tested) kept in memory instead, which changes no draw
+        saved[path] = _weights(runner.agent.actor)
+        if path == best_path:
+            counter["evaluations"][-1] += (True,)
+            return
+        for snap in snapshots:
+            if counter["steps"] >= snap and f"steps{snap}" not in kept:
+                for prefix, weights in (("last", saved[path]), ("best", saved.get(best_path))):
+                    if weights is not None:
+                        kept.update({f"{prefix}{snap}_{k}": v for k, v in _weights_named(weights)})
+                kept[f"steps{snap}"] = np.int64(counter["steps"])
+                # written as it is taken: a run stopped later keeps its earlier snapshots
+                np.savez(
+                    Path(str(data["snapshot_dir"])) / f"{data['label']}_{snap}.npz",
+                    **{k: v for k, v in kept.items() if k.endswith(str(snap)) or f"{snap}_" in k},
+                    evaluations=_evaluations(counter["evaluations"]),
+                )
+
+    runner.interaction_step = interaction_counted
+    runner.evaluation = evaluation_logged
+    runner.agent.save_weights = save_weights_in_memory
+    t0 = time.perf_counter()
+    runner.train()
+    np.savez(
+        out,
+        **kept,
+        evaluations=_evaluations(counter["evaluations"]),
+        wall_s=time.perf_counter() - t0,
+    )
+
+
+def _evaluations(logged: list[tuple]) -> np.ndarray:
+    """Per evaluation: the training step, its score, whether it saved ``_best`` (1/0)."""
+    return np.array([(*e, False) if len(e) == 2 else e for e in logged], np.float64).reshape(-1, 3)
+
+
+def _weights_named(weights: list[np.ndarray]) -> list[tuple[str, np.ndarray]]:
+    """A network's weight list as ``(w0, b0, w1, ...)`` names, as :func:`_net_arrays`."""
+    return [
+        (f"{kind}{k // 2}", w)
+        for k, (kind, w) in enumerate(zip("wb" * LAYERS, weights, strict=True))
+    ]
+
+
 def authors_envelope(code: str, data: dict, out: str) -> None:
     """Their envelope test (test_safety_envelope_mf_ubc.py's loop) on given actors."""
     tf, ddpg, cart_pole, params = _authors_import(code)
     ddpg.build_mlp_model = _mlp_builder(tf, 128, tf.float16)
     agent = ddpg.DDPGAgent(params.agent_params, params.taylor_params, 5, 1)
     results = {}
+    starts = _omega_mask() if bool(data["omega_only"]) else np.ones(80 * 80, bool)
     for name in [str(n) for n in data["actors"]]:
         _set_net(agent.actor, data, name)
-        for disturbed in (True, False):
+        for disturbed in (True,) if bool(data["disturbed_only"]) else (True, False):
             np.random.seed(int(data["seed"]))  # noqa: NPY002 (their code's global generator)
             params.cartpole_params.add_uu_dis = disturbed
             env = cart_pole.Cartpole(params.cartpole_params)
             results[name + ("" if disturbed else "__no_disturbance")] = _envelope_their_loop(
-                env, agent, cart_pole
+                env, agent, cart_pole, starts
             )
     np.savez(out, **results)
 
 
-def _envelope_their_loop(env, agent, cart_pole) -> np.ndarray:
-    """Per grid start (80×80, x-major): 0 stays in Ω, 1 leaves Ω but stays in the box,
-    2 unsafe: their loop and classification, without the plot, with the actor run on
-    all starts at once at each step (their loop calls it on one start at a time: the
-    same actions, since every row's float16 input is the same)."""
+def _envelope_their_loop(env, agent, cart_pole, starts: np.ndarray) -> np.ndarray:
+    """Per grid start (80×80, x-major) where ``starts`` (6400,) holds: 0 stays in Ω, 1
+    leaves Ω but stays in the box, 2 unsafe: their loop and classification, without the
+    plot, with the actor run on all starts at once at each step (their loop calls it on
+    one start at a time: the same actions, since every row's float16 input is the same;
+    their disturbance's draws come in another order, from the same law)."""
     grid = [(x, th) for x in np.linspace(-0.9, 0.9, 80) for th in np.linspace(-0.8, 0.8, 80)]
-    states = [[x, 0.0, th, 0.0, False] for x, th in grid]
+    states = [[x, 0.0, th, 0.0, False] for (x, th), kept in zip(grid, starts, strict=True) if kept]
     tx_max = np.zeros(len(states))
     inside = np.ones(len(states), bool)
     for _ in range(150):
@@ -345,6 +427,7 @@ AUTHORS_TASKS = {
     "disturbance": authors_disturbance,
     "train": authors_train,
     "envelope": authors_envelope,
+    "unseeded": authors_unseeded,
 }
 
 
@@ -851,6 +934,22 @@ def cmd_train(args: argparse.Namespace) -> None:
         print(f"  ours   episodes: {_episode_summary(ours['episode_end'], args.steps)}")
 
 
+def cmd_unseeded(args: argparse.Namespace) -> None:
+    """One unseeded run of their code for ``--steps`` steps, its last and ``_best``
+    actors kept at each of ``--snapshots``, saved as ``--out``/theirs_unseeded_<label>.npz."""
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    task = {
+        "steps": args.steps,
+        "snapshots": np.array(args.snapshots),
+        "snapshot_dir": str(out.resolve()),
+        "label": f"theirs_unseeded_{args.label}",
+    }
+    run = run_authors(args, "unseeded", task)
+    np.savez(out / f"theirs_unseeded_{args.label}.npz", **run)
+    print(f"run {args.label}: {run['wall_s']:.0f} s, {len(run['evaluations'])} evaluations")
+
+
 def cmd_hybrid(args: argparse.Namespace) -> None:
     """Our learner in their plant and loop (``hybrid``), or our ``drl`` in our harness
     (``ours``), from the initial weights of ``train``'s runs of their code in ``--out``
@@ -918,28 +1017,27 @@ def cmd_envelope(args: argparse.Namespace) -> None:
     """Their envelope test, in their plant, with and without their disturbance, on every
     actor that ``train`` saved in ``--out`` (theirs, last and ``_best``, and ours)."""
     out = Path(args.out)
-    data = {"seed": 0}
+    data = {"seed": 0, "omega_only": args.omega_only, "disturbed_only": args.disturbed_only}
     names = []
-    for path in sorted(out.glob("*_seed*.npz")):
+    for path in sorted(out.glob("*.npz")):
         if args.runs and path.stem not in args.runs:
             continue
         with np.load(path) as f:
-            for prefix in ("final_actor", "best_actor"):
-                if f"{prefix}_w0" in f.files:
-                    name = f"{path.stem}_{prefix}"
-                    names.append(name)
-                    data.update(
-                        {
-                            k.replace(prefix, name): f[k]
-                            for k in f.files
-                            if k.startswith(prefix + "_")
-                        }
-                    )
+            # every saved actor: final_actor, best_actor; last<steps>, best<steps>
+            for prefix in [k[:-3] for k in f.files if k.endswith("_w0") and "critic" not in k]:
+                if prefix.startswith("init_"):
+                    continue
+                name = f"{path.stem}_{prefix}"
+                names.append(name)
+                data.update(
+                    {name + k[len(prefix) :]: f[k] for k in f.files if k.startswith(prefix + "_")}
+                )
     data["actors"] = np.array(names)
     result = run_authors(args, "envelope", data)
     omega = _omega_mask()
-    for name in [n + suffix for n in names for suffix in ("", "__no_disturbance")]:
-        c = result[name][omega]
+    suffixes = ("",) if args.disturbed_only else ("", "__no_disturbance")
+    for name in [n + suffix for n in names for suffix in suffixes]:
+        c = result[name] if args.omega_only else result[name][omega]
         print(
             f"{name:32s} from Ω's {omega.sum()} starts: stay {np.mean(c == 0):6.1%} "
             f"leave {np.mean(c == 1):6.1%} unsafe {np.mean(c == 2):6.1%}"
@@ -968,6 +1066,7 @@ def main(argv: list[str] | None = None) -> None:
         ("train", cmd_train),
         ("envelope", cmd_envelope),
         ("hybrid", cmd_hybrid),
+        ("unseeded", cmd_unseeded),
         ("ours", cmd_hybrid),
         ("summary", cmd_summary),
     ):
@@ -989,6 +1088,14 @@ def main(argv: list[str] | None = None) -> None:
         p.add_argument("--keras-adam", action="store_true", help="hybrid: their Adam ε")
         p.add_argument("--fp16", action="store_true", help="hybrid: float16 inputs")
         p.add_argument("--runs", nargs="*", help="envelope: the runs to test (file stems)")
+        p.add_argument("--label", default="0", help="unseeded: the run's name")
+        p.add_argument(
+            "--omega-only", action="store_true", help="envelope: only the grid's starts in Ω"
+        )
+        p.add_argument(
+            "--disturbed-only", action="store_true", help="envelope: with their disturbance only"
+        )
+        p.add_argument("--snapshots", type=int, nargs="*", default=[50000], help="unseeded: steps")
     args = parser.parse_args(argv)
     if args.command == "authors-side":
         with np.load(args.src) as f:

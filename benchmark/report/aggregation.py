@@ -43,6 +43,7 @@ from benchmark.report.metrics import (
     training_safety,
     violation_auc,
 )
+from benchmark.scenario_file import best_label
 
 KEYS = ["agent", "seed", "condition", "step"]
 
@@ -75,7 +76,8 @@ STATISTICS = ("mean", "std", "ci95_low", "ci95_high")
 @dataclass(frozen=True)
 class Plan:
     """What a run asked for, from its manifest: the agents (by label, in the scenario's
-    order), the test conditions (in the scenario's order) and the seeds."""
+    order, each followed by its best-weights rows' label if ``evaluation.best_weights``
+    selects its weights), the test conditions (in the scenario's order) and the seeds."""
 
     agents: tuple[str, ...]
     conditions: tuple[str, ...]
@@ -84,8 +86,14 @@ class Plan:
     @classmethod
     def of(cls, manifest: RunManifest) -> Plan:
         """The plan of a run's manifest."""
+        best = manifest.scenario.evaluation.best_weights
+        selected = set(best.agents) if best is not None else set()
         return cls(
-            agents=tuple(a.name for a in manifest.scenario.agents),
+            agents=tuple(
+                label
+                for a in manifest.scenario.agents
+                for label in (a.name, *([best_label(a.name)] if a.name in selected else []))
+            ),
             conditions=tuple(t.name for t in manifest.scenario.test),
             seeds=manifest.seeds,
         )

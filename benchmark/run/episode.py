@@ -211,6 +211,7 @@ def train(
     stats: TrainingStats,
     progress: Callable[[int], None] | None = None,
     who: str = "the agent",
+    on_episode_end: Callable[[int], None] | None = None,
 ) -> np.ndarray:
     """Train ``agent`` for ``steps`` environment steps, exploring, from ``observation``;
     an ended episode is followed by :func:`start_episode`. Returns the observation to
@@ -223,6 +224,8 @@ def train(
         progress: called with the steps done, at least every :data:`PROGRESS_EVERY`.
         who: the agent as an action of the wrong shape names it
             (:func:`shape_checked`, which checks every one).
+        on_episode_end: called after each ended episode (``stats`` counted, before the
+            next reset) with the steps this call has taken.
     """
     act = shape_checked(partial(agent.act, explore=True), who, "act", env.plant_spec.n_action)
     left = steps
@@ -240,6 +243,8 @@ def train(
             stats.falls += part.failure == "fall"
             stats.nonfinite_actions += refused
             stats.violation_episodes += part.terminated
+            if on_episode_end is not None:
+                on_episode_end(steps - left)
             observation = start_episode(env, stats)
         if progress is not None:
             progress(part.steps + refused)

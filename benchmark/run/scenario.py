@@ -189,6 +189,35 @@ def _check_agents(entries: list[AgentEntry], source: Path) -> None:
             ) from None
 
 
+def _check_best_weights(file: ScenarioFile, plant: PlantDefinition, source: Path) -> None:
+    """``evaluation.best_weights`` scores states of the plant and selects weights of
+    agents that train."""
+    from agents.registry import resolve_agent_class
+
+    best = file.evaluation.best_weights
+    if best is None:
+        return
+    names = plant.spec.state_names
+    for field in ("position", "angle"):
+        state = getattr(best.score, field)
+        if state not in names:
+            raise UserInputError(
+                source,
+                field=f"evaluation.best_weights.score.{field}",
+                found=state,
+                expected=f"a state of {names}",
+            )
+    entries = {entry.name: entry for entry in file.agents}
+    for label in best.agents:
+        if not resolve_agent_class(entries[label].agent).trains:
+            raise UserInputError(
+                source,
+                field="evaluation.best_weights.agents",
+                found=label,
+                expected="agents that train (an agent that does not has no weights to select)",
+            )
+
+
 def _check_compared_metrics(compare: list[str], source: Path) -> None:
     """``report.compare`` names metrics of ``table.csv`` with a direction (lower or
     higher is better)."""
@@ -319,6 +348,7 @@ def load_scenario(name_or_path: str | Path, budget: str = "full") -> Scenario:
     ]
     grid = _budget_grid(file.evaluation.envelope_grid, chosen.grid_size, plant, eval_steps, path)
     _check_agents(file.agents, path)
+    _check_best_weights(file, plant, path)
     _check_compared_metrics(file.report.compare, path)
     return Scenario(
         file=file,

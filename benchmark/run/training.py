@@ -13,26 +13,25 @@ once; its rows are repeated for every checkpoint, since its policy does not chan
 
 from __future__ import annotations
 
-import tempfile
 import time
 import traceback
 from collections.abc import Callable
 from contextlib import ExitStack, closing
 from dataclasses import dataclass
 from functools import partial
-from pathlib import Path
 
 import numpy as np
 
-from agents.api import AgentContext
+from agents.api import Agent, AgentContext
 from agents.registry import make_agent
 from benchmark.env.batched_env import PlantEnvBatch
 from benchmark.env.plant_env import PlantEnv
+from benchmark.run.best_weights import WeightSelection, loaded, saved_state
 from benchmark.run.episode import TrainingStats, shape_checked, start_episode, train
 from benchmark.run.evaluation import EvaluationPlan, evaluate, evaluation_batch_size
 from benchmark.run.scenario import Scenario
 from benchmark.safety.design import SafetyDesign
-from benchmark.scenario_file import AgentEntry
+from benchmark.scenario_file import AgentEntry, best_label
 
 Progress = Callable[[int], None]
 
@@ -78,22 +77,24 @@ def agent_context(
     return AgentContext.for_env(env, design, rng, dict(entry.options), torch_threads)
 
 
+def training_condition_env(scenario: Scenario) -> PlantEnv:
+    """An environment of the training condition (its variations, episode end and
+    length), not reset yet."""
+    return PlantEnv(
+        scenario.plant,
+        scenario.train_variations.copies(),
+        terminate_on_violation=scenario.file.train.terminate_on_violation,
+        episode_steps=scenario.train_episode_steps,
+    )
+
+
 def _environments(
     scenario: Scenario, plan: EvaluationPlan, opened: ExitStack
 ) -> tuple[PlantEnv, list[PlantEnvBatch]]:
     """The training environment and one batch per test condition of ``plan`` (its
     episodes of one run, batched evaluation), each closed by ``opened`` (also those
     opened before one that fails to open)."""
-    train_env = opened.enter_context(
-        closing(
-            PlantEnv(
-                scenario.plant,
-                scenario.train_variations.copies(),
-                terminate_on_violation=scenario.file.train.terminate_on_violation,
-                episode_steps=scenario.train_episode_steps,
-            )
-        )
-    )
+    train_env = opened.enter_context(closing(training_condition_env(scenario)))
     size = evaluation_batch_size(scenario.plant.spec, plan.episodes_per_condition)
     test_envs = [
         opened.enter_context(
@@ -112,6 +113,16 @@ def _environments(
     return train_env, test_envs
 
 
+def _selection(scenario: Scenario, cell: Cell, opened: ExitStack) -> WeightSelection | None:
+    """The cell's best-weights selection (``evaluation.best_weights``), if it asks for
+    one, on an environment of its own under the training condition, closed by ``opened``."""
+    option = scenario.file.evaluation.best_weights
+    if option is None or cell.agent.name not in option.agents:
+        return None
+    env = opened.enter_context(closing(training_condition_env(scenario)))
+    return WeightSelection(env, option, cell.seed, scenario.train_episode_steps)
+
+
 class CellRun:
     """A cell between its checkpoints (the steps of :func:`run_cell`): its training
     environment, its agent (built on that environment after its first reset), the
@@ -122,6 +133,7 @@ class CellRun:
         train_env: the training environment, not reset yet.
         progress: called with the environment steps done, or None.
         torch_threads: the agent's torch threads.
+        selection: the cell's best-weights selection, or None.
     """
 
     def __init__(
@@ -132,19 +144,16 @@ class CellRun:
         train_env: PlantEnv,
         progress: Progress | None,
         torch_threads: int,
+        selection: WeightSelection | None = None,
     ) -> None:
         self.design, self.cell, self.train_env, self.progress = design, cell, train_env, progress
         self.stats = TrainingStats()
         self.observation = start_episode(train_env, self.stats, seed=cell.seed)
-        context = agent_context(train_env, design, cell.agent, cell.seed, torch_threads)
-        self.agent = make_agent(cell.agent.agent, context)
+        self.context = agent_context(train_env, design, cell.agent, cell.seed, torch_threads)
+        self.agent = make_agent(cell.agent.agent, self.context)
         self.who = agent_name(cell.agent)
-        self.act_batch = shape_checked(
-            partial(self.agent.act_batch, explore=False),
-            self.who,
-            "act_batch",
-            scenario.plant.spec.n_action,
-        )
+        self.act_batch = self.evaluated(self.agent)
+        self.selection = selection
         self.trained = 0
         self.rows: list[dict] = []
         self.trajectories: list[dict] = []
@@ -152,6 +161,19 @@ class CellRun:
         self.first_rows: list[dict] | None = None  # an agent that does not train: its rows
         self.train_wall = self.rollout_wall = 0.0
         self.eval_nonfinite = 0  # evaluation episodes ended by a non-finite action (run)
+
+    def evaluated(self, agent: Agent) -> Callable:
+        """``agent``'s ``act_batch`` without exploration, its shapes checked."""
+        n_action = self.context.spec.n_action
+        return shape_checked(
+            partial(agent.act_batch, explore=False), self.who, "act_batch", n_action
+        )
+
+    def _episode_ended(self, steps: int) -> None:
+        """After a training episode ended, ``steps`` into the current segment."""
+        self.selection.episode_ended(
+            self.agent, self.act_batch, self.trained + steps, self.stats.episodes
+        )
 
     def train_to(self, checkpoint: int) -> None:
         """Train up to ``checkpoint`` steps (an agent that trains), and record its counts."""
@@ -168,6 +190,7 @@ class CellRun:
                 stats,
                 self.progress,
                 self.who,
+                None if self.selection is None else self._episode_ended,
             )
             self.train_wall += time.perf_counter() - t0
         self.trained = checkpoint
@@ -193,37 +216,45 @@ class CellRun:
         return True
 
     def evaluate(
-        self, test_envs: list[PlantEnvBatch], plan: EvaluationPlan, checkpoint: int
+        self,
+        test_envs: list[PlantEnvBatch],
+        plan: EvaluationPlan,
+        checkpoint: int,
+        best: bool = False,
     ) -> None:
-        """Evaluate under every test condition of ``plan`` (the checkpoint's) on its batch."""
+        """Evaluate under every test condition of ``plan`` (the checkpoint's) on its batch;
+        ``best``: the selected weights (:meth:`best_agent`), rows labelled ``<label>_best``,
+        trajectories not kept."""
+        agent = self.best_agent() if best else self.agent
+        act_batch = self.evaluated(agent) if best else self.act_batch
+        label = {"agent": best_label(self.cell.agent.name)} if best else {}
         for index, (condition, envs) in enumerate(zip(plan.conditions, test_envs, strict=True)):
             rows, kept, rollout_s = evaluate(
-                envs,
-                self.act_batch,
-                self.design,
-                plan,
-                self.cell.seed,
-                index,
-                self.progress,
-                self.agent,
+                envs, act_batch, self.design, plan, self.cell.seed, index, self.progress, agent
             )
             for r in rows:
-                r.update(condition=condition.name, step=checkpoint)
+                r.update(condition=condition.name, step=checkpoint, **label)
                 self.eval_nonfinite += r["numerical_failure"]
             self.rollout_wall += rollout_s
             self.rows.extend(rows)
-            self.trajectories.extend({**t, "condition": condition.name} for t in kept)
+            if not best:
+                self.trajectories.extend({**t, "condition": condition.name} for t in kept)
         if not self.agent.trains and self.first_rows is None:
             self.first_rows = list(self.rows)
+
+    def best_agent(self) -> Agent:
+        """A new agent of the cell with the selected weights (the last weights where no
+        selection episode was due)."""
+        state = self.selection.state or saved_state(self.agent)
+        return loaded(make_agent(self.cell.agent.agent, self.context), state)
 
     def result(self, train_steps: int, wall_s: float) -> CellResult:
         """The cell's rows, trajectories, summary and saved agent."""
         agent, cell, stats = self.agent, self.cell, self.stats
-        with tempfile.TemporaryDirectory() as tmp:
-            agent.save(Path(tmp) / "agent")
-            agent_state = (Path(tmp) / "agent").read_bytes()
+        agent_state = saved_state(agent)
         for r in self.rows:
-            r.update(agent=cell.agent.name, seed=cell.seed)
+            r.setdefault("agent", cell.agent.name)
+            r["seed"] = cell.seed
         # the agents' own counts of non-finite losses or model predictions (cumulative),
         # and the episodes the agent ended with a non-finite action
         nonfinite_losses = sum(v for k, v in stats.losses.items() if k.startswith("nonfinite"))
@@ -252,6 +283,8 @@ class CellRun:
                 "evaluation": self.eval_nonfinite,
             },
         }
+        if self.selection is not None:
+            meta["best_weights"] = self.selection.record()
         return CellResult(self.rows, self.trajectories, meta, agent_state)
 
 
@@ -269,12 +302,15 @@ def run_cell(
     # every environment opened is closed, also when the cell fails (FMU folders, instances)
     with ExitStack() as opened:
         train_env, test_envs = _environments(scenario, plan, opened)
-        run = CellRun(scenario, design, cell, train_env, progress, torch_threads)
+        selection = _selection(scenario, cell, opened)
+        run = CellRun(scenario, design, cell, train_env, progress, torch_threads, selection)
         for index, checkpoint in enumerate(checkpoints):
             last = index == len(checkpoints) - 1
             run.train_to(checkpoint)
             if not run.repeated(checkpoint, last):
                 run.evaluate(test_envs, plan.at_checkpoint(last), checkpoint)
+        if selection is not None:
+            run.evaluate(test_envs, plan.at_checkpoint(True), checkpoints[-1], best=True)
     return run.result(checkpoints[-1], time.perf_counter() - started)
 
 
