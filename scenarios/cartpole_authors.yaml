@@ -45,3 +45,12 @@ test:
 evaluation:
   episodes: 10
   envelope_grid: {states: [x, theta], size: 80, steps: 150}
+  # Their test scripts load the `_best` weights (CartpoleDDPG.train): every 20 training
+  # episodes one 1000-step episode from a random reset, scored by the mean of
+  # exp(-5 |tip - upright tip|) (pole length 0.64 m), smoothed m <- 0.95 m + 0.05 score;
+  # the rows `drl_best` and `phydrl_mlp_best` beside the last weights' rows.
+  best_weights:
+    agents: [phydrl_mlp, drl]
+    every_episodes: 20
+    smoothing: 0.95
+    score: {position: x, angle: theta, length: 0.64, decay: 5.0}

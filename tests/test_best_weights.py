@@ -6,6 +6,7 @@ the option's validation."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -121,10 +122,9 @@ def test_the_selected_weights_are_those_a_run_stopped_at_their_step_ends_with(tm
 
 def check_refused(tmp_path, change, field: str) -> None:
     path = scenario_file(tmp_path, "refused", 100, best=True)
-    data = yaml.safe_load(open(path))
+    data = yaml.safe_load(Path(path).read_text())
     change(data)
-    with open(path, "w") as f:
-        yaml.safe_dump(data, f)
+    Path(path).write_text(yaml.safe_dump(data))
     with pytest.raises(UserInputError) as caught:
         load_scenario(path)
     assert field in str(caught.value)
