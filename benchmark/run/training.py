@@ -151,7 +151,7 @@ class CellRun:
         self.observation = start_episode(train_env, self.stats, seed=cell.seed)
         self.context = agent_context(train_env, design, cell.agent, cell.seed, torch_threads)
         self.agent = make_agent(cell.agent.agent, self.context)
-        self.who = agent_name(cell.agent)
+        self.who, self.n_action = agent_name(cell.agent), scenario.plant.spec.n_action
         self.act_batch = self.evaluated(self.agent)
         self.selection = selection
         self.trained = 0
@@ -164,9 +164,8 @@ class CellRun:
 
     def evaluated(self, agent: Agent) -> Callable:
         """``agent``'s ``act_batch`` without exploration, its shapes checked."""
-        n_action = self.context.spec.n_action
         return shape_checked(
-            partial(agent.act_batch, explore=False), self.who, "act_batch", n_action
+            partial(agent.act_batch, explore=False), self.who, "act_batch", self.n_action
         )
 
     def _episode_ended(self, steps: int) -> None:
