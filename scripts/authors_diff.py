@@ -39,6 +39,11 @@ same as ours to 1e-15, ``step``), with and without their disturbance.
 plant and their loop, from the initial weights of a ``train`` run of their code;
 ``ours``: our ``drl`` alone from those weights; both with ``--no-disturbance``, and
 ``hybrid`` with ``--keras-adam`` (their Adam ε at every step) and ``--fp16``.
+``unseeded``: one run of their ``train`` as they ran it (unseeded, unchanged) for
+``--steps``, its last and ``_best`` actors kept at each of ``--snapshots`` steps and
+written as each is taken (``<out>/theirs_unseeded_<label>_<steps>.npz``), with every
+evaluation's step, score and whether it saved ``_best``; ``envelope --omega-only
+--disturbed-only`` tests only the grid's starts in Ω, with their disturbance only.
 ``summary``: per run and seed, the share of fixed states where the actor saturates at
 ±1, the critic loss, the episode lengths.
 
