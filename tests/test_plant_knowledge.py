@@ -15,7 +15,7 @@ import yaml
 from agents.api import AgentContext
 from agents.registry import make_agent
 from benchmark.env.plant_env import PlantEnv
-from benchmark.plants.bundle import bundles, plant_knowledge
+from benchmark.plants.bundle import knowledge_names, plant_knowledge
 from benchmark.plants.plant_file import load_plant_definition
 from benchmark.run.fingerprint import fingerprint_of
 from benchmark.run.runner import agent_knowledge, run_scenario
@@ -116,7 +116,7 @@ def test_cartpole_authors_has_the_cartpoles_features_without_its_symmetry():
     ids=lambda p: str(p.relative_to(ROOT)),
 )
 def test_every_shipped_plant_file_names_its_knowledge(path):
-    assert yaml.safe_load(path.read_text())["knowledge"] in bundles()
+    assert yaml.safe_load(path.read_text())["knowledge"] in knowledge_names()
     assert (
         load_plant_definition(path).spec.knowledge == yaml.safe_load(path.read_text())["knowledge"]
     )

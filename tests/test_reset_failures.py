@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 import benchmark.env.batched_env as batched_env
-import benchmark.env.plant_env as plant_env
 from benchmark.env.plant_env import PlantEnv
 from benchmark.errors import PlantFailure
 from benchmark.plants.batched import PlantBatch
@@ -76,15 +75,14 @@ class Recorder:
 
 @pytest.fixture
 def flaky(monkeypatch) -> list[FlakyPlant]:
-    """Every PlantEnv, and every instance of a batch of them, opens a FlakyPlant; the
-    list holds them in the order opened."""
+    """Every instance of a plant batch (a PlantEnv is a batch of one) opens a FlakyPlant;
+    the list holds them in the order opened."""
     opened: list[FlakyPlant] = []
 
     def open_flaky(spec: PlantSpec, rng=None) -> Plant:
         opened.append(FlakyPlant(spec))
         return opened[-1]
 
-    monkeypatch.setattr(plant_env, "open_plant", open_flaky)
     monkeypatch.setattr(
         batched_env,
         "open_plant_batch",

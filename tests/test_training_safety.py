@@ -30,8 +30,9 @@ import numpy as np
 import pytest
 import yaml
 
-import benchmark.env.plant_env as plant_env
+import benchmark.env.batched_env as batched_env
 from benchmark.errors import PlantFailure
+from benchmark.plants.batched import PlantBatch
 from benchmark.plants.interface import Plant, PlantSpec
 from benchmark.plants.plant_file import load_plant_definition
 from benchmark.report import legacy
@@ -118,7 +119,11 @@ def test_training_counts_at_each_checkpoint_match_the_hand_count(tmp_path, monke
         opened.append(ScriptedPlant(spec, scripted=not opened))  # the first: training
         return opened[-1]
 
-    monkeypatch.setattr(plant_env, "open_plant", open_scripted)
+    monkeypatch.setattr(
+        batched_env,
+        "open_plant_batch",
+        lambda spec, n: PlantBatch([open_scripted(spec) for _ in range(n)]),
+    )
     cell = Cell(0, scenario.file.agents[0], 0)
     result = run_cell(scenario, design, cell)
     assert opened[0].steps == 24  # the training plant took exactly the budget
