@@ -15,6 +15,7 @@ drl_trials:
   - scenario: scenarios/trials/exploration_phydrl.yaml
 cartpole_nominal:
   - scenario: scenarios/cartpole_nominal_8seeds.yaml
+  - scenario: scenarios/perf/nominal_study.yaml
 cartpole_mismatch:
   - scenario: scenarios/cartpole_mismatch.yaml
 a1_sweep:
