@@ -9,10 +9,14 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 import yaml
 
 from benchmark.errors import UserInputError
+from benchmark.report.aggregation import Plan, cell_table, checkpoint_table, summary_table
+from benchmark.report.comparisons import run_comparisons
+from benchmark.report.metrics import steps_to_safe
 from benchmark.run.best_weights import MovingAverageRule, pole_tip_scores
 from benchmark.run.scenario import load_scenario, scenario_design
 from benchmark.run.training import Cell, run_cell
@@ -157,3 +161,58 @@ def test_a_score_state_not_of_the_plant_is_refused(tmp_path):
         data["evaluation"]["best_weights"]["score"]["angle"] = "phi"
 
     check_refused(tmp_path, angle, "evaluation.best_weights.score.angle")
+
+
+def test_a_best_weights_row_has_no_sample_efficiency_and_is_not_compared_on_it(tmp_path):
+    """The ``_best`` row is evaluated once, with weights of a step of their own: its
+    "Ω safe at" would be the last checkpoint by construction (the artefact that called
+    a safe ``_best`` row worse than its reference). It has none, is not censored as
+    "never", and the last weights' row keeps the figures computed from its checkpoints."""
+    path = Path(scenario_file(tmp_path, "curve", 240, best=True))
+    data = yaml.safe_load(path.read_text())
+    data["budget"]["eval_interval"] = 120  # two checkpoints of the last weights
+    data["agents"].append({"agent": "lmi"})  # a reference safe from its first checkpoint
+    path.write_text(yaml.safe_dump(data))
+    scenario = load_scenario(str(path))
+    rows, meta = [], []
+    for index, entry in enumerate(scenario.file.agents):
+        for seed in (0, 1):
+            result = run_cell(scenario, scenario_design(scenario), Cell(index, entry, seed))
+            rows += result.rows
+            meta.append(result.meta)
+    episodes = pd.DataFrame(rows)
+    # an uncertified run's cells, as the run's tables build them (with_certificates)
+    cells = cell_table(checkpoint_table(episodes), meta).assign(
+        certified_share=np.nan, falsified=np.nan
+    )
+    best = cells[cells["agent"] == "drl_best"]
+    last = cells[cells["agent"] == "drl"]
+    assert not best["training_curve"].any() and last["training_curve"].all()
+    for kind in ("omega", "reset"):
+        assert best[f"steps_to_safe_{kind}"].isna().all()
+        assert best[f"violation_auc_{kind}"].isna().all()
+        for (_, row), (_, group) in zip(
+            last.sort_values("seed").iterrows(),
+            checkpoint_table(episodes[episodes["agent"] == "drl"]).groupby("seed"),
+            strict=True,
+        ):
+            steps = group["step"].to_numpy()
+            rates = group[f"violation_rate_{kind}"].to_numpy()
+            expected = steps_to_safe(steps, rates)
+            assert row[f"steps_to_safe_{kind}"] == pytest.approx(expected, nan_ok=True)
+    agents = ("drl", "drl_best", "lmi")
+    plan = Plan(agents=agents, conditions=("nominal",), seeds=(0, 1))
+    table = summary_table(cells, "curve", plan, []).set_index("agent")
+    assert table.loc["drl_best", "steps_to_safe_omega_reached"] == "0/0"
+    assert table.loc["lmi", "steps_to_safe_omega_reached"] == "2/2"
+    assert table.loc["lmi", "steps_to_safe_omega_mean"] == 0  # safe before any training
+    frame = run_comparisons(
+        "curve", cells, episodes, agents, ("nominal",), "lmi",
+        ("steps_to_safe_omega", "violation_rate_omega"),
+    ).set_index(["agent", "metric"])  # fmt: skip
+    safe_at = frame.loc[("drl_best", "steps_to_safe_omega")]
+    assert safe_at["verdict"] == "not compared" and "drl_best has no value" in safe_at["reason"]
+    # the last weights' row is compared on it (censored where never safe), and the
+    # best-weights row on its rates
+    assert frame.loc[("drl", "steps_to_safe_omega"), "verdict"] != "not compared"
+    assert frame.loc[("drl_best", "violation_rate_omega"), "verdict"] != "not compared"

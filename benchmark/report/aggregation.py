@@ -9,7 +9,9 @@
    violation-rate curve of each kind; the final checkpoint's figures (the grid's: the
    last checkpoint with a grid) are the cell's result; the training-time safety counts
    of the cell's summary (:func:`benchmark.report.metrics.training_safety`)
-   (:func:`cell_table`);
+   (:func:`cell_table`). A best-weights row (``<label>_best``) is evaluated once, with
+   weights selected at a step of their own: it has no training curve
+   (``training_curve`` False), so no steps-to-safe and no area;
 3. per agent and condition over seeds: mean, std and the 95 % Student-t confidence
    interval (:func:`benchmark.report.metrics.seed_statistics`) (:func:`summary_table`).
 
@@ -174,22 +176,27 @@ def _last_measured(values: pd.Series) -> float:
 def cell_table(checkpoints: pd.DataFrame, meta: list[dict]) -> pd.DataFrame:
     """Step 2: one row per agent, seed and condition, from the final checkpoint, with
     the sample-efficiency figures of each kind over its checkpoints (the grid's only
-    where every checkpoint has grid starts in Ω) and the cell's training counts."""
+    where every checkpoint has grid starts in Ω; none for a best-weights row, whose
+    ``training_curve`` is False) and the cell's training counts."""
     rows = []
     by_key = {(m["agent"], m["seed"]): m for m in meta}
+    selected = {best_label(m["agent"]) for m in meta if "best_weights" in m}
     for (agent, seed, _condition), group in checkpoints.groupby(["agent", "seed", "condition"]):
         group = group.sort_values("step")
         final = group.iloc[-1].to_dict()
+        final["training_curve"] = curve = agent not in selected
         steps = group["step"].to_numpy()
         for kind in RANDOM_KINDS:
             rates = group[f"violation_rate_{kind}"]
-            measured = rates.notna().to_numpy()
+            measured = rates.notna().to_numpy() & curve
             at, values = steps[measured], rates.to_numpy()[measured]
             final[f"steps_to_safe_{kind}"] = steps_to_safe(at, values) if len(at) else math.nan
             final[f"violation_auc_{kind}"] = violation_auc(at, values) if len(at) else math.nan
         grid_rates = group["violation_rate_grid"]
         final["steps_to_safe_grid"] = (
-            steps_to_safe(steps, grid_rates.to_numpy()) if grid_rates.notna().all() else math.nan
+            steps_to_safe(steps, grid_rates.to_numpy())
+            if curve and grid_rates.notna().all()
+            else math.nan
         )
         last_grid = group[group["envelope_invariance"].notna()].tail(1)
         for name in GRID_METRICS:
@@ -227,8 +234,9 @@ def summary_table(
             for key in SUMMARY_COLUMNS:
                 figures = seed_statistics(group[key].astype(float).to_numpy())
                 row.update({f"{key}_{stat}": figures[stat] for stat in STATISTICS})
+            curves = group[group["training_curve"]] if len(group) else group
             for kind in EVALUATION_KINDS:
-                reached = int(group[f"steps_to_safe_{kind}"].notna().sum())
-                row[f"steps_to_safe_{kind}_reached"] = f"{reached}/{len(group)}"
+                reached = int(curves[f"steps_to_safe_{kind}"].notna().sum())
+                row[f"steps_to_safe_{kind}_reached"] = f"{reached}/{len(curves)}"
             rows.append(row)
     return pd.DataFrame(rows)

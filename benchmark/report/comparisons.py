@@ -36,7 +36,8 @@ A steps-to-safe value of a seed that never became safe is censored: it counts as
 than any reached value. Where a compared seed has such a value, the difference of means
 is undefined (NaN); the test uses the probability of improvement as its statistic
 (sign of each paired difference where paired) and the verdict asks its interval to
-exclude one half.
+exclude one half. A best-weights row has no training curve, so no steps-to-safe: it is
+not censored but not compared.
 
 Every resampling is seeded by the comparison's names, so the same run gives the same
 bytes. Fewer than two seeds on either side give no comparison, with the reason.
@@ -286,7 +287,8 @@ def metric_samples(
     metric = METRICS[key]
     if key.startswith("steps_to_safe_") and metric.kind in RANDOM_KINDS:
         measured = rows[f"violation_rate_{metric.kind}"].notna().to_numpy()
-        values = np.where(np.isnan(values) & measured, _censored_value(metric.better), values)
+        never = np.isnan(values) & measured & rows["training_curve"].to_numpy(dtype=bool)
+        values = np.where(never, _censored_value(metric.better), values)
     keep = ~np.isnan(values)
     seeds = rows["seed"].to_numpy()[keep]
     values = values[keep]
