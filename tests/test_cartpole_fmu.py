@@ -8,6 +8,7 @@ read back from the FMU.
 from __future__ import annotations
 
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -315,9 +316,29 @@ def test_non_finite_state_is_an_error_and_keeps_the_state(slave, vr, log):
     with pytest.raises(FMICallException) as failure:
         slave.doStep(PERIOD, PERIOD)
     assert failure.value.status == fmi3Error
-    assert any("non-finite" in message for message in log)
+    # the states named in their order, the time the first substep reached, the time kept
+    (message,) = [m for m in log if "non-finite" in m]
+    found = re.fullmatch(
+        r"non-finite state at t = (\S+): x = \S+, x_dot = \S+, theta = \S+, "
+        r"theta_dot = \S+; state left at t = (\S+)",
+        message,
+    )
+    assert found is not None, message
+    substep = PERIOD / math.ceil(PERIOD / PARAMETERS["solver_step"] - 1e-9)  # 10 of 1/300 s
+    assert float(found[1]) == PERIOD + substep  # the first substep overflows
+    assert float(found[2]) == PERIOD
     assert read_state(slave, vr).tolist() == before.tolist()
     assert read_time(slave, vr) == PERIOD
+
+
+def test_a_solver_step_past_the_substep_limit_fails_the_step_and_keeps_the_state(slave, vr, log):
+    # 1/30 s in substeps of at most 1e-12 s: 3.3e10 substeps, past the limit of 1e7
+    start(slave, vr, log, START | {"solver_step": 1e-12})
+    with pytest.raises(FMICallException) as failure:
+        slave.doStep(0.0, PERIOD)
+    assert failure.value.status == fmi3Error
+    assert any("needs 3.33333e+10 substeps" in m and "limit 1e+07" in m for m in log), log
+    assert read_state(slave, vr).tolist() == initial_state(PARAMETERS | START).tolist()
 
 
 def test_fmu_state_get_set_and_serialize_round_trip(slave, vr, log):

@@ -23,8 +23,6 @@
 
 #include "fmu.h"
 
-#define MAX_SUBSTEPS 10000000.0
-
 /* ---- variables (value references must match modelDescription.xml) ------------------------ */
 
 typedef enum {
@@ -139,13 +137,8 @@ static void rk4_step(const double *v, double s[N_STATES], double dt) {
  * logs and leaves v as it was. */
 static Status step(const Instance *inst, double *v, double t, double h) {
     const int euler = v[VR_INTEGRATOR] == INTEGRATOR_EULER;
-    const double substeps = euler ? 1.0 : ceil(h / v[VR_SOLVER_STEP] - 1e-9);
-    if (substeps > MAX_SUBSTEPS) {
-        log_error(inst, "solver_step = %g needs %g substeps for step %g (limit %g)",
-                  v[VR_SOLVER_STEP], substeps, h, MAX_SUBSTEPS);
-        return STATUS_ERROR;
-    }
-    const long n = substeps < 1.0 ? 1 : (long)substeps;
+    const long n = euler ? 1 : substep_count(inst, v[VR_SOLVER_STEP], h);
+    if (n == 0) return STATUS_ERROR;
     const double dt = h / (double)n;
 
     double s[N_STATES];
@@ -155,15 +148,8 @@ static Status step(const Instance *inst, double *v, double t, double h) {
             euler_step(v, s, dt);
         else
             rk4_step(v, s, dt);
-        for (int i = 0; i < N_STATES; i++) {
-            if (!isfinite(s[i])) {
-                log_error(inst,
-                          "non-finite state at t = %.17g (substep %ld of %ld): x = %g, "
-                          "x_dot = %g, theta = %g, theta_dot = %g; state left at t = %.17g",
-                          t + (double)(k + 1) * dt, k + 1, n, s[0], s[1], s[2], s[3], t);
-                return STATUS_ERROR;
-            }
-        }
+        if (check_finite_states(inst, VR_X, N_STATES, s, t + (double)(k + 1) * dt, t))
+            return STATUS_ERROR;
     }
     for (int i = 0; i < N_STATES; i++) v[VR_X + i] = s[i];
     return STATUS_OK;

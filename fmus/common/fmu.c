@@ -22,6 +22,31 @@ void log_error(const Instance *inst, const char *format, ...) {
     inst->log(inst, message);
 }
 
+long substep_count(const Instance *inst, double solver_step, double h) {
+    const double substeps = ceil(h / solver_step - 1e-9);
+    if (substeps > MAX_SUBSTEPS) {
+        log_error(inst, "solver_step = %g needs %g substeps for step %g (limit %g)", solver_step,
+                  substeps, h, MAX_SUBSTEPS);
+        return 0;
+    }
+    return substeps < 1.0 ? 1 : (long)substeps;
+}
+
+Status check_finite_states(const Instance *inst, int first, int n_states, const double *s,
+                           double t, double t_left) {
+    int finite = 1;
+    for (int i = 0; i < n_states; i++) finite = finite && isfinite(s[i]);
+    if (finite) return STATUS_OK;
+    char states[400] = "";
+    size_t used = 0;
+    for (int i = 0; i < n_states && used < sizeof states; i++)
+        used += (size_t)snprintf(states + used, sizeof states - used, "%s%s = %g",
+                                 i ? ", " : "", MODEL.variables[first + i].name, s[i]);
+    log_error(inst, "non-finite state at t = %.17g: %s; state left at t = %.17g", t, states,
+              t_left);
+    return STATUS_ERROR;
+}
+
 /* Whether inst is in mode; if not, log that function is not allowed now. */
 static int in_mode(const Instance *inst, Mode mode, const char *function) {
     if (inst->s->mode == mode) return 1;

@@ -82,6 +82,20 @@ extern const Model MODEL;
 /* Logs an error of inst (printf-like); inst may be a probe with only log and environment. */
 void log_error(const Instance *inst, const char *format, ...);
 
+/* The most substeps a step may take; a solver step that needs more is an error. */
+#define MAX_SUBSTEPS 10000000.0
+
+/* For a model's step: the number n of equal substeps h / n (s) that make a step of h (s)
+ * with substeps of at most solver_step (s): ceil(h / solver_step - 1e-9), at least 1; 0,
+ * with the error logged, where that is more than MAX_SUBSTEPS. */
+long substep_count(const Instance *inst, double solver_step, double h);
+
+/* For a model's step: STATUS_OK where the n_states states s (MODEL's variables from value
+ * reference first on, in order) are finite; else logs them by name with the time t they
+ * were reached at and the time t_left of the state kept, and returns STATUS_ERROR. */
+Status check_finite_states(const Instance *inst, int first, int n_states, const double *s,
+                           double t, double t_left);
+
 Instance *instance_new(const char *name, const char *token, LogFunction log, void *environment,
                        Callback logger);
 void instance_free(Instance *inst);

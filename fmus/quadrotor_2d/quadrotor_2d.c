@@ -50,8 +50,6 @@
 
 #include "fmu.h"
 
-#define MAX_SUBSTEPS 10000000.0
-
 /* ---- variables (value references must match modelDescription.xml) ------------------------ */
 
 typedef enum {
@@ -157,13 +155,8 @@ static double rotor_thrust(const double *v, double offset) {
 /* Integrates v's states over [t, t + h] (see the top of this file); on a non-finite state,
  * logs and leaves v as it was. */
 static Status step(const Instance *inst, double *v, double t, double h) {
-    const double substeps = ceil(h / v[VR_SOLVER_STEP] - 1e-9);
-    if (substeps > MAX_SUBSTEPS) {
-        log_error(inst, "solver_step = %g needs %g substeps for step %g (limit %g)",
-                  v[VR_SOLVER_STEP], substeps, h, MAX_SUBSTEPS);
-        return STATUS_ERROR;
-    }
-    const long n = substeps < 1.0 ? 1 : (long)substeps;
+    const long n = substep_count(inst, v[VR_SOLVER_STEP], h);
+    if (n == 0) return STATUS_ERROR;
     const double dt = h / (double)n;
     const Held held = {
         .total_mass = v[VR_MASS] + v[VR_PAYLOAD_MASS],
@@ -178,16 +171,8 @@ static Status step(const Instance *inst, double *v, double t, double h) {
     double s[N_STATES];
     for (int i = 0; i < N_STATES; i++) s[i] = v[VR_POSITION_Y + i];
     for (long k = 0; k < n; k++) rk4_substep(&held, s, dt);
-    for (int i = 0; i < N_STATES; i++) {
-        if (!isfinite(s[i])) {
-            log_error(inst,
-                      "non-finite state at t = %.17g: position_y = %g, velocity_y = %g, "
-                      "position_z = %g, velocity_z = %g, pitch = %g, pitch_rate = %g; "
-                      "state left at t = %.17g",
-                      t + h, s[0], s[1], s[2], s[3], s[4], s[5], t);
-            return STATUS_ERROR;
-        }
-    }
+    if (check_finite_states(inst, VR_POSITION_Y, N_STATES, s, t + h, t))
+        return STATUS_ERROR;
     for (int i = 0; i < N_STATES; i++) v[VR_POSITION_Y + i] = s[i];
     return STATUS_OK;
 }

@@ -45,8 +45,6 @@
 
 #include "fmu.h"
 
-#define MAX_SUBSTEPS 10000000.0
-
 /* ---- variables (value references must match modelDescription.xml) ------------------------ */
 
 typedef enum {
@@ -136,13 +134,8 @@ static void rk4_substep(const Held *p, double s[N_STATES], double dt) {
 /* Integrates v's states over [t, t + h] (see the top of this file); on a non-finite state,
  * logs and leaves v as it was. */
 static Status step(const Instance *inst, double *v, double t, double h) {
-    const double substeps = ceil(h / v[VR_SOLVER_STEP] - 1e-9);
-    if (substeps > MAX_SUBSTEPS) {
-        log_error(inst, "solver_step = %g needs %g substeps for step %g (limit %g)",
-                  v[VR_SOLVER_STEP], substeps, h, MAX_SUBSTEPS);
-        return STATUS_ERROR;
-    }
-    const long n = substeps < 1.0 ? 1 : (long)substeps;
+    const long n = substep_count(inst, v[VR_SOLVER_STEP], h);
+    if (n == 0) return STATUS_ERROR;
     const double dt = h / (double)n;
     const double limit = v[VR_FORCE_LIMIT];
     const Held held = {
@@ -159,16 +152,8 @@ static Status step(const Instance *inst, double *v, double t, double h) {
     double s[N_STATES];
     for (int i = 0; i < N_STATES; i++) s[i] = v[VR_SUSPENSION_DEFLECTION + i];
     for (long k = 0; k < n; k++) rk4_substep(&held, s, dt);
-    for (int i = 0; i < N_STATES; i++) {
-        if (!isfinite(s[i])) {
-            log_error(inst,
-                      "non-finite state at t = %.17g: suspension_deflection = %g, "
-                      "sprung_velocity = %g, tyre_deflection = %g, unsprung_velocity = %g; "
-                      "state left at t = %.17g",
-                      t + h, s[0], s[1], s[2], s[3], t);
-            return STATUS_ERROR;
-        }
-    }
+    if (check_finite_states(inst, VR_SUSPENSION_DEFLECTION, N_STATES, s, t + h, t))
+        return STATUS_ERROR;
     for (int i = 0; i < N_STATES; i++) v[VR_SUSPENSION_DEFLECTION + i] = s[i];
     return STATUS_OK;
 }

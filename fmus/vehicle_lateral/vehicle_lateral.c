@@ -50,8 +50,6 @@
 
 #include "fmu.h"
 
-#define MAX_SUBSTEPS 10000000.0
-
 /* ---- variables (value references must match modelDescription.xml) ------------------------ */
 
 typedef enum {
@@ -158,29 +156,17 @@ static void rk4_step(const double *v, double s[N_STATES], double dt) {
 /* Integrates v's states over [t, t + h] (see the top of this file); on a non-finite state,
  * logs and leaves v as it was. */
 static Status step(const Instance *inst, double *v, double t, double h) {
-    const double substeps = ceil(h / v[VR_SOLVER_STEP] - 1e-9);
-    if (substeps > MAX_SUBSTEPS) {
-        log_error(inst, "solver_step = %g needs %g substeps for step %g (limit %g)",
-                  v[VR_SOLVER_STEP], substeps, h, MAX_SUBSTEPS);
-        return STATUS_ERROR;
-    }
-    const long n = substeps < 1.0 ? 1 : (long)substeps;
+    const long n = substep_count(inst, v[VR_SOLVER_STEP], h);
+    if (n == 0) return STATUS_ERROR;
     const double dt = h / (double)n;
 
     double s[N_STATES];
     for (int i = 0; i < N_STATES; i++) s[i] = v[VR_LATERAL_OFFSET + i];
     for (long k = 0; k < n; k++) {
         rk4_step(v, s, dt);
-        for (int i = 0; i < N_STATES; i++) {
-            if (!isfinite(s[i])) {
-                log_error(inst,
-                          "non-finite state at t = %.17g (substep %ld of %ld): lateral_offset = "
-                          "%g, heading_error = %g, lateral_velocity = %g, yaw_rate = %g; state "
-                          "left at t = %.17g",
-                          t + (double)(k + 1) * dt, k + 1, n, s[0], s[1], s[2], s[3], t);
-                return STATUS_ERROR;
-            }
-        }
+        if (check_finite_states(inst, VR_LATERAL_OFFSET, N_STATES, s, t + (double)(k + 1) * dt,
+                                t))
+            return STATUS_ERROR;
     }
     for (int i = 0; i < N_STATES; i++) v[VR_LATERAL_OFFSET + i] = s[i];
     return STATUS_OK;
