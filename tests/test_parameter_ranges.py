@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
+import fmpy
 import numpy as np
 import pytest
 import yaml
@@ -135,6 +136,34 @@ def test_the_bundled_plants_declare_a_range_for_every_parameter_around_its_defau
     for defaults_of, path in ((defaults, CARTPOLE_FILE), (DEFAULT_PARAMETERS, A1_FILE)):
         for name, (low, high) in declared_ranges(path).items():
             assert low <= defaults_of[name] <= high, (path, name)
+
+
+def single_fmu_plants() -> list[str]:
+    """The bundled plants made of one FMU (``plant.fmu`` in their plant file)."""
+    return sorted(
+        p.parent.name
+        for p in PLANTS_PACKAGE_DIR.glob("*/plant.yaml")
+        if "fmu" in yaml.safe_load(p.read_text())["plant"]
+    )
+
+
+@pytest.mark.parametrize("name", single_fmu_plants())
+def test_every_tunable_parameter_of_a_bundled_fmu_has_a_declared_range_around_its_default(name):
+    """Read from the FMU's model description, not through the harness: every tunable
+    parameter (the initial states aside: ``task.reset`` sets them) has a range in the plant
+    file, and the range holds the FMU's start value."""
+    path = PLANTS_PACKAGE_DIR / name / "plant.yaml"
+    fmu = (path.parent / yaml.safe_load(path.read_text())["plant"]["fmu"]).resolve()
+    description = fmpy.read_model_description(str(fmu))
+    tunable = {
+        v.name: float(v.start)
+        for v in description.modelVariables
+        if v.causality == "parameter" and v.variability == "tunable"
+    }
+    ranges = declared_ranges(path)
+    assert set(ranges) == set(tunable)
+    for parameter, (low, high) in ranges.items():
+        assert low <= tunable[parameter] <= high, parameter
 
 
 def test_an_a1_scenario_value_outside_the_plant_file_range_exits_2_at_load(tmp_path):

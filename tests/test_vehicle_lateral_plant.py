@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import fmpy
 import gymnasium
 import numpy as np
 import pytest
@@ -128,18 +127,3 @@ def test_a_value_outside_its_range_exits_2_naming_the_field(where, value, says, 
     for text in (str(path), *says):
         assert text in message, message
     assert "Traceback" not in message
-
-
-def test_every_tunable_parameter_has_a_declared_range_around_its_default():
-    """Every tunable parameter of the FMU (the initial states aside: ``task.reset`` sets
-    them) is in ``plant.parameters`` with a range that holds its default."""
-    spec = load_plant_definition("vehicle_lateral").spec
-    description = fmpy.read_model_description(str(spec.fmu_path))
-    tunable = {
-        v.name: float(v.start)
-        for v in description.modelVariables
-        if v.causality == "parameter" and v.variability == "tunable"
-    }
-    assert set(spec.parameter_ranges) == set(tunable)
-    for name, (low, high) in spec.parameter_ranges.items():
-        assert low <= tunable[name] <= high, name
