@@ -10,16 +10,14 @@ Both builds are made from the sources into a temporary folder and driven through
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import fmpy
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
-from fmpy.validation import validate_fmu
 from scipy.integrate import solve_ivp
 
-from tests.zoo_fmu import Slave, both_builds
+from tests.zoo_fmu import Slave, assert_valid_build, fixtures
 
 PERIOD = 0.02
 PERIODS = 300
@@ -117,20 +115,7 @@ def initial_state(values: dict[str, float]) -> np.ndarray:
 # ---- both builds -----------------------------------------------------------------------------
 
 
-def open_slave(path: Path, unzipped: Path) -> Slave:
-    return Slave(path, unzipped, STATE_NAMES, INPUT_NAMES, PERIOD)
-
-
-@pytest.fixture(scope="module")
-def builds(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    return both_builds("quadrotor_2d", tmp_path_factory.mktemp("quadrotor_2d_builds"))
-
-
-@pytest.fixture(params=["3", "2"], ids=["fmi3", "fmi2"])
-def slave(request, builds, tmp_path):
-    instance = open_slave(builds[request.param], tmp_path / "unzipped")
-    yield instance
-    instance.fmu.freeInstance()
+builds, slave = fixtures("quadrotor_2d", STATE_NAMES, INPUT_NAMES, PERIOD)
 
 
 def random_inputs(rng: np.random.Generator) -> dict[str, float]:
@@ -147,8 +132,7 @@ def random_inputs(rng: np.random.Generator) -> dict[str, float]:
 
 @pytest.mark.parametrize("version", ["3", "2"])
 def test_validate_is_clean(builds, version):
-    assert fmpy.read_model_description(str(builds[version])).fmiVersion == f"{version}.0"
-    assert validate_fmu(str(builds[version])) == []
+    assert_valid_build(builds[version], version)
 
 
 def test_start_values_are_the_crazyflies_from_its_urdf(builds):
@@ -194,7 +178,7 @@ def test_each_period_matches_the_independent_integration(slave, reference, value
 def test_fmi2_and_fmi3_builds_agree_bit_for_bit(builds, tmp_path):
     runs = []
     for version in ("3", "2"):
-        instance = open_slave(builds[version], tmp_path / version)
+        instance = Slave(builds[version], tmp_path / version, STATE_NAMES, INPUT_NAMES, PERIOD)
         instance.start(START)
         rng = np.random.default_rng(5)
         runs.append([instance.period(random_inputs(rng)).tolist() for _ in range(50)])

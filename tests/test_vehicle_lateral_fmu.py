@@ -11,16 +11,13 @@ Both builds are made from the sources into a temporary folder and driven through
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
-import fmpy
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
-from fmpy.validation import validate_fmu
 from scipy.integrate import solve_ivp
 
-from tests.zoo_fmu import Slave, both_builds
+from tests.zoo_fmu import assert_valid_build, fixtures
 
 PERIOD = 0.05
 PERIODS = 300
@@ -130,20 +127,7 @@ def initial_state(values: dict[str, float]) -> np.ndarray:
 # ---- both builds -----------------------------------------------------------------------------
 
 
-def open_slave(path: Path, unzipped: Path) -> Slave:
-    return Slave(path, unzipped, STATE_NAMES, INPUT_NAMES, PERIOD)
-
-
-@pytest.fixture(scope="module")
-def builds(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    return both_builds("vehicle_lateral", tmp_path_factory.mktemp("vehicle_lateral_builds"))
-
-
-@pytest.fixture(params=["3", "2"], ids=["fmi3", "fmi2"])
-def slave(request, builds, tmp_path):
-    instance = open_slave(builds[request.param], tmp_path / "unzipped")
-    yield instance
-    instance.fmu.freeInstance()
+builds, slave = fixtures("vehicle_lateral", STATE_NAMES, INPUT_NAMES, PERIOD)
 
 
 def random_inputs(rng: np.random.Generator) -> dict[str, float]:
@@ -160,8 +144,7 @@ def random_inputs(rng: np.random.Generator) -> dict[str, float]:
 
 @pytest.mark.parametrize("version", ["3", "2"])
 def test_validate_is_clean(builds, version):
-    assert fmpy.read_model_description(str(builds[version])).fmiVersion == f"{version}.0"
-    assert validate_fmu(str(builds[version])) == []
+    assert_valid_build(builds[version], version)
 
 
 @pytest.mark.parametrize(

@@ -10,8 +10,10 @@ from pathlib import Path
 
 import fmpy
 import numpy as np
+import pytest
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
+from fmpy.validation import validate_fmu
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -94,3 +96,29 @@ class Slave:
             self.fmu.doStep(self.t, self.step_size)
             self.t += self.step_size
         return self.state()
+
+
+def fixtures(model: str, state_names: tuple[str, ...], input_names: tuple[str, ...], period: float):
+    """A test module's fixtures of ``model``: ``builds`` (its FMI 3.0 and 2.0 builds, once
+    per module) and ``slave`` (a fresh :class:`Slave` of each build, freed after the test).
+    Assign both at module level: ``builds, slave = fixtures(...)``."""
+
+    @pytest.fixture(scope="module")
+    def builds(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+        return both_builds(model, tmp_path_factory.mktemp(f"{model}_builds"))
+
+    @pytest.fixture(params=["3", "2"], ids=["fmi3", "fmi2"])
+    def slave(request, builds, tmp_path):
+        instance = Slave(
+            builds[request.param], tmp_path / "unzipped", state_names, input_names, period
+        )
+        yield instance
+        instance.fmu.freeInstance()
+
+    return builds, slave
+
+
+def assert_valid_build(path: Path, version: str) -> None:
+    """``path`` is an FMI ``version``.0 build that ``fmpy validate`` passes clean."""
+    assert fmpy.read_model_description(str(path)).fmiVersion == f"{version}.0"
+    assert validate_fmu(str(path)) == []
