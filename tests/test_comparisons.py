@@ -174,6 +174,35 @@ def test_episode_resampling_widens_the_interval_where_episodes_vary():
     assert ra.min() >= 0 and ra.max() <= 1
 
 
+def test_the_improvement_interval_resamples_seeds_only_and_holds_its_point():
+    """Every seed of A is above every seed of B (P = 1), by 2–6 points of a rate over 100
+    episodes: resampling those episodes within seeds blurs each seed's value by about 5
+    points and pulled the interval below its point (as on lane_wet_road: P = 0.99,
+    interval [0.62, 0.92]). Over seeds alone, as rliable resamples, every resample keeps
+    P = 1; and episodes that differ under the same seed means leave it unchanged."""
+    draw = np.random.default_rng(3)
+
+    def episodes(mean: float) -> np.ndarray:
+        ones = round(mean * 100)
+        return draw.permutation(np.r_[np.ones(ones), np.zeros(100 - ones)])
+
+    a_means, b_means = [0.62, 0.63, 0.64, 0.65, 0.66, 0.62], [0.60] * 6
+    a = samples(a_means, episodes=[episodes(m) for m in a_means])
+    b = samples(b_means, episodes=[episodes(m) for m in b_means])
+    out = compare(a, b, "higher", comparison_rng("improvement", "seeds"))
+    assert out["probability_of_improvement"] == 1.0
+    assert out["probability_of_improvement_ci95_low"] == 1.0
+    assert out["probability_of_improvement_ci95_high"] == 1.0
+    # the two-level resamples (still the difference's) would have left the point out
+    ra, rb = bootstrap(a, b, True, rng(), 2000)
+    assert percentile_interval(improvement(ra, rb))[1] < 1.0
+    # the same seed means from other episodes: the same interval of P
+    shuffled = samples(a_means, episodes=[draw.permutation(e) for e in a.episodes])
+    again = compare(shuffled, b, "higher", comparison_rng("improvement", "seeds"))
+    keys = ("probability_of_improvement_ci95_low", "probability_of_improvement_ci95_high")
+    assert [again[k] for k in keys] == [out[k] for k in keys]
+
+
 def test_paired_episode_resampling_keeps_shared_starts_together():
     # both agents fail on exactly the same episodes: resampled together, their seed
     # means stay equal in every resample
@@ -458,9 +487,9 @@ def test_the_figure_of_the_comparisons_is_written(tmp_path):
 
 
 def test_the_figure_draws_an_interval_that_leaves_out_its_point(tmp_path):
-    """With 5 seeds and ties, a percentile interval of resampled seeds can leave out the
-    point value (lane_wet_road: P = 0.98, interval [0.64, 0.96]); the figure draws the
-    interval from its ends instead of failing on a negative error bar."""
+    """A percentile interval can leave out its point value (it did on lane_wet_road, P =
+    0.98 with [0.64, 0.96], while P's interval still resampled episodes); the figure
+    draws the interval from its ends instead of failing on a negative error bar."""
     from benchmark.report import plots
 
     store = write_run(tmp_path / "run", {"lmi": SIX_SAFE, "bad": SIX_UNSAFE})

@@ -17,7 +17,10 @@ For each comparison (agent ``A`` against reference ``B``, one condition, one met
   Edge of the Statistical Precipice", NeurIPS 2021): the share of seed pairs ``(i, j)``
   where ``A``'s seed ``i`` is better than ``B``'s seed ``j``, ties counting one half, in
   the metric's declared direction; its point value from ``rliable``, its interval from
-  the same bootstrap resamples.
+  resamples of the seeds alone, as rliable's (the difference's resamples where the
+  metric is not a mean over episodes; else a second, seeded stream: resampling episodes
+  within seeds would blur each seed's value and pull the share towards one half, so that
+  the interval could leave out its point).
 * **IQM** (interquartile mean, ``rliable``) of each agent's seeds, from 4 seeds on.
 * **p**: the exact two-sided permutation test of the difference of means
   (``scipy.stats.permutation_test``): sign flips of the paired differences, or
@@ -185,7 +188,16 @@ def compare(a: Samples, b: Samples, better: str, rng: np.random.Generator) -> di
         "probability_of_improvement": point_improvement(ao, bo),
     }
     resampled_a, resampled_b = bootstrap(a, b, paired, rng, BOOTSTRAP_RESAMPLES)
-    poi = improvement(oriented(resampled_a, better), oriented(resampled_b, better))
+    seeds_a, seeds_b = resampled_a, resampled_b
+    if a.episodes is not None and b.episodes is not None:
+        seeds_a, seeds_b = bootstrap(
+            Samples(a.seeds, a.values),
+            Samples(b.seeds, b.values),
+            paired,
+            np.random.default_rng(rng.bit_generator.seed_seq.spawn(1)[0]),
+            BOOTSTRAP_RESAMPLES,
+        )
+    poi = improvement(oriented(seeds_a, better), oriented(seeds_b, better))
     low, high = percentile_interval(poi)
     out |= {
         "probability_of_improvement_ci95_low": low,
