@@ -125,9 +125,9 @@ def method_note(references: Sequence[str], paired: bool, few_paired: bool) -> st
         f"({BOOTSTRAP_RESAMPLES:,} seeded resamples of the seeds and, for a mean over "
         "evaluation episodes, of the episodes within each drawn seed); P(better) is the "
         "probability of improvement over seeds (Agarwal et al. 2021, rliable), ties one "
-        "half, in the metric's direction, with its interval from the same resamples; IQM "
-        "is the interquartile mean (from 4 seeds); p is the exact two-sided permutation "
-        "test of the difference of means"
+        "half, in the metric's direction, with its interval from resamples of the seeds "
+        "alone, as rliable's; IQM is the interquartile mean (from 4 seeds); p is the exact "
+        "two-sided permutation test of the difference of means"
     )
     if paired:
         text += (
