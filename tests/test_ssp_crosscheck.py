@@ -388,8 +388,8 @@ def omsimulator_master(system: System, tmp: Path) -> np.ndarray:
 
 @pytest.mark.skipif(
     importlib.util.find_spec("OMSimulator") is None,
-    reason="OMSimulator is not installed: its PyPI releases (omsimulator 2.0.0 to 3.0.0) are "
-    "source distributions whose build downloads the binaries from build.openmodelica.org",
+    reason="OMSimulator is not installed: PyPI has only source distributions of omsimulator "
+    "(32 releases), whose build downloads the binaries from build.openmodelica.org",
 )
 @pytest.mark.parametrize("name", SYSTEMS)
 def test_omsimulator_agrees_with_one_of_our_masters(name, tmp_path):
