@@ -117,6 +117,20 @@ def compile_library(sources: list[Path], include_dirs: list[Path], library: Path
         print(result.stderr, file=sys.stderr, end="")
 
 
+ARCHIVE_TIME = (1980, 1, 1, 0, 0, 0)
+"""Every archive entry's time stamp (the zip format's earliest): the archive's bytes then
+depend on the files' contents alone, not on when they were written, so that rebuilding
+unchanged sources gives the same FMU, and a run's fingerprint (which hashes the FMU) holds."""
+
+
+def add_file(archive: zipfile.ZipFile, path: Path, name: str) -> None:
+    """Add ``path``'s bytes to ``archive`` as ``name``, stamped :data:`ARCHIVE_TIME`, mode 644."""
+    entry = zipfile.ZipInfo(name, date_time=ARCHIVE_TIME)
+    entry.compress_type = zipfile.ZIP_DEFLATED
+    entry.external_attr = 0o100644 << 16
+    archive.writestr(entry, path.read_bytes())
+
+
 def build_fmu(model_dir: Path, out: Path, fmi: str = "3") -> Path:
     """Compile and package the model in model_dir as an FMI ``fmi`` ("3" or "2") FMU into the
     file out; return out."""
@@ -138,10 +152,10 @@ def build_fmu(model_dir: Path, out: Path, fmi: str = "3") -> Path:
         os.close(fd)
         try:
             with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as fmu:
-                fmu.write(model_description, "modelDescription.xml")
-                fmu.write(library, f"binaries/{platform_folder}/{library.name}")
+                add_file(fmu, model_description, "modelDescription.xml")
+                add_file(fmu, library, f"binaries/{platform_folder}/{library.name}")
                 for path in [*extra, *sources, *headers]:
-                    fmu.write(path, f"sources/{path.name}")
+                    add_file(fmu, path, f"sources/{path.name}")
             os.replace(partial, out)
         finally:
             if os.path.exists(partial):

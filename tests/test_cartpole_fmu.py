@@ -11,6 +11,8 @@ import math
 import re
 import subprocess
 import sys
+import time
+import zipfile
 from pathlib import Path
 
 import fmpy
@@ -159,6 +161,20 @@ def set_inputs(slave: FMU3Slave, vr: dict[str, int], inputs: dict[str, float]) -
 
 def test_validate_is_clean(fmu_path):
     assert validate_fmu(str(fmu_path)) == []
+
+
+def test_a_rebuild_of_the_same_sources_is_the_same_archive_byte_for_byte(fmu_path, tmp_path):
+    """A run's fingerprint hashes the FMU: a rebuild of unchanged sources (make setup after
+    a checkout, or a touched file) must not change its bytes. The second build's library
+    is written more than the zip format's 2 s time resolution later, so an entry stamped
+    with its file's time would differ."""
+    time.sleep(2.1)
+    again = tmp_path / "CartPole.fmu"
+    build = [sys.executable, str(REPO / "fmus" / "build_fmu.py"), "cartpole", "--out", str(again)]
+    subprocess.run(build, check=True, capture_output=True)
+    assert again.read_bytes() == fmu_path.read_bytes()
+    with zipfile.ZipFile(again) as archive:
+        assert {e.date_time for e in archive.infolist()} == {(1980, 1, 1, 0, 0, 0)}
 
 
 def test_reset_restores_start_values(slave, vr, log, model_description):
