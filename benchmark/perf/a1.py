@@ -432,3 +432,47 @@ def a1_map_evaluation(cells: int = 36, episodes: int = 3, steps: int = 500) -> d
         "ratio_batched_map_to_one_by_one": walls["one_by_one"] / walls["batched"],
         "same_rows": pd.DataFrame(rows["one_by_one"]).equals(pd.DataFrame(rows["batched"])),
     }
+
+
+def _walking_robots(size: int, seed: int) -> list[A1Plant]:
+    """``size`` A1 robots reset from the plant's noisy standing pose, each on its own
+    friction and command of the safe-region map's ranges (0.3 to 0.6; -1.0 to 1.0 m/s,
+    where the MPC alone walks)."""
+    rng = np.random.default_rng(seed)
+    robots = []
+    for i in range(size):
+        robot = A1Plant(a1_spec(), rng=np.random.default_rng([seed, i]))
+        robot.set_parameters(
+            {"friction": rng.uniform(0.3, 0.6), "velocity_command": rng.uniform(-1.0, 1.0)}
+        )
+        robot.reset()
+        robots.append(robot)
+    return robots
+
+
+def a1_tick_break_even(
+    sizes: tuple[int, ...] = (4, 8, 13, 16, 32, 64, 108), steps: int = 25, seed: int = 0
+) -> dict:
+    """Time per robot and agent step (us) of ``size`` walking robots (zero residual)
+    stepped one by one and by :class:`~benchmark.plants.a1.plant_batch.A1PlantBatch`'s
+    vectorised tick, for each of ``sizes``: the break-even is the smallest size whose
+    ratio (one by one over batched) exceeds 1. The two ways alternate in rounds on
+    copies of the same robots (the machine may be shared), the best of 2 rounds each."""
+    from benchmark.plants.a1.plant_batch import A1PlantBatch
+
+    result: dict = {}
+    for size in sizes:
+        best = {"one_by_one": math.inf, "batched": math.inf}
+        for _ in range(2):
+            for way in best:
+                robots = _walking_robots(size, seed)
+                batch = A1PlantBatch(robots, break_even=1 if way == "batched" else size + 1)
+                actions = np.zeros((size, 6))
+                start = time.perf_counter()
+                for _ in range(steps):
+                    batch.step(None, actions)
+                best[way] = min(best[way], time.perf_counter() - start)
+        for way, seconds in best.items():
+            result[f"{way}_us_per_robot_step_{size}"] = 1e6 * seconds / (size * steps)
+        result[f"ratio_{size}"] = best["one_by_one"] / best["batched"]
+    return result

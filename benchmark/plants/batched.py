@@ -21,8 +21,10 @@ Two kinds (:func:`open_plant_batch` picks one):
   two more). A step writes the clipped actions, makes the three FMI calls and checks the
   state's finiteness for every instance in one call of a compiled loop
   (:mod:`benchmark.plants.fmu_loop`): no per-instance Python.
-* :class:`PlantBatch` itself, over any plants (the A1's MuJoCo adapter, a plant type
-  added later): a loop over the instances' own ``step``. It gives every plant the
+* :class:`PlantBatch` itself, over any other plants (a plant type added later): a
+  loop over the instances' own ``step``. A bundled plant may bring a batch of its own
+  (its bundle's ``batch``; the A1's steps its robots' controller ticks at once,
+  :mod:`benchmark.plants.a1.plant_batch`). It gives every plant the
   batched interface; what it saves is the agent's and the loop's per-step work, not the
   simulator's.
 """
@@ -31,12 +33,16 @@ from __future__ import annotations
 
 import ctypes
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from benchmark.errors import PlantFailure
 from benchmark.plants.fmu_loop import NO_INSTANCE, NONFINITE, STAGES, FMUBatchArrays, compiled_loop
 from benchmark.plants.interface import Plant, PlantSpec
+
+if TYPE_CHECKING:
+    from benchmark.plants.bundle import PlantBundle
 
 FMU_BATCH_SIZE = 512
 """The most FMU instances a batch opens: an instance costs about 100 kB in this process
@@ -228,8 +234,19 @@ def _check_shape(name: str, array: np.ndarray, shape: tuple[int, int]) -> None:
 
 def batch_size_limit(spec: PlantSpec) -> int:
     """The most instances :func:`open_plant_batch` should open for ``spec``'s plant:
-    :data:`FMU_BATCH_SIZE` for an FMU, :data:`LOOPED_BATCH_SIZE` otherwise."""
-    return FMU_BATCH_SIZE if spec.kind == "fmu" else LOOPED_BATCH_SIZE
+    :data:`FMU_BATCH_SIZE` for an FMU, its bundle's ``batch_size`` for a plant with a
+    batch of its own (the A1's), :data:`LOOPED_BATCH_SIZE` otherwise."""
+    if spec.kind == "fmu":
+        return FMU_BATCH_SIZE
+    bundle = _adapter_bundle(spec)
+    return LOOPED_BATCH_SIZE if bundle is None or bundle.batch_size is None else bundle.batch_size
+
+
+def _adapter_bundle(spec: PlantSpec) -> PlantBundle | None:
+    """The bundle whose adapter opens ``spec``'s plant, if one does."""
+    from benchmark.plants.bundle import bundles
+
+    return bundles().get(spec.kind)
 
 
 def open_plant_batch(spec: PlantSpec, size: int) -> PlantBatch:
@@ -250,4 +267,5 @@ def open_plant_batch(spec: PlantSpec, size: int) -> PlantBatch:
         for plant in plants:
             plant.close()
         raise
-    return PlantBatch(plants)
+    bundle = _adapter_bundle(spec)
+    return PlantBatch(plants) if bundle is None or bundle.batch is None else bundle.batch(plants)

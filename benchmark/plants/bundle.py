@@ -23,6 +23,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from functools import cache
 from pathlib import Path
+from typing import Any
 
 import gymnasium
 import numpy as np
@@ -48,6 +49,9 @@ KnowledgeFactory = Callable[[PlantSpec, gymnasium.spaces.Box], KnowledgeSpec]
 """``(plant spec, observation space) -> KnowledgeSpec``."""
 Adapter = Callable[[PlantSpec, np.random.Generator | None], Plant]
 """``(plant spec, generator for the plant's own draws) -> Plant``."""
+BatchOpener = Callable[[list[Plant]], Any]
+"""``(the adapter's plants) -> PlantBatch``: a batched plant that steps them together
+(:func:`~benchmark.plants.batched.open_plant_batch`)."""
 StepBoundsFactory = Callable[[PlantSpec, Mapping[str, float]], StepEnclosure]
 """``(plant spec, plant parameters) -> StepEnclosure``: the plant's one-period step in
 floats and as a sound Taylor model (``benchmark certify --model plant``)."""
@@ -84,6 +88,8 @@ class PlantBundle:
         step_bounds: the bound model of the plant's nonlinear step (likewise; None: the
             plant has none, and ``certify --model plant`` refuses it).
         adapter: opens the simulator of plant-file ``type: <name>`` (None: an FMU plant).
+        batch: opens the batched plant of the adapter's plants (None: a loop over them).
+        batch_size: the most instances that batch should hold (None: the loop's limit).
     """
 
     name: str
@@ -92,6 +98,8 @@ class PlantBundle:
     agent_defaults: AgentDefaults = AgentDefaults()
     step_bounds: StepBoundsFactory | None = None
     adapter: Adapter | None = None
+    batch: BatchOpener | None = None
+    batch_size: int | None = None
 
     @property
     def plant_file(self) -> Path:

@@ -10,12 +10,21 @@ of its networks (:mod:`.knowledge`) and the learning agents' defaults on it. The
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from benchmark.plants.a1.knowledge import a1_knowledge
 from benchmark.plants.a1.linear_model import a1_com_linear_model
 from benchmark.plants.bundle import AgentDefaults, PlantBundle
 from benchmark.plants.interface import Plant, PlantSpec
+
+if TYPE_CHECKING:
+    from benchmark.plants.batched import PlantBatch
+
+A1_BATCH_SIZE = 512
+"""The most A1 robots a batch opens (each a MuJoCo model and data of its own, about
+1 MB)."""
 
 
 def open_a1(spec: PlantSpec, rng: np.random.Generator | None) -> Plant:
@@ -25,6 +34,14 @@ def open_a1(spec: PlantSpec, rng: np.random.Generator | None) -> Plant:
     return A1Plant(spec, rng=rng)
 
 
+def open_a1_batch(plants: list[Plant]) -> PlantBatch:
+    """The A1 robots ``plants`` stepped together, their controller ticks at once above
+    the break-even (:mod:`.plant_batch`)."""
+    from benchmark.plants.a1.plant_batch import A1PlantBatch
+
+    return A1PlantBatch(plants)
+
+
 BUNDLE = PlantBundle(
     name="a1",
     linear_models={"a1_com": a1_com_linear_model},
@@ -32,4 +49,6 @@ BUNDLE = PlantBundle(
     # METHOD §4: γ = 0.2 on the A1; the authors' A1 reward is 0.01 (…).
     agent_defaults=AgentDefaults(gamma=0.2, reward_scale=0.01),
     adapter=open_a1,
+    batch=open_a1_batch,
+    batch_size=A1_BATCH_SIZE,
 )

@@ -370,6 +370,24 @@ class A1Plant:
     def step(self, action: np.ndarray, disturbance: np.ndarray | None = None) -> np.ndarray:
         """Advance one control period with the residual ``action`` (``(6,)``) and the
         trunk ``disturbance`` accelerations (``(6,)``); returns the state (a view)."""
+        residual = self.begin_step(action, disturbance)
+        model, data, controller = self.model, self.data, self.controller
+        rotation = self._rotation
+        for _ in range(self.ticks_per_step):
+            mujoco.mj_step1(model, data)
+            state_list = read_com_state(data.qpos, data.qvel, rotation)
+            self.check_failure(state_list)
+            try:
+                controller.compute_torques(state_list, rotation, residual)
+            except PlantFailure:
+                self.fail()
+                raise
+            self.finish_tick()
+        return self.end_step()
+
+    def begin_step(self, action: np.ndarray, disturbance: np.ndarray | None) -> list[float]:
+        """Check and clip ``action`` and apply ``disturbance`` (as :meth:`step`); returns
+        the residual (6 floats) the controller's ticks of this step add."""
         if self._failed:
             raise PlantFailure("A1 stepped after a failure or before reset()")
         action = np.asarray(action, dtype=np.float64)
@@ -380,26 +398,31 @@ class A1Plant:
             raise PlantFailure(f"non-finite action {action.tolist()}")
         np.clip(action, self.spec.action_low, self.spec.action_high, out=self._residual)
         self._apply_disturbance(disturbance)
-        model, data, controller = self.model, self.data, self.controller
-        state, rotation, residual = self._state, self._rotation, self._residual.tolist()
-        for _ in range(self.ticks_per_step):
-            mujoco.mj_step1(model, data)
-            state_list = read_com_state(data.qpos, data.qvel, rotation)
-            self._check_failure(state_list)
-            try:
-                controller.compute_torques(state_list, rotation, residual)
-            except PlantFailure:
-                self._failed = True
-                raise
-            mujoco.mj_step2(model, data)
-            for _ in range(self.steps_per_tick - 1):
-                mujoco.mj_step(model, data)
+        return self._residual.tolist()
+
+    def fail(self) -> None:
+        """Mark the robot failed (its controller's tick raised): it steps again only
+        after a :meth:`reset`."""
+        self._failed = True
+
+    def finish_tick(self) -> None:
+        """The physics of one controller tick after its torques: ``mj_step2``, then the
+        tick's remaining ``mj_step`` calls."""
+        model, data = self.model, self.data
+        mujoco.mj_step2(model, data)
+        for _ in range(self.steps_per_tick - 1):
+            mujoco.mj_step(model, data)
+
+    def end_step(self) -> np.ndarray:
+        """The end of :meth:`step` after its ticks: the instability and fall checks;
+        returns the state (a view)."""
+        data, state, rotation = self.data, self._state, self._rotation
         for warning in INSTABILITY_WARNINGS:
             if data.warning[warning].number > 0:
                 self._failed = True
                 raise PlantFailure(f"MuJoCo instability ({mujoco.mjtWarning(warning).name})")
         state_list = read_com_state(data.qpos, data.qvel, rotation)
-        self._check_failure(state_list)
+        self.check_failure(state_list)
         state[:] = state_list
         return state
 
@@ -416,7 +439,10 @@ class A1Plant:
         wrench[0:3] = self.controller.mass * disturbance[0:3]
         wrench[3:6] = self._nominal_inertia @ disturbance[3:6]
 
-    def _check_failure(self, state: list[float]) -> None:
+    def check_failure(self, state: list[float]) -> None:
+        """Raise :class:`PlantFall` (trunk too low or tilted) or :class:`PlantFailure`
+        (a non-finite entry) for the CoM ``state`` (12 floats), marking the plant
+        failed; return if it walks."""
         if (
             state[2] >= FAILURE_HEIGHT
             and abs(state[3]) <= FAILURE_TILT

@@ -166,9 +166,9 @@ class LocomotionController:
         self.swing_start = [(0.0, 0.0, 0.0)] * 4
         self.in_stance = [True] * 4
         self.plan = np.zeros((settings.mpc.horizon, 4, 3))
-        self._planned_stance = [False] * 4
-        self._planned_tick = 0
-        self._planned_forces = self.plan[0].tolist()
+        self.planned_stance = [False] * 4
+        self.planned_tick = 0
+        self.planned_forces = self.plan[0].tolist()
         # Constants as plain floats, for the scalar arithmetic of a tick.
         self._hip_under_thigh = [
             (geometry.hip_offsets[leg, 0], geometry.hip_offsets[leg, 1] + geometry.lateral[leg])
@@ -299,6 +299,28 @@ class LocomotionController:
         reference[:, 11] = velocities[:, 2]
         return reference
 
+    def read_kinematics(
+        self,
+        qpos: np.ndarray,
+        qvel: np.ndarray,
+        feet: np.ndarray,
+        com: np.ndarray,
+        bias: np.ndarray,
+        jacobians: np.ndarray,
+    ) -> None:
+        """Copy what a tick reads from ``data`` (after ``mj_step1``) into the given rows:
+        ``qpos`` ``(nq,)``, ``qvel`` ``(nv,)``, the feet's world positions ``(4, 3)``, the
+        CoM ``(3,)``, the legs' bias forces ``(12,)`` and the feet's position Jacobians
+        ``(4, 3, nv)`` (:class:`~benchmark.plants.a1.tick_batch.TickBatch`)."""
+        model, data = self.model, self.data
+        for leg in range(4):
+            mujoco.mj_jacGeom(model, data, jacobians[leg], None, self.feet[leg])
+        qpos[:] = self._qpos
+        qvel[:] = self._qvel
+        feet[:] = self._geom_xpos[self.feet]
+        com[:] = self._com
+        bias[:] = self._leg_bias
+
     def compute_torques(
         self, state: list[float], rotation: np.ndarray, residual: list[float]
     ) -> None:
@@ -341,9 +363,9 @@ class LocomotionController:
         if stance_legs:
             if self.settings.stance == "mpc":
                 # re-planned at every MPC interval and whenever the stance feet changed
-                if self.ticks % self.mpc_ticks == 0 or self.in_stance != self._planned_stance:
+                if self.ticks % self.mpc_ticks == 0 or self.in_stance != self.planned_stance:
                     self.replan(state, rotation, qvel, residual, frequency)
-                forces = self._planned_forces
+                forces = self.planned_forces
             else:
                 forces = self._qp_forces(state, rotation, qvel, residual, feet, com, stance_legs)
             for leg in stance_legs:
@@ -405,11 +427,11 @@ class LocomotionController:
         x0[6:9] = rotation @ self._qvel[3:6]
         x0[9:12] = self._qvel[0:3]
         reference = self.mpc_reference(state, qvel[0:3], np.asarray(residual))
-        elapsed = round((self.ticks - self._planned_tick) / self.mpc_ticks)
+        elapsed = round((self.ticks - self.planned_tick) / self.mpc_ticks)
         self.plan = self.mpc.solve(MPCInputs(x0, reference, rotation, feet, contact), elapsed)
-        self._planned_stance = list(self.in_stance)
-        self._planned_tick = self.ticks
-        self._planned_forces = self.plan[0].tolist()
+        self.planned_stance = list(self.in_stance)
+        self.planned_tick = self.ticks
+        self.planned_forces = self.plan[0].tolist()
 
     def mpc_feet(
         self, state: list[float], qvel: list[float], frequency: float
