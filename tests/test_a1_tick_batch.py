@@ -141,7 +141,9 @@ def test_batched_leg_kinematics_and_3x3_solves_equal_the_scalar_ones() -> None:
     matrices[0] = [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 1.0, 0.0]]
     rhs = rng.normal(size=(200, 3))
     solved = np.stack(solve_3x3_batch(matrices, tuple(rhs.T)), axis=1)
-    expected = np.array([solve_3x3(m.tolist(), tuple(b)) for m, b in zip(matrices, rhs)])
+    expected = np.array(
+        [solve_3x3(m.tolist(), tuple(b)) for m, b in zip(matrices, rhs, strict=True)]
+    )
     assert np.array_equal(solved, expected)
     assert not solved[0].any()
 
