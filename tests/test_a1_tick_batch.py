@@ -6,10 +6,16 @@ above the break-even, with robots on different frictions and commands."""
 from __future__ import annotations
 
 import math
+from functools import partial
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from agents.api import AgentContext
+from agents.registry import make_agent
+from benchmark.env.batched_env import PlantEnvBatch
+from benchmark.env.plant_env import PlantEnv
 from benchmark.plants.a1 import tick_batch
 from benchmark.plants.a1.adapter import A1Plant
 from benchmark.plants.a1.controller import solve_3x3
@@ -23,6 +29,22 @@ from benchmark.plants.a1.tick_batch import (
 )
 from benchmark.plants.batched import open_plant_batch
 from benchmark.plants.plant_file import load_plant_definition
+from benchmark.run.evaluation import (
+    EvaluationPlan,
+    condition_groups,
+    evaluate,
+    evaluate_conditions,
+)
+from benchmark.run.scenario import load_scenario, scenario_design
+
+
+def same_figures(a: dict, b: dict) -> bool:
+    """Whether two evaluation rows hold the same figures (NaN equal to NaN)."""
+    return a.keys() == b.keys() and all(
+        a[k] == b[k] or (isinstance(a[k], float) and math.isnan(a[k]) and math.isnan(b[k]))
+        for k in a
+    )
+
 
 CONTROLLER_STATE = (
     "velocity_target",
@@ -165,3 +187,59 @@ def test_the_fall_check_of_many_states_is_the_plants() -> None:
         except Exception:
             expected.append(False)
     assert walking(states).tolist() == expected == [True, False, False, False, False, False]
+
+
+def test_a_maps_cells_on_one_batch_give_the_rows_of_each_cell_alone() -> None:
+    """Six cells of ``wet_road``'s map (frictions 0.25-0.3, commands -1.5 to 1.5 m/s),
+    three reset-range starts of 60 steps each: one batch of their 18 robots (vectorised)
+    gives every cell's rows, figure for figure, that the cell's own batch of three
+    (robot by robot) gives."""
+    scenario = load_scenario("wet_road", "smoke")
+    design = scenario_design(scenario)
+    cells = sorted(scenario.file.grid_cells)[:6]
+    plan = EvaluationPlan((), ("reset",), 3, 60, None, trajectories=1)
+    first = PlantEnv(scenario.plant, scenario.test_variations[cells[0]].copies())
+    try:
+        first.reset(seed=0)
+        lmi = make_agent("lmi", AgentContext.for_env(first, design, np.random.default_rng(0)))
+    finally:
+        first.close()
+    act = partial(lmi.act_batch, explore=False)
+    alone = []
+    for cell in cells:
+        batch = PlantEnvBatch(
+            scenario.plant, scenario.test_variations[cell].copies(), 3, episode_steps=60
+        )
+        try:
+            alone.append(evaluate(batch, act, design, plan, 0, cell)[:2])
+        finally:
+            batch.close()
+    per_slot = [scenario.test_variations[c].copies() for c in cells for _ in range(3)]
+    batch = PlantEnvBatch(
+        scenario.plant, size=18, episode_steps=60, one_run=True, slot_variations=per_slot
+    )
+    try:
+        together, _ = evaluate_conditions(batch, act, design, plan, 0, cells)
+    finally:
+        batch.close()
+    assert len(together) == len(alone) == 6
+    for (rows, kept), (rows_alone, kept_alone) in zip(together, alone, strict=True):
+        assert len(rows) == 3
+        assert all(same_figures(a, b) for a, b in zip(rows, rows_alone, strict=True))
+        assert np.array_equal(kept[0]["errors"], kept_alone[0]["errors"])
+    assert len({row["length"] for rows, _ in together for row in rows}) > 1  # some fell
+
+
+def test_the_map_cells_of_a_plant_with_its_own_batch_are_evaluated_together() -> None:
+    """``wet_road``: its 36 cells in one group (36 × 10 episodes fit a batch of 512),
+    its two written conditions alone; the cart-pole's grid (an FMU): every cell alone."""
+    scenario = load_scenario("wet_road")
+    plan = EvaluationPlan.from_scenario(scenario)
+    groups = condition_groups(scenario, plan)
+    cells = tuple(sorted(scenario.file.grid_cells))
+    assert len(cells) == 36 and plan.episodes_per_condition == 10
+    assert sorted(groups) == sorted([(0,), (1,), cells])
+    tiny = load_scenario(Path(__file__).parent / "data" / "tiny_cartpole.yaml")
+    assert condition_groups(tiny, EvaluationPlan.from_scenario(tiny)) == [
+        (c,) for c in range(len(tiny.file.test_conditions))
+    ]

@@ -90,6 +90,10 @@ class PlantEnvBatch:
             False: each slot is an environment of its own (the vector environment).
         open_plants: opens the batched plant of ``size`` instances of a spec, which the
             batch closes; None: :func:`~benchmark.plants.batched.open_plant_batch`.
+        slot_variations: each slot's own variations instead of copies of
+            ``variations`` (``size`` lists of the same kinds in the same order, their
+            values free: e.g. the cells of a test grid), or None. With ``one_run`` a
+            draw made once per run is still the batch's first episode's, in every slot.
 
     Attributes:
         slots: the episode slots, ``(N,)``.
@@ -108,6 +112,7 @@ class PlantEnvBatch:
         episode_steps: int | None = None,
         one_run: bool = False,
         open_plants: Callable[[PlantSpec, int], PlantBatch] | None = None,
+        slot_variations: Sequence[Sequence[Variation]] | None = None,
     ) -> None:
         if isinstance(definition, str):
             definition = load_plant_definition(definition)
@@ -117,13 +122,15 @@ class PlantEnvBatch:
             variations = VariationConfig.model_validate(dict(variations))
         if isinstance(variations, VariationConfig):  # checked here, once: the public boundary
             variations = build_variations(variations, spec, steps)
-        variations = list(variations)
+        per_slot = [list(variations)] * size if slot_variations is None else slot_variations
+        if len(per_slot) != size:
+            raise ValueError(f"{len(per_slot)} slots' variations for {size} slots")
         self.definition, self.plant_spec, self.episode_steps = definition, spec, steps
         self.plants: PlantBatch = (open_plants or open_plant_batch)(spec, size)
         try:
             self.slots = [
-                EpisodeSlot(definition, copy.deepcopy(variations), plant)
-                for plant in self.plants.plants
+                EpisodeSlot(definition, copy.deepcopy(list(own)), plant)
+                for own, plant in zip(per_slot, self.plants.plants, strict=True)
             ]
         except BaseException:
             self.plants.close()  # a batch that fails to open leaves no plant open

@@ -13,7 +13,11 @@
   eight A1 robots goes (physics, the controller's tick, the MPC's parts, the adapter,
   the harness).
 * :func:`a1_map_evaluation`: the safe-region map's evaluation of one agent and seed
-  (``wet_road``'s test grid), each cell's episodes batched against one robot at a time.
+  (``wet_road``'s test grid), all cells' episodes in one batch against one robot at a
+  time.
+* :func:`a1_tick_break_even`: robots stepped by the vectorised controller tick against
+  one by one, per batch size: the break-even of
+  :data:`~benchmark.plants.a1.plant_batch.TICK_BATCH_BREAK_EVEN`.
 """
 
 from __future__ import annotations
@@ -378,15 +382,18 @@ def a1_evaluation_breakdown(robots: int = 8, steps: int = 200) -> dict:
 def a1_map_evaluation(cells: int = 36, episodes: int = 3, steps: int = 500) -> dict:
     """The first ``cells`` cells of ``wet_road``'s test grid (friction × command), each
     evaluated with ``lmi`` over ``episodes`` reset-range starts of ``steps`` steps, as a
-    cell evaluates them (condition ``c``'s episode seeds): batched (one
-    :class:`~benchmark.env.batched_env.PlantEnvBatch` of ``episodes`` robots per cell)
-    against one robot at a time (:func:`~benchmark.run.evaluation_oracle.evaluate_one_by_one`
-    on a :class:`~benchmark.env.plant_env.PlantEnv`); target: ≥ 2× faster batched at 36
-    cells × 3 episodes × 10 s. ``same_rows``: whether both give every row's figures."""
+    cell evaluates them (condition ``c``'s episode seeds): batched across the cells, as
+    the harness evaluates a grid (:func:`~benchmark.run.evaluation.evaluate_conditions`
+    on one :class:`~benchmark.env.batched_env.PlantEnvBatch` of ``cells × episodes``
+    robots, each cell's variations in its slots), against one robot at a time
+    (:func:`~benchmark.run.evaluation_oracle.evaluate_one_by_one` on a
+    :class:`~benchmark.env.plant_env.PlantEnv` per cell). Target: ≥ 2× faster batched
+    at 36 cells × 3 episodes × 10 s. ``same_rows``: whether both give every row's
+    figures."""
     from benchmark.env.batched_env import PlantEnvBatch
     from benchmark.env.plant_env import PlantEnv
     from benchmark.perf.evaluation import evaluation_plan, snow_lmi
-    from benchmark.run.evaluation import evaluate
+    from benchmark.run.evaluation import evaluate_conditions
     from benchmark.run.evaluation_oracle import evaluate_one_by_one
     from benchmark.run.scenario import load_scenario, scenario_design
 
@@ -401,36 +408,43 @@ def a1_map_evaluation(cells: int = 36, episodes: int = 3, steps: int = 500) -> d
         lmi = snow_lmi(first, design)
     finally:
         first.close()
-    walls = {"one_by_one": 0.0, "batched": 0.0}
-    rows: dict[str, list] = {"one_by_one": [], "batched": []}
+    one_by_one: list = []
+    start = time.perf_counter()
     for condition in grid:
-        variations = scenario.test_variations[condition]
-        single = PlantEnv(scenario.plant, variations.copies(), episode_steps=steps)
-        batch = PlantEnvBatch(
-            scenario.plant, variations.copies(), episodes, episode_steps=steps, one_run=True
-        )
-        runs = (
-            ("one_by_one", evaluate_one_by_one, single, partial(lmi.act, explore=False)),
-            ("batched", evaluate, batch, partial(lmi.act_batch, explore=False)),
+        single = PlantEnv(
+            scenario.plant, scenario.test_variations[condition].copies(), episode_steps=steps
         )
         try:
-            for way, evaluation, env, act in runs:
-                t0 = time.perf_counter()
-                found, _, _ = evaluation(env, act, design, plan, 0, condition)
-                walls[way] += time.perf_counter() - t0
-                rows[way].extend(found)
+            found, _, _ = evaluate_one_by_one(
+                single, partial(lmi.act, explore=False), design, plan, 0, condition
+            )
         finally:
             single.close()
-            batch.close()
+        one_by_one.extend(found)
+    one_by_one_s = time.perf_counter() - start
+    start = time.perf_counter()
+    per_slot = [scenario.test_variations[c].copies() for c in grid for _ in range(episodes)]
+    batch = PlantEnvBatch(
+        scenario.plant, size=len(per_slot), episode_steps=steps, one_run=True,
+        slot_variations=per_slot,
+    )  # fmt: skip
+    try:
+        results, _ = evaluate_conditions(
+            batch, partial(lmi.act_batch, explore=False), design, plan, 0, grid
+        )
+    finally:
+        batch.close()
+    batched_s = time.perf_counter() - start
+    batched = [row for rows, _ in results for row in rows]
     return {
         "cells": len(grid),
         "episodes_per_cell": episodes,
         "episode_steps": steps,
-        "robot_steps": sum(r["length"] for r in rows["batched"]),
-        "one_by_one_wall_s": walls["one_by_one"],
-        "batched_wall_s": walls["batched"],
-        "ratio_batched_map_to_one_by_one": walls["one_by_one"] / walls["batched"],
-        "same_rows": pd.DataFrame(rows["one_by_one"]).equals(pd.DataFrame(rows["batched"])),
+        "robot_steps": sum(r["length"] for r in batched),
+        "one_by_one_wall_s": one_by_one_s,
+        "batched_wall_s": batched_s,
+        "ratio_batched_map_to_one_by_one": one_by_one_s / batched_s,
+        "same_rows": pd.DataFrame(one_by_one).equals(pd.DataFrame(batched)),
     }
 
 

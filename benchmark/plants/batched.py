@@ -242,6 +242,13 @@ def batch_size_limit(spec: PlantSpec) -> int:
     return LOOPED_BATCH_SIZE if bundle is None or bundle.batch_size is None else bundle.batch_size
 
 
+def has_own_batch(spec: PlantSpec) -> bool:
+    """Whether ``spec``'s plant brings a batch of its own (its bundle's ``batch``: the
+    A1's), which steps many instances faster together than one by one."""
+    bundle = _adapter_bundle(spec) if spec.kind != "fmu" else None
+    return bundle is not None and bundle.batch is not None
+
+
 def _adapter_bundle(spec: PlantSpec) -> PlantBundle | None:
     """The bundle whose adapter opens ``spec``'s plant, if one does."""
     from benchmark.plants.bundle import bundles

@@ -41,7 +41,8 @@ from typing import Protocol
 import numpy as np
 
 from benchmark.env.batched_env import PlantEnvBatch
-from benchmark.plants.batched import batch_size_limit
+from benchmark.env.variations import BetaDisturbance
+from benchmark.plants.batched import batch_size_limit, has_own_batch
 from benchmark.plants.interface import PlantSpec
 from benchmark.plants.task import TaskSpec
 from benchmark.report.metrics import episode_metrics_batch
@@ -64,6 +65,9 @@ of no step (``T = 0``, the requested start) with that failure; an episode the ag
 with a non-finite action has the steps before it."""
 EpisodeDone = Callable[[int, Rollout], None]
 """Called with an episode's index in its evaluation and the episode, when it has ended."""
+SlotGroups = tuple[Sequence[int], Sequence[Sequence[int]]]
+"""Slots that run the plans of their group only: each slot's group, and each group's
+plan indices (e.g. one condition's slots and episodes of a batch over several)."""
 
 METRICS_BATCH = 512
 """Episodes whose metrics an evaluation measures at once
@@ -209,6 +213,27 @@ def evaluation_batch_size(spec: PlantSpec, episodes: int) -> int:
     return max(1, min(episodes, batch_size_limit(spec)))
 
 
+def condition_groups(scenario: Scenario, plan: EvaluationPlan) -> list[tuple[int, ...]]:
+    """The test conditions (indices) that one batch evaluates together: for a plant with
+    a batch of its own (:func:`~benchmark.plants.batched.has_own_batch`: the A1's, whose
+    vectorised tick pays from many robots), a test grid's cells, as many at a time as the
+    batch holds (each with :attr:`EvaluationPlan.episodes_per_condition` slots), unless
+    a cell draws once per run (a Beta disturbance); every other condition alone."""
+    spec = scenario.plant.spec
+    cells = sorted(plan.last_only)
+    drawn_per_run = any(
+        isinstance(v, BetaDisturbance)
+        for c in cells
+        for v in scenario.test_variations[c].prototypes
+    )
+    if not has_own_batch(spec) or drawn_per_run:
+        cells = []
+    per_batch = max(1, batch_size_limit(spec) // max(1, plan.episodes_per_condition))
+    alone = [(c,) for c in range(len(plan.conditions)) if c not in cells]
+    grouped = [tuple(cells[i : i + per_batch]) for i in range(0, len(cells), per_batch)]
+    return sorted(alone + grouped)
+
+
 class EvaluatedAgent(Protocol):
     """An agent told each episode's start and read for figures of its own
     (:meth:`agents.api.Agent.start_episode`, :meth:`agents.api.Agent.step_record`,
@@ -350,11 +375,14 @@ def rollouts_batched(
     done: EpisodeDone,
     started: EpisodeStart | None = None,
     records: StepRecords | None = None,
+    groups: SlotGroups | None = None,
 ) -> None:
     """Run ``plans`` on the slots of ``envs`` in lockstep (module docstring): each slot
-    takes the next plan when its episode ends (``started`` is called with the slot);
-    ``done`` is called as episodes end, with the episode's step records in ``records``
-    (one slot per slot of ``envs``, as long as the longest plan)."""
+    takes the next plan of its group when its episode ends (``started`` is called with
+    the slot); ``done`` is called as episodes end, with the episode's step records in
+    ``records`` (one slot per slot of ``envs``, as long as the longest plan).
+    ``groups``: each slot's group and each group's plans (:data:`SlotGroups`); None: one
+    group of every slot and plan."""
     if not plans:
         return
     size, n, m = envs.size, envs.plant_spec.n_state, envs.plant_spec.n_action
@@ -365,11 +393,14 @@ def rollouts_batched(
     plan_of = np.zeros(size, dtype=np.int64)
     limit = np.zeros(size, dtype=np.int64)
     taken = np.zeros(size, dtype=np.int64)
-    pending = iter(range(len(plans)))
+    if groups is None:
+        groups = ([0] * size, [range(len(plans))])
+    queues = [iter(group) for group in groups[1]]
+    pending = [queues[group] for group in groups[0]]
 
     def start(slot: int) -> bool:
         """Start the next plan that takes a step in ``slot``; False when none is left."""
-        for p in pending:
+        for p in pending[slot]:
             plan = plans[p]
             options = None if plan.start is None else {"error": plan.start}
             obs, info = envs.reset(slot, seed=plan.seed, options=options, steps=plan.steps)
@@ -443,12 +474,51 @@ def evaluate(
         metrics), in plan order; the kept trajectories (``{"kind", "episode", "errors",
         "actions"}``); and the seconds spent in rollouts (metrics excluded).
     """
-    episodes = episode_plans(envs.plant_spec, envs.task, design, plan, run_seed, condition)
-    longest = max((episode.steps for episode in episodes), default=0)
+    ((rows, kept),), rollout_s = evaluate_conditions(
+        envs, act, design, plan, run_seed, (condition,), progress, agent
+    )
+    return rows, kept, rollout_s
+
+
+def evaluate_conditions(
+    envs: PlantEnvBatch,
+    act: BatchPolicy,
+    design: SafetyDesign,
+    plan: EvaluationPlan,
+    run_seed: int,
+    conditions: Sequence[int],
+    progress: Callable[[int], None] | None = None,
+    agent: EvaluatedAgent | None = None,
+) -> tuple[list[tuple[list[dict], list[dict]]], float]:
+    """:func:`evaluate` under several conditions at once, on one batch whose slots are
+    theirs in equal shares, in order (slots ``j * s .. (j + 1) * s - 1`` of
+    ``s = envs.size / len(conditions)`` run condition ``conditions[j]``'s episodes, with
+    its variations): each condition's rows and kept trajectories, as :func:`evaluate`
+    gives them, and the seconds spent in rollouts (metrics excluded)."""
+    share, left = divmod(envs.size, len(conditions))
+    if left or not share:
+        raise ValueError(f"{envs.size} slots for {len(conditions)} conditions")
+    spec, task = envs.plant_spec, envs.task
+    episodes = [episode_plans(spec, task, design, plan, run_seed, c) for c in conditions]
+    flat = [(j, k) for j, group in enumerate(episodes) for k in range(len(group))]
+    longest = max((e.steps for group in episodes for e in group), default=0)
     records = None if agent is None else StepRecords(agent, envs.size, longest)
-    rows = EpisodeRows(envs.plant_spec, envs.task, design, episodes, plan, records, progress)
+    rows = [EpisodeRows(spec, task, design, e, plan, records, progress) for e in episodes]
+
+    def done(p: int, episode: Rollout) -> None:
+        j, k = flat[p]
+        rows[j].done(k, episode)
+
+    first = [0]
+    for group in episodes:
+        first.append(first[-1] + len(group))
+    groups = (
+        [slot // share for slot in range(envs.size)],
+        [range(a, b) for a, b in zip(first, first[1:], strict=False)],
+    )
+    plans = [e for group in episodes for e in group]
     started = None if agent is None else agent.start_episode
     t0 = time.perf_counter()
-    rollouts_batched(envs, act, episodes, rows.done, started, records)
-    rollout_s = time.perf_counter() - t0 - rows.seconds
-    return (*rows.finish(), rollout_s)
+    rollouts_batched(envs, act, plans, done, started, records, groups)
+    rollout_s = time.perf_counter() - t0 - sum(r.seconds for r in rows)
+    return [r.finish() for r in rows], rollout_s

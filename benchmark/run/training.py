@@ -28,7 +28,12 @@ from benchmark.env.batched_env import PlantEnvBatch
 from benchmark.env.plant_env import PlantEnv
 from benchmark.run.best_weights import WeightSelection, loaded, saved_state
 from benchmark.run.episode import TrainingStats, shape_checked, start_episode, train
-from benchmark.run.evaluation import EvaluationPlan, evaluate, evaluation_batch_size
+from benchmark.run.evaluation import (
+    EvaluationPlan,
+    condition_groups,
+    evaluate_conditions,
+    evaluation_batch_size,
+)
 from benchmark.run.scenario import Scenario
 from benchmark.safety.design import SafetyDesign
 from benchmark.scenario_file import AgentEntry, best_label
@@ -88,28 +93,30 @@ def training_condition_env(scenario: Scenario) -> PlantEnv:
     )
 
 
+EvaluationBatch = tuple[tuple[int, ...], PlantEnvBatch]
+"""Test conditions (indices) and the batch that evaluates them together."""
+
+
 def _environments(
     scenario: Scenario, plan: EvaluationPlan, opened: ExitStack
-) -> tuple[PlantEnv, list[PlantEnvBatch]]:
-    """The training environment and one batch per test condition of ``plan`` (its
-    episodes of one run, batched evaluation), each closed by ``opened`` (also those
-    opened before one that fails to open)."""
+) -> tuple[PlantEnv, list[EvaluationBatch]]:
+    """The training environment and one batch per group of test conditions of ``plan``
+    (:func:`~benchmark.run.evaluation.condition_groups`; their episodes of one run,
+    batched evaluation), each closed by ``opened`` (also those opened before one that
+    fails to open)."""
     train_env = opened.enter_context(closing(training_condition_env(scenario)))
     size = evaluation_batch_size(scenario.plant.spec, plan.episodes_per_condition)
-    test_envs = [
-        opened.enter_context(
-            closing(
-                PlantEnvBatch(
-                    scenario.plant,
-                    variations.copies(),
-                    size,
-                    episode_steps=plan.episode_steps,
-                    one_run=True,
-                )
-            )
+    test_envs = []
+    for group in condition_groups(scenario, plan):
+        per_slot = [scenario.test_variations[c].copies() for c in group for _ in range(size)]
+        batch = PlantEnvBatch(
+            scenario.plant,
+            size=len(per_slot),
+            episode_steps=plan.episode_steps,
+            one_run=True,
+            slot_variations=per_slot,
         )
-        for variations in scenario.test_variations
-    ]
+        test_envs.append((group, opened.enter_context(closing(batch))))
     return train_env, test_envs
 
 
@@ -216,7 +223,7 @@ class CellRun:
 
     def evaluate(
         self,
-        test_envs: list[PlantEnvBatch],
+        test_envs: list[EvaluationBatch],
         plan: EvaluationPlan,
         checkpoint: int,
         best: bool = False,
@@ -227,19 +234,24 @@ class CellRun:
         agent = self.best_agent() if best else self.agent
         act_batch = self.evaluated(agent) if best else self.act_batch
         label = {"agent": best_label(self.cell.agent.name)} if best else {}
-        for index, (condition, envs) in enumerate(zip(plan.conditions, test_envs, strict=True)):
-            if index in plan.skipped:
+        found = {}
+        for group, envs in test_envs:
+            if set(group) <= plan.skipped:
                 continue
-            rows, kept, rollout_s = evaluate(
-                envs, act_batch, self.design, plan, self.cell.seed, index, self.progress, agent
+            results, rollout_s = evaluate_conditions(
+                envs, act_batch, self.design, plan, self.cell.seed, group, self.progress, agent
             )
-            for r in rows:
-                r.update(condition=condition.name, step=checkpoint, **label)
-                self.eval_nonfinite += r["numerical_failure"]
             self.rollout_wall += rollout_s
+            found.update(zip(group, results, strict=True))
+        for index in sorted(found):
+            name = plan.conditions[index].name
+            rows, kept = found[index]
+            for r in rows:
+                r.update(condition=name, step=checkpoint, **label)
+                self.eval_nonfinite += r["numerical_failure"]
             self.rows.extend(rows)
             if not best:
-                self.trajectories.extend({**t, "condition": condition.name} for t in kept)
+                self.trajectories.extend({**t, "condition": name} for t in kept)
         if not self.agent.trains and self.first_rows is None:
             self.first_rows = list(self.rows)
 
