@@ -57,7 +57,13 @@ import numpy as np
 
 from benchmark.plants.a1.gait import TrotGait
 from benchmark.plants.a1.kinematics import LEG_NAMES, LegGeometry, leg_inverse_kinematics
-from benchmark.plants.a1.stance_mpc import MPCInputs, MPCSettings, StanceMPC, yaw_rotation
+from benchmark.plants.a1.stance_mpc import (
+    MPCInputs,
+    MPCProblem,
+    MPCSettings,
+    StanceMPC,
+    yaw_rotation,
+)
 from benchmark.plants.a1.stance_qp import StanceForceQP
 from benchmark.plants.a1.swing import SwingSettings, raibert_landing, swing_target
 
@@ -420,15 +426,32 @@ class LocomotionController:
     ) -> None:
         """Solve the stance MPC from now (its feet, reference and QP) into :attr:`plan`
         ``(N, 4, 3)``, N; its first interval's forces are applied until the next plan."""
+        reference = self.mpc_reference(state, qvel[0:3], np.asarray(residual))
+        self.apply_plan(self.mpc_inputs(state, rotation, qvel, frequency, reference))
+
+    def mpc_inputs(
+        self,
+        state: list[float],
+        rotation: np.ndarray,
+        qvel: list[float],
+        frequency: float,
+        reference: np.ndarray,
+    ) -> MPCInputs:
+        """What the MPC's solve of now starts from (:meth:`replan`), with the
+        ``reference`` of :meth:`mpc_reference`."""
         feet, contact = self.mpc_feet(state, qvel, frequency)
         x0 = np.empty(12)
         x0[0:3] = state[3:6]
         x0[3:6] = self._com
         x0[6:9] = rotation @ self._qvel[3:6]
         x0[9:12] = self._qvel[0:3]
-        reference = self.mpc_reference(state, qvel[0:3], np.asarray(residual))
+        return MPCInputs(x0, reference, rotation, feet, contact)
+
+    def apply_plan(self, inputs: MPCInputs, problem: MPCProblem | None = None) -> None:
+        """Solve the MPC from ``inputs`` (its QP ``problem`` of them, where the caller
+        has it: :func:`~benchmark.plants.a1.mpc_batch.mpc_problems`) into :attr:`plan`."""
         elapsed = round((self.ticks - self.planned_tick) / self.mpc_ticks)
-        self.plan = self.mpc.solve(MPCInputs(x0, reference, rotation, feet, contact), elapsed)
+        self.plan = self.mpc.solve(inputs, elapsed, problem)
         self.planned_stance = list(self.in_stance)
         self.planned_tick = self.ticks
         self.planned_forces = self.plan[0].tolist()

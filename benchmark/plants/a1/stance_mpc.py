@@ -111,6 +111,10 @@ class MPCInputs(NamedTuple):
     contact: np.ndarray
 
 
+MPCProblem = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""``(H, c, G, h, pairs)`` of one MPC QP (:meth:`StanceMPC.problem`)."""
+
+
 def skew_matrices(r: np.ndarray) -> np.ndarray:
     """The cross-product matrices ``[r]x`` of ``r`` ``(J, 3)``, shape ``(J, 3, 3)``."""
     skew = np.zeros((len(r), 3, 3))
@@ -152,12 +156,12 @@ class StanceMPC:
         weight = mass * GRAVITY
         self.f_min, self.f_max = 0.1 * weight, 10.0 * weight
         n = settings.horizon
-        self._group_weights = np.asarray(settings.state_weights, dtype=np.float64).reshape(4, 3)
+        self.group_weights = np.asarray(settings.state_weights, dtype=np.float64).reshape(4, 3)
         steps = np.arange(1, n + 1)
         self._times = steps * settings.interval
         # Intervals from each force's interval k (columns) to each predicted state k'
         # (rows, 1..N): a force acts on x_k' for k' > k.
-        self._lag = steps[:, None] - np.arange(n)[None, :]
+        self.lag = steps[:, None] - np.arange(n)[None, :]
         self._constraint_cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._clarabel = ClarabelQP(self.constraints, weight)
         self._active: list[tuple[int, int, int]] = []
@@ -186,9 +190,7 @@ class StanceMPC:
         free[:, 9:12] = v + t * GRAVITY_VECTOR
         return free
 
-    def problem(
-        self, inputs: MPCInputs
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def problem(self, inputs: MPCInputs) -> MPCProblem:
         """``(H, c, G, h, pairs)`` of the MPC QP from ``inputs``.
 
         ``pairs`` ``(J, 2)`` lists the (interval, leg) of each variable block, in order.
@@ -211,11 +213,11 @@ class StanceMPC:
         inertia_inv = rotation @ self.inertia_inv @ rotation.T
         moment = inertia_inv @ skew_matrices(relative)  # (J, 3, 3): M_j
         turned = yaw_rotation(state[2]).T @ moment  # T_j
-        lag = self._lag[:, pairs[:, 0]]
+        lag = self.lag[:, pairs[:, 0]]
         acts = lag > 0
         c1 = dt * acts  # (N, J)
         c2 = dt * dt * (lag - 0.5) * acts
-        w_angle, w_position, w_rate, w_velocity = self._group_weights
+        w_angle, w_position, w_rate, w_velocity = self.group_weights
         j = len(pairs)
         s1, s2 = c1.T @ c1, c2.T @ c2
         turned_row = turned.transpose(1, 0, 2).reshape(3, 3 * j)  # [T_1 ... T_J]
@@ -241,18 +243,21 @@ class StanceMPC:
         G, h = self.constraints(len(c))
         return H, c, G, h, pairs
 
-    def solve(self, inputs: MPCInputs, elapsed_intervals: int = 0) -> np.ndarray:
+    def solve(
+        self, inputs: MPCInputs, elapsed_intervals: int = 0, problem: MPCProblem | None = None
+    ) -> np.ndarray:
         """Planned forces, ``(N, 4, 3)`` N (world frame; zero for swinging legs).
 
         ``elapsed_intervals``: intervals since the previous solve, by which its active
-        set is moved to warm-start this one (active-set solver).
+        set is moved to warm-start this one (active-set solver). ``problem``: the
+        :meth:`problem` of ``inputs``, where the caller has it.
         """
         n = self.settings.horizon
         plan = np.zeros((n, 4, 3))
         if not inputs.contact.any():
             self._active = []
             return plan
-        H, c, G, h, pairs = self.problem(inputs)
+        H, c, G, h, pairs = self.problem(inputs) if problem is None else problem
         if self.solver == "clarabel":
             forces = self._clarabel.solve(H, c)
         else:
