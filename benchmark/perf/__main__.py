@@ -215,6 +215,7 @@ def main() -> int:
         ("a1_qp", "benchmark.perf.a1", "measure_a1_qp"),
         ("a1_breakdown", "benchmark.perf.a1", "a1_evaluation_breakdown"),
         ("a1_map", "benchmark.perf.a1", "a1_map_evaluation"),
+        ("a1_tick_break_even", "benchmark.perf.a1", "a1_tick_break_even"),
         ("agents", "benchmark.perf.agents", "measure_agents"),
         ("evaluation", "benchmark.perf.evaluation", "measure_evaluation"),
         ("composite", "benchmark.perf.composite", "measure_composite"),

@@ -27,6 +27,7 @@ import time
 from collections.abc import Callable
 from dataclasses import replace
 from functools import partial
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -38,6 +39,13 @@ from benchmark.plants.a1.controller import CONTROL_DT
 from benchmark.plants.a1.qp_solvers import SOLVE_COLUMNS, solve_active_set, solve_clarabel
 from benchmark.plants.interface import PlantSpec
 from benchmark.plants.plant_file import load_plant_definition
+
+if TYPE_CHECKING:
+    from agents.api import Agent
+    from benchmark.env.plant_env import PlantEnv
+    from benchmark.run.evaluation import EvaluationPlan
+    from benchmark.run.scenario import Scenario
+    from benchmark.safety.design import SafetyDesign
 
 
 def a1_spec(**changes) -> PlantSpec:
@@ -379,7 +387,9 @@ def a1_evaluation_breakdown(robots: int = 8, steps: int = 200) -> dict:
     return result
 
 
-def a1_map_evaluation(cells: int = 36, episodes: int = 3, steps: int = 500) -> dict:
+def a1_map_evaluation(
+    cells: int = 36, episodes: int = 3, steps: int = 500, rounds: int = 1
+) -> dict:
     """The first ``cells`` cells of ``wet_road``'s test grid (friction × command), each
     evaluated with ``lmi`` over ``episodes`` reset-range starts of ``steps`` steps, as a
     cell evaluates them (condition ``c``'s episode seeds): batched across the cells, as
@@ -388,64 +398,90 @@ def a1_map_evaluation(cells: int = 36, episodes: int = 3, steps: int = 500) -> d
     robots, each cell's variations in its slots), against one robot at a time
     (:func:`~benchmark.run.evaluation_oracle.evaluate_one_by_one` on a
     :class:`~benchmark.env.plant_env.PlantEnv` per cell). Target: ≥ 2× faster batched
-    at 36 cells × 3 episodes × 10 s. ``same_rows``: whether both give every row's
+    at 36 cells × 3 episodes × 10 s. The two ways alternate over ``rounds`` rounds
+    (one by one first in odd rounds, batched first in even ones; the machine may be
+    shared), the shortest of each counted. ``same_rows``: whether both give every row's
     figures."""
-    from benchmark.env.batched_env import PlantEnvBatch
-    from benchmark.env.plant_env import PlantEnv
     from benchmark.perf.evaluation import evaluation_plan, snow_lmi
-    from benchmark.run.evaluation import evaluate_conditions
-    from benchmark.run.evaluation_oracle import evaluate_one_by_one
     from benchmark.run.scenario import load_scenario, scenario_design
 
     scenario = load_scenario("wet_road", "smoke")
     design = scenario_design(scenario)
     grid = sorted(scenario.file.grid_cells)[:cells]
     plan = evaluation_plan(episodes, ("reset",), None, steps)
-    first = PlantEnv(
-        scenario.plant, scenario.test_variations[grid[0]].copies(), episode_steps=steps
-    )
+    first = _map_env(scenario, grid[0], steps)
     try:
         lmi = snow_lmi(first, design)
     finally:
         first.close()
-    one_by_one: list = []
-    start = time.perf_counter()
-    for condition in grid:
-        single = PlantEnv(
-            scenario.plant, scenario.test_variations[condition].copies(), episode_steps=steps
-        )
-        try:
-            found, _, _ = evaluate_one_by_one(
-                single, partial(lmi.act, explore=False), design, plan, 0, condition
-            )
-        finally:
-            single.close()
-        one_by_one.extend(found)
-    one_by_one_s = time.perf_counter() - start
-    start = time.perf_counter()
-    per_slot = [scenario.test_variations[c].copies() for c in grid for _ in range(episodes)]
-    batch = PlantEnvBatch(
-        scenario.plant, size=len(per_slot), episode_steps=steps, one_run=True,
-        slot_variations=per_slot,
-    )  # fmt: skip
-    try:
-        results, _ = evaluate_conditions(
-            batch, partial(lmi.act_batch, explore=False), design, plan, 0, grid
-        )
-    finally:
-        batch.close()
-    batched_s = time.perf_counter() - start
-    batched = [row for rows, _ in results for row in rows]
+    ways = {"one_by_one": _map_one_by_one, "batched": _map_batched}
+    walls = {way: math.inf for way in ways}
+    rows: dict[str, list] = {}
+    for round_ in range(rounds):
+        for way in ways if round_ % 2 == 0 else reversed(ways):
+            start = time.perf_counter()
+            rows[way] = ways[way](scenario, design, plan, grid, lmi)
+            walls[way] = min(walls[way], time.perf_counter() - start)
     return {
         "cells": len(grid),
         "episodes_per_cell": episodes,
         "episode_steps": steps,
-        "robot_steps": sum(r["length"] for r in batched),
-        "one_by_one_wall_s": one_by_one_s,
-        "batched_wall_s": batched_s,
-        "ratio_batched_map_to_one_by_one": one_by_one_s / batched_s,
-        "same_rows": pd.DataFrame(one_by_one).equals(pd.DataFrame(batched)),
+        "rounds": rounds,
+        "robot_steps": sum(r["length"] for r in rows["batched"]),
+        "one_by_one_wall_s": walls["one_by_one"],
+        "batched_wall_s": walls["batched"],
+        "ratio_batched_map_to_one_by_one": walls["one_by_one"] / walls["batched"],
+        "same_rows": pd.DataFrame(rows["one_by_one"]).equals(pd.DataFrame(rows["batched"])),
     }
+
+
+def _map_env(scenario: Scenario, condition: int, steps: int) -> PlantEnv:
+    """A :class:`~benchmark.env.plant_env.PlantEnv` of the map's cell ``condition``."""
+    from benchmark.env.plant_env import PlantEnv
+
+    variations = scenario.test_variations[condition].copies()
+    return PlantEnv(scenario.plant, variations, episode_steps=steps)
+
+
+def _map_one_by_one(
+    scenario: Scenario, design: SafetyDesign, plan: EvaluationPlan, grid: list[int], lmi: Agent
+) -> list[dict]:
+    """The map's rows, each cell's episodes one after another on an environment."""
+    from benchmark.run.evaluation_oracle import evaluate_one_by_one
+
+    rows = []
+    for condition in grid:
+        env = _map_env(scenario, condition, plan.episode_steps)
+        try:
+            act = partial(lmi.act, explore=False)
+            rows.extend(evaluate_one_by_one(env, act, design, plan, 0, condition)[0])
+        finally:
+            env.close()
+    return rows
+
+
+def _map_batched(
+    scenario: Scenario, design: SafetyDesign, plan: EvaluationPlan, grid: list[int], lmi: Agent
+) -> list[dict]:
+    """The map's rows, every cell's episodes on one batch (a robot per episode)."""
+    from benchmark.env.batched_env import PlantEnvBatch
+    from benchmark.run.evaluation import evaluate_conditions
+
+    episodes = plan.episodes
+    per_slot = [scenario.test_variations[c].copies() for c in grid for _ in range(episodes)]
+    batch = PlantEnvBatch(
+        scenario.plant,
+        size=len(per_slot),
+        episode_steps=plan.episode_steps,
+        one_run=True,
+        slot_variations=per_slot,
+    )
+    try:
+        act = partial(lmi.act_batch, explore=False)
+        results, _ = evaluate_conditions(batch, act, design, plan, 0, grid)
+    finally:
+        batch.close()
+    return [row for found, _ in results for row in found]
 
 
 def _walking_robots(size: int, seed: int) -> list[A1Plant]:

@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 
 A1_BATCH_SIZE = 512
 """The most A1 robots a batch opens (each a MuJoCo model and data of its own, about
-1 MB)."""
+2.7 MB: a map of 36 cells × 10 episodes is 1 GB)."""
 
 
 def open_a1(spec: PlantSpec, rng: np.random.Generator | None) -> Plant:
