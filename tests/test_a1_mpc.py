@@ -13,7 +13,7 @@ from scipy.linalg import expm
 import benchmark.plants.a1.controller as controller_module
 from benchmark.errors import UserInputError
 from benchmark.plants.a1.adapter import A1Plant
-from benchmark.plants.a1.controller import pd_acceleration
+from benchmark.plants.a1.com_pd import pd_acceleration
 from benchmark.plants.a1.qp_solvers import solve_active_set, solve_clarabel
 from benchmark.plants.a1.stance_mpc import MPCInputs, MPCSettings, StanceMPC
 from benchmark.plants.a1.swing import swing_target

@@ -46,18 +46,24 @@ def same_figures(a: dict, b: dict) -> bool:
     )
 
 
-CONTROLLER_STATE = (
-    "velocity_target",
-    "time",
-    "phase",
-    "ticks",
-    "reference_xy",
-    "swing_start",
-    "in_stance",
-    "planned_stance",
-    "planned_tick",
-    "planned_forces",
-)
+SCRATCH = ("_jacobians", "_jacobian_rows")
+"""The per-robot tick's own buffers of the foot Jacobians, written afresh at each of its
+ticks (the vectorised tick has its own)."""
+
+
+def plain_state(owner: object) -> dict:
+    """The attributes of ``owner`` that hold numbers (floats, ints, bools, their lists
+    and tuples, arrays), but :data:`SCRATCH`: a controller's or an MPC's state between
+    ticks."""
+    plain = (float, int, bool, list, tuple, np.ndarray)
+    return {k: v for k, v in vars(owner).items() if isinstance(v, plain) and k not in SCRATCH}
+
+
+def same_state(a: dict, b: dict) -> bool:
+    """Whether two :func:`plain_state` dicts hold the same values (arrays bit for bit)."""
+    return a.keys() == b.keys() and all(
+        np.array_equal(a[k], b[k]) if isinstance(a[k], np.ndarray) else a[k] == b[k] for k in a
+    )
 
 
 def robots(frictions: np.ndarray, commands: np.ndarray, rolling: int = 0) -> list[A1Plant]:
@@ -100,7 +106,7 @@ def test_the_vectorised_tick_gives_every_robot_its_per_robot_trajectory(
     (600 ticks) of random residuals, two of them started to fall within a step: the batch
     (vectorised at this size) and each robot stepped by itself give equal states after
     every step, the same failures at the same steps with the same reasons, the same last
-    torques and the same controller variables."""
+    torques and the same controller and MPC variables (the warm starts' active sets)."""
     ticks = []
     original = tick_batch.TickBatch.tick
     monkeypatch.setattr(
@@ -123,8 +129,8 @@ def test_the_vectorised_tick_gives_every_robot_its_per_robot_trajectory(
     for a, b in zip(alone, together, strict=True):
         assert np.array_equal(a.data.ctrl, b.data.ctrl)
         assert np.array_equal(a.data.qpos, b.data.qpos)
-        for name in CONTROLLER_STATE:
-            assert getattr(a.controller, name) == getattr(b.controller, name), name
+        assert same_state(plain_state(a.controller), plain_state(b.controller))
+        assert same_state(plain_state(a.controller.mpc), plain_state(b.controller.mpc))
 
 
 def test_below_the_break_even_each_robot_steps_by_itself(monkeypatch: pytest.MonkeyPatch) -> None:

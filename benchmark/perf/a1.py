@@ -464,18 +464,9 @@ def _map_batched(
     scenario: Scenario, design: SafetyDesign, plan: EvaluationPlan, grid: list[int], lmi: Agent
 ) -> list[dict]:
     """The map's rows, every cell's episodes on one batch (a robot per episode)."""
-    from benchmark.env.batched_env import PlantEnvBatch
-    from benchmark.run.evaluation import evaluate_conditions
+    from benchmark.run.evaluation import conditions_batch, evaluate_conditions
 
-    episodes = plan.episodes
-    per_slot = [scenario.test_variations[c].copies() for c in grid for _ in range(episodes)]
-    batch = PlantEnvBatch(
-        scenario.plant,
-        size=len(per_slot),
-        episode_steps=plan.episode_steps,
-        one_run=True,
-        slot_variations=per_slot,
-    )
+    batch = conditions_batch(scenario, grid, plan.episodes, plan.episode_steps)
     try:
         act = partial(lmi.act_batch, explore=False)
         results, _ = evaluate_conditions(batch, act, design, plan, 0, grid)

@@ -234,6 +234,21 @@ def condition_groups(scenario: Scenario, plan: EvaluationPlan) -> list[tuple[int
     return sorted(alone + grouped)
 
 
+def conditions_batch(
+    scenario: Scenario, conditions: Sequence[int], slots: int, episode_steps: int
+) -> PlantEnvBatch:
+    """The batch that evaluates ``conditions`` together (:func:`evaluate_conditions`):
+    ``slots`` slots per condition, in order, each with its condition's variations."""
+    per_slot = [scenario.test_variations[c].copies() for c in conditions for _ in range(slots)]
+    return PlantEnvBatch(
+        scenario.plant,
+        size=len(per_slot),
+        episode_steps=episode_steps,
+        one_run=True,
+        slot_variations=per_slot,
+    )
+
+
 class EvaluatedAgent(Protocol):
     """An agent told each episode's start and read for figures of its own
     (:meth:`agents.api.Agent.start_episode`, :meth:`agents.api.Agent.step_record`,

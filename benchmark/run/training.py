@@ -31,6 +31,7 @@ from benchmark.run.episode import TrainingStats, shape_checked, start_episode, t
 from benchmark.run.evaluation import (
     EvaluationPlan,
     condition_groups,
+    conditions_batch,
     evaluate_conditions,
     evaluation_batch_size,
 )
@@ -108,14 +109,7 @@ def _environments(
     size = evaluation_batch_size(scenario.plant.spec, plan.episodes_per_condition)
     test_envs = []
     for group in condition_groups(scenario, plan):
-        per_slot = [scenario.test_variations[c].copies() for c in group for _ in range(size)]
-        batch = PlantEnvBatch(
-            scenario.plant,
-            size=len(per_slot),
-            episode_steps=plan.episode_steps,
-            one_run=True,
-            slot_variations=per_slot,
-        )
+        batch = conditions_batch(scenario, group, size, plan.episode_steps)
         test_envs.append((group, opened.enter_context(closing(batch))))
     return train_env, test_envs
 

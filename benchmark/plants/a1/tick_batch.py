@@ -30,13 +30,13 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from benchmark.errors import PlantFailure
-from benchmark.plants.a1.controller import (
+from benchmark.plants.a1.com_pd import (
     COMMAND_RAMP,
-    CONTROL_DT,
-    NO_RESIDUAL,
-    LocomotionController,
-    pd_acceleration,
+    com_pd_errors,
+    reference_states,
+    roll_reference,
 )
+from benchmark.plants.a1.controller import CONTROL_DT, LocomotionController
 from benchmark.plants.a1.gait import TROT_OFFSETS
 from benchmark.plants.a1.mpc_batch import mpc_problems
 from benchmark.plants.a1.stance_mpc import yaw_rotation
@@ -305,65 +305,29 @@ class TickBatch:
         <benchmark.plants.a1.controller.LocomotionController.mpc_reference>` of the robots
         ``rows`` ``(g,)`` at once (after this tick's command ramp): ``(g, N, 12)``."""
         settings = self._settings.mpc
-        dt, n, g = settings.interval, settings.horizon, len(rows)
-        s, v = self.states[rows].T, self.qvel[rows].T
-        cos_yaw, sin_yaw = each(math.cos, s[5]), each(math.sin, s[5])
-        error_x, error_y = (self.reference_xy[rows] - self.states[rows, 0:2]).T
-        position_error = np.stack(
-            [
-                cos_yaw * error_x + sin_yaw * error_y,
-                cos_yaw * error_y - sin_yaw * error_x,
-                self._settings.desired_height - s[2],
-                -s[3],
-                -s[4],
-                -each(math.remainder, s[5], 2.0 * math.pi),
-            ],
-            axis=1,
+        s = self.states[rows].T
+        position_error, velocity_error = com_pd_errors(
+            s,
+            self.qvel[rows, 0:3].T,
+            self.reference_xy[rows].T,
+            (self.velocity_target[rows], self._settings.desired_height),
+            (each(math.cos, s[5]), each(math.sin, s[5]), each(math.remainder, s[5], 2.0 * math.pi)),
         )
-        target = np.zeros((g, 6))
-        target[:, 0] = self.velocity_target[rows]
-        velocity_error = np.stack(
-            [
-                target[:, 0] - cos_yaw * v[0] - sin_yaw * v[1],
-                sin_yaw * v[0] - cos_yaw * v[1],
-                -v[2],
-                -s[9],
-                -s[10],
-                -s[11],
-            ],
-            axis=1,
-        )
-        step = COMMAND_RAMP * dt
-        command = self.velocity_command[rows]
         residual = np.array([self.residuals[row] for row in rows.tolist()])
-        displacements, velocities = np.empty((g, n, 6)), np.empty((g, n, 6))
-        displacement = np.zeros((g, 6))
-        velocity = target - velocity_error
-        for k in range(n):
-            a = pd_acceleration(
-                position_error - displacement,
-                target - velocity,
-                residual if k == 0 else NO_RESIDUAL,
-            )
-            displacement += dt * velocity + 0.5 * dt * dt * a
-            velocity += dt * a
-            position_error[:, 0] += dt * target[:, 0]
-            target[:, 0] += py_min(step, py_max(-step, command - target[:, 0]))
-            displacements[:, k], velocities[:, k] = displacement, velocity
-        # the heading and trunk rotations as the per-robot code has them, ((3, 3) arrays)
+        rolled = roll_reference(
+            position_error,
+            velocity_error,
+            self.velocity_target[rows],
+            self.velocity_command[rows],
+            residual,
+            settings,
+        )
+        # the heading and trunk rotations as the per-robot code has them ((3, 3) arrays)
         heading = np.array([yaw_rotation(yaw) for yaw in s[5].tolist()])[:, :2, :2]
         rotation = np.array(
             [self.controllers[row].data.xmat[self._trunk].reshape(3, 3) for row in rows]
         )
-        com = self.com[rows][:, None]
-        reference = np.empty((g, n, 12))
-        reference[:, :, 0:3] = s[3:6].T[:, None] + displacements[:, :, 3:6]
-        reference[:, :, 3:5] = com[:, :, 0:2] + displacements[:, :, 0:2] @ heading.mT
-        reference[:, :, 5] = com[:, :, 2] + displacements[:, :, 2]
-        reference[:, :, 6:9] = velocities[:, :, 3:6] @ rotation.mT
-        reference[:, :, 9:11] = velocities[:, :, 0:2] @ heading.mT
-        reference[:, :, 11] = velocities[:, :, 2]
-        return reference
+        return reference_states(s[3:6].T, self.com[rows], rolled, heading, rotation)
 
     def _swing_torque(
         self,
