@@ -1,10 +1,15 @@
-"""The CoM PD law of the A1's controller and the stance MPC's reference rolled from it
-(:mod:`benchmark.plants.a1.controller`'s module docstring: step 1, and ``"mpc"``).
+"""The CoM PD law of the A1's controller (:mod:`benchmark.plants.a1.controller`'s module
+docstring, step 1), and the controller's CoM errors and stance-MPC reference for ``k``
+robots at once.
 
-The functions take one robot's floats or ``k`` robots' arrays over a leading axis, and
-give each robot bit for bit what it gets alone (elementwise operations, and one matrix
-product per robot): the per-robot tick and the vectorised one
-(:mod:`benchmark.plants.a1.tick_batch`) share them.
+:func:`com_pd_errors`, :func:`roll_reference` and :func:`reference_states` take ``k``
+robots' arrays over a leading axis and give each robot bit for bit what
+:meth:`LocomotionController.com_errors
+<benchmark.plants.a1.controller.LocomotionController.com_errors>` and
+:meth:`~benchmark.plants.a1.controller.LocomotionController.mpc_reference` give it alone:
+the same elementwise operations in the same order, and one matrix product per robot
+(the vectorised tick, :mod:`benchmark.plants.a1.tick_batch`; the per-robot tick keeps its
+scalar code, twice as fast for one robot).
 """
 
 from __future__ import annotations
@@ -87,13 +92,11 @@ def roll_reference(
     residual: np.ndarray,
     settings: MPCSettings,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The CoM PD law from the errors ``(..., 6)`` (:meth:`LocomotionController.com_errors`),
+    """The CoM PD law from the errors ``(..., 6)`` (:func:`com_pd_errors`),
     plus ``residual`` ``(..., 6)`` over the first interval, rolled forward over the MPC's
     horizon as a double integrator per axis, the velocity target ``(...)`` (m/s) still
     ramping toward the command: the displacements of the CoM coordinates since now and
-    the velocities (heading-frame vx, vy, vz and body rates), ``(..., N, 6)`` each. A
-    leading robot axis gives each robot's own, bit for bit
-    (:class:`~benchmark.plants.a1.tick_batch.TickBatch`)."""
+    the velocities (heading-frame vx, vy, vz and body rates), ``(..., N, 6)`` each."""
     dt, n = settings.interval, settings.horizon
     step = COMMAND_RAMP * dt
     shape = position_error.shape

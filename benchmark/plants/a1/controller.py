@@ -55,13 +55,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from benchmark.plants.a1.com_pd import (
-    COMMAND_RAMP,
-    com_pd_errors,
-    pd_acceleration,
-    reference_states,
-    roll_reference,
-)
+from benchmark.plants.a1.com_pd import COMMAND_RAMP, NO_RESIDUAL, pd_acceleration
 from benchmark.plants.a1.gait import TrotGait
 from benchmark.plants.a1.kinematics import LEG_NAMES, LegGeometry, leg_inverse_kinematics
 from benchmark.plants.a1.stance_mpc import (
@@ -228,14 +222,31 @@ class LocomotionController:
     ) -> tuple[np.ndarray, np.ndarray]:
         """The CoM PD's errors ``q* - q`` and ``dq* - dq`` (6 each, frames of
         :func:`pd_acceleration`) at the current targets."""
-        yaw = state[5]
-        return com_pd_errors(
-            state,
-            world_velocity,
-            self.reference_xy,
-            (self.velocity_target, self.settings.desired_height),
-            (math.cos(yaw), math.sin(yaw), math.remainder(yaw, 2.0 * math.pi)),
+        cos_yaw, sin_yaw = math.cos(state[5]), math.sin(state[5])
+        error_x = self.reference_xy[0] - state[0]
+        error_y = self.reference_xy[1] - state[1]
+        vx, vy, vz = world_velocity
+        position = np.array(
+            [
+                cos_yaw * error_x + sin_yaw * error_y,
+                cos_yaw * error_y - sin_yaw * error_x,
+                self.settings.desired_height - state[2],
+                -state[3],
+                -state[4],
+                -math.remainder(state[5], 2.0 * math.pi),
+            ]
         )
+        velocity = np.array(
+            [
+                self.velocity_target - cos_yaw * vx - sin_yaw * vy,
+                sin_yaw * vx - cos_yaw * vy,
+                -vz,
+                -state[9],
+                -state[10],
+                -state[11],
+            ]
+        )
+        return position, velocity
 
     def mpc_reference(
         self, state: list[float], world_velocity: list[float], residual: np.ndarray
@@ -244,22 +255,38 @@ class LocomotionController:
         the CoM PD law, plus ``residual`` over the first interval (the agent's period),
         rolled forward over the horizon as a double integrator per axis from the current
         state, the velocity target still ramping toward the command."""
+        settings = self.settings.mpc
+        dt, n = settings.interval, settings.horizon
         position_error, velocity_error = self.com_errors(state, world_velocity)
-        displacements, velocities = roll_reference(
-            position_error,
-            velocity_error,
-            self.velocity_target,
-            self.velocity_command,
-            residual,
-            self.settings.mpc,
-        )
-        return reference_states(
-            np.asarray(state[3:6]),
-            self._com,
-            (displacements, velocities),
-            yaw_rotation(state[5])[:2, :2],
-            self.data.xmat[self.trunk].reshape(3, 3),
-        )
+        step = COMMAND_RAMP * dt
+        displacements = np.empty((n, 6))  # of the CoM coordinates since now
+        velocities = np.empty((n, 6))  # heading-frame vx, vy, vz and body rates
+        displacement = np.zeros(6)
+        target = np.zeros(6)
+        target[0] = self.velocity_target
+        velocity = target - velocity_error
+        for k in range(n):
+            a = pd_acceleration(
+                position_error - displacement,
+                target - velocity,
+                residual if k == 0 else NO_RESIDUAL,
+            )
+            displacement += dt * velocity + 0.5 * dt * dt * a
+            velocity += dt * a
+            # the x reference point advances at the target velocity, which ramps on
+            position_error[0] += dt * target[0]
+            target[0] += min(step, max(-step, self.velocity_command - target[0]))
+            displacements[k], velocities[k] = displacement, velocity
+        heading = yaw_rotation(state[5])[:2, :2]
+        rotation = self.data.xmat[self.trunk].reshape(3, 3)
+        reference = np.empty((n, 12))
+        reference[:, 0:3] = np.asarray(state[3:6]) + displacements[:, 3:6]
+        reference[:, 3:5] = self._com[0:2] + displacements[:, 0:2] @ heading.T
+        reference[:, 5] = self._com[2] + displacements[:, 2]
+        reference[:, 6:9] = velocities[:, 3:6] @ rotation.T
+        reference[:, 9:11] = velocities[:, 0:2] @ heading.T
+        reference[:, 11] = velocities[:, 2]
+        return reference
 
     def read_kinematics(
         self,
