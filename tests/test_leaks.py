@@ -66,7 +66,7 @@ def test_a_failing_cell_closes_all_its_environments(temp_dir, monkeypatch):
         assert len(extracted(temp_dir)) == 1 + len(scenario.file.test)  # all open here
         raise RuntimeError("evaluation broke")
 
-    monkeypatch.setattr(training, "evaluate", broken)
+    monkeypatch.setattr(training, "evaluate_conditions", broken)
     lmi = next(a for a in scenario.file.agents if a.agent == "lmi")
     with pytest.raises(RuntimeError, match="evaluation broke"):
         run_cell(scenario, design, Cell(0, lmi, 0))
