@@ -13,7 +13,11 @@
   eight A1 robots goes (physics, the controller's tick, the MPC's parts, the adapter,
   the harness).
 * :func:`a1_map_evaluation`: the safe-region map's evaluation of one agent and seed
-  (``wet_road``'s test grid), each cell's episodes batched against one robot at a time.
+  (``wet_road``'s test grid), all cells' episodes in one batch against one robot at a
+  time.
+* :func:`a1_tick_break_even`: robots stepped by the vectorised controller tick against
+  one by one, per batch size: the break-even of
+  :data:`~benchmark.plants.a1.plant_batch.TICK_BATCH_BREAK_EVEN`.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import time
 from collections.abc import Callable
 from dataclasses import replace
 from functools import partial
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -34,6 +39,13 @@ from benchmark.plants.a1.controller import CONTROL_DT
 from benchmark.plants.a1.qp_solvers import SOLVE_COLUMNS, solve_active_set, solve_clarabel
 from benchmark.plants.interface import PlantSpec
 from benchmark.plants.plant_file import load_plant_definition
+
+if TYPE_CHECKING:
+    from agents.api import Agent
+    from benchmark.env.plant_env import PlantEnv
+    from benchmark.run.evaluation import EvaluationPlan
+    from benchmark.run.scenario import Scenario
+    from benchmark.safety.design import SafetyDesign
 
 
 def a1_spec(**changes) -> PlantSpec:
@@ -375,60 +387,133 @@ def a1_evaluation_breakdown(robots: int = 8, steps: int = 200) -> dict:
     return result
 
 
-def a1_map_evaluation(cells: int = 36, episodes: int = 3, steps: int = 500) -> dict:
+def a1_map_evaluation(
+    cells: int = 36, episodes: int = 3, steps: int = 500, rounds: int = 1
+) -> dict:
     """The first ``cells`` cells of ``wet_road``'s test grid (friction × command), each
     evaluated with ``lmi`` over ``episodes`` reset-range starts of ``steps`` steps, as a
-    cell evaluates them (condition ``c``'s episode seeds): batched (one
-    :class:`~benchmark.env.batched_env.PlantEnvBatch` of ``episodes`` robots per cell)
-    against one robot at a time (:func:`~benchmark.run.evaluation_oracle.evaluate_one_by_one`
-    on a :class:`~benchmark.env.plant_env.PlantEnv`); target: ≥ 2× faster batched at 36
-    cells × 3 episodes × 10 s. ``same_rows``: whether both give every row's figures."""
-    from benchmark.env.batched_env import PlantEnvBatch
-    from benchmark.env.plant_env import PlantEnv
+    cell evaluates them (condition ``c``'s episode seeds): batched across the cells, as
+    the harness evaluates a grid (:func:`~benchmark.run.evaluation.evaluate_conditions`
+    on one :class:`~benchmark.env.batched_env.PlantEnvBatch` of ``cells × episodes``
+    robots, each cell's variations in its slots), against one robot at a time
+    (:func:`~benchmark.run.evaluation_oracle.evaluate_one_by_one` on a
+    :class:`~benchmark.env.plant_env.PlantEnv` per cell). Target: ≥ 2× faster batched
+    at 36 cells × 3 episodes × 10 s. The two ways alternate over ``rounds`` rounds
+    (one by one first in odd rounds, batched first in even ones; the machine may be
+    shared), the shortest of each counted. ``same_rows``: whether both give every row's
+    figures."""
     from benchmark.perf.evaluation import evaluation_plan, snow_lmi
-    from benchmark.run.evaluation import evaluate
-    from benchmark.run.evaluation_oracle import evaluate_one_by_one
     from benchmark.run.scenario import load_scenario, scenario_design
 
     scenario = load_scenario("wet_road", "smoke")
     design = scenario_design(scenario)
     grid = sorted(scenario.file.grid_cells)[:cells]
     plan = evaluation_plan(episodes, ("reset",), None, steps)
-    first = PlantEnv(
-        scenario.plant, scenario.test_variations[grid[0]].copies(), episode_steps=steps
-    )
+    first = _map_env(scenario, grid[0], steps)
     try:
         lmi = snow_lmi(first, design)
     finally:
         first.close()
-    walls = {"one_by_one": 0.0, "batched": 0.0}
-    rows: dict[str, list] = {"one_by_one": [], "batched": []}
-    for condition in grid:
-        variations = scenario.test_variations[condition]
-        single = PlantEnv(scenario.plant, variations.copies(), episode_steps=steps)
-        batch = PlantEnvBatch(
-            scenario.plant, variations.copies(), episodes, episode_steps=steps, one_run=True
-        )
-        runs = (
-            ("one_by_one", evaluate_one_by_one, single, partial(lmi.act, explore=False)),
-            ("batched", evaluate, batch, partial(lmi.act_batch, explore=False)),
-        )
-        try:
-            for way, evaluation, env, act in runs:
-                t0 = time.perf_counter()
-                found, _, _ = evaluation(env, act, design, plan, 0, condition)
-                walls[way] += time.perf_counter() - t0
-                rows[way].extend(found)
-        finally:
-            single.close()
-            batch.close()
+    ways = {"one_by_one": _map_one_by_one, "batched": _map_batched}
+    walls = {way: math.inf for way in ways}
+    rows: dict[str, list] = {}
+    for round_ in range(rounds):
+        for way in ways if round_ % 2 == 0 else reversed(ways):
+            start = time.perf_counter()
+            rows[way] = ways[way](scenario, design, plan, grid, lmi)
+            walls[way] = min(walls[way], time.perf_counter() - start)
     return {
         "cells": len(grid),
         "episodes_per_cell": episodes,
         "episode_steps": steps,
+        "rounds": rounds,
         "robot_steps": sum(r["length"] for r in rows["batched"]),
         "one_by_one_wall_s": walls["one_by_one"],
         "batched_wall_s": walls["batched"],
         "ratio_batched_map_to_one_by_one": walls["one_by_one"] / walls["batched"],
         "same_rows": pd.DataFrame(rows["one_by_one"]).equals(pd.DataFrame(rows["batched"])),
     }
+
+
+def _map_env(scenario: Scenario, condition: int, steps: int) -> PlantEnv:
+    """A :class:`~benchmark.env.plant_env.PlantEnv` of the map's cell ``condition``."""
+    from benchmark.env.plant_env import PlantEnv
+
+    variations = scenario.test_variations[condition].copies()
+    return PlantEnv(scenario.plant, variations, episode_steps=steps)
+
+
+def _map_one_by_one(
+    scenario: Scenario, design: SafetyDesign, plan: EvaluationPlan, grid: list[int], lmi: Agent
+) -> list[dict]:
+    """The map's rows, each cell's episodes one after another on an environment."""
+    from benchmark.run.evaluation_oracle import evaluate_one_by_one
+
+    rows = []
+    for condition in grid:
+        env = _map_env(scenario, condition, plan.episode_steps)
+        try:
+            act = partial(lmi.act, explore=False)
+            rows.extend(evaluate_one_by_one(env, act, design, plan, 0, condition)[0])
+        finally:
+            env.close()
+    return rows
+
+
+def _map_batched(
+    scenario: Scenario, design: SafetyDesign, plan: EvaluationPlan, grid: list[int], lmi: Agent
+) -> list[dict]:
+    """The map's rows, every cell's episodes on one batch (a robot per episode)."""
+    from benchmark.run.evaluation import conditions_batch, evaluate_conditions
+
+    batch = conditions_batch(scenario, grid, plan.episodes, plan.episode_steps)
+    try:
+        act = partial(lmi.act_batch, explore=False)
+        results, _ = evaluate_conditions(batch, act, design, plan, 0, grid)
+    finally:
+        batch.close()
+    return [row for found, _ in results for row in found]
+
+
+def _walking_robots(size: int, seed: int) -> list[A1Plant]:
+    """``size`` A1 robots reset from the plant's noisy standing pose, each on its own
+    friction and command of the safe-region map's ranges (0.3 to 0.6; -1.0 to 1.0 m/s,
+    where the MPC alone walks)."""
+    rng = np.random.default_rng(seed)
+    robots = []
+    for i in range(size):
+        robot = A1Plant(a1_spec(), rng=np.random.default_rng([seed, i]))
+        robot.set_parameters(
+            {"friction": rng.uniform(0.3, 0.6), "velocity_command": rng.uniform(-1.0, 1.0)}
+        )
+        robot.reset()
+        robots.append(robot)
+    return robots
+
+
+def a1_tick_break_even(
+    sizes: tuple[int, ...] = (4, 8, 13, 16, 32, 64, 108), steps: int = 25, seed: int = 0
+) -> dict:
+    """Time per robot and agent step (us) of ``size`` walking robots (zero residual)
+    stepped one by one and by :class:`~benchmark.plants.a1.plant_batch.A1PlantBatch`'s
+    vectorised tick, for each of ``sizes``: the break-even is the smallest size whose
+    ratio (one by one over batched) exceeds 1. The two ways alternate in rounds on
+    copies of the same robots (the machine may be shared), the best of 2 rounds each."""
+    from benchmark.plants.a1.plant_batch import A1PlantBatch
+
+    result: dict = {}
+    for size in sizes:
+        best = {"one_by_one": math.inf, "batched": math.inf}
+        for _ in range(2):
+            for way in best:
+                robots = _walking_robots(size, seed)
+                batch = A1PlantBatch(robots, break_even=1 if way == "batched" else size + 1)
+                actions = np.zeros((size, 6))
+                start = time.perf_counter()
+                for _ in range(steps):
+                    batch.step(None, actions)
+                best[way] = min(best[way], time.perf_counter() - start)
+        for way, seconds in best.items():
+            result[f"{way}_us_per_robot_step_{size}"] = 1e6 * seconds / (size * steps)
+        result[f"ratio_{size}"] = best["one_by_one"] / best["batched"]
+    return result

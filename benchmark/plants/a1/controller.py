@@ -55,19 +55,20 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from benchmark.plants.a1.com_pd import COMMAND_RAMP, NO_RESIDUAL, pd_acceleration
 from benchmark.plants.a1.gait import TrotGait
 from benchmark.plants.a1.kinematics import LEG_NAMES, LegGeometry, leg_inverse_kinematics
-from benchmark.plants.a1.stance_mpc import MPCInputs, MPCSettings, StanceMPC, yaw_rotation
+from benchmark.plants.a1.stance_mpc import (
+    MPCInputs,
+    MPCProblem,
+    MPCSettings,
+    StanceMPC,
+    yaw_rotation,
+)
 from benchmark.plants.a1.stance_qp import StanceForceQP
 from benchmark.plants.a1.swing import SwingSettings, raibert_landing, swing_target
 
-COM_KP = np.array([0.1, 0.1, 100.0, 100.0, 100.0, 0.1])
-COM_KD = np.array([40.0, 30.0, 10.0, 10.0, 10.0, 30.0])
-ACCELERATION_LIMIT = 1.8 * np.array([10.0, 10.0, 10.0, 20.0, 20.0, 20.0])
-_LOWER_LIMIT = -ACCELERATION_LIMIT
-NO_RESIDUAL = np.zeros(6)
 CONTROL_DT = 0.002
-COMMAND_RAMP = 1.0
 STANCE_CONTROLLERS = ("mpc", "qp")
 START_PHASE = 0.3
 """Gait phase at reset: FR and RL in mid-stance (with the default duty), where feet
@@ -93,18 +94,6 @@ class ControllerSettings:
     stance: str = "mpc"
     qp_solver: str = "active_set"
     mpc: MPCSettings = field(default_factory=MPCSettings)
-
-
-def pd_acceleration(
-    position_error: np.ndarray, velocity_error: np.ndarray, residual: np.ndarray
-) -> np.ndarray:
-    """The CoM PD's desired acceleration plus ``residual``, clipped: ``(6,)`` from the
-    errors ``q* - q`` and ``dq* - dq`` (6 each: heading-frame x, y, z in m and m/s; roll,
-    pitch, yaw in rad and body rates in rad/s)."""
-    return np.minimum(
-        np.maximum(COM_KP * position_error + COM_KD * velocity_error + residual, _LOWER_LIMIT),
-        ACCELERATION_LIMIT,
-    )
 
 
 def standing_composite_inertia(model: mujoco.MjModel) -> tuple[float, np.ndarray]:
@@ -166,9 +155,9 @@ class LocomotionController:
         self.swing_start = [(0.0, 0.0, 0.0)] * 4
         self.in_stance = [True] * 4
         self.plan = np.zeros((settings.mpc.horizon, 4, 3))
-        self._planned_stance = [False] * 4
-        self._planned_tick = 0
-        self._planned_forces = self.plan[0].tolist()
+        self.planned_stance = [False] * 4
+        self.planned_tick = 0
+        self.planned_forces = self.plan[0].tolist()
         # Constants as plain floats, for the scalar arithmetic of a tick.
         self._hip_under_thigh = [
             (geometry.hip_offsets[leg, 0], geometry.hip_offsets[leg, 1] + geometry.lateral[leg])
@@ -299,6 +288,28 @@ class LocomotionController:
         reference[:, 11] = velocities[:, 2]
         return reference
 
+    def read_kinematics(
+        self,
+        qpos: np.ndarray,
+        qvel: np.ndarray,
+        feet: np.ndarray,
+        com: np.ndarray,
+        bias: np.ndarray,
+        jacobians: np.ndarray,
+    ) -> None:
+        """Copy what a tick reads from ``data`` (after ``mj_step1``) into the given rows:
+        ``qpos`` ``(nq,)``, ``qvel`` ``(nv,)``, the feet's world positions ``(4, 3)``, the
+        CoM ``(3,)``, the legs' bias forces ``(12,)`` and the feet's position Jacobians
+        ``(4, 3, nv)`` (:class:`~benchmark.plants.a1.tick_batch.TickBatch`)."""
+        model, data = self.model, self.data
+        for leg in range(4):
+            mujoco.mj_jacGeom(model, data, jacobians[leg], None, self.feet[leg])
+        qpos[:] = self._qpos
+        qvel[:] = self._qvel
+        feet[:] = self._geom_xpos[self.feet]
+        com[:] = self._com
+        bias[:] = self._leg_bias
+
     def compute_torques(
         self, state: list[float], rotation: np.ndarray, residual: list[float]
     ) -> None:
@@ -341,9 +352,9 @@ class LocomotionController:
         if stance_legs:
             if self.settings.stance == "mpc":
                 # re-planned at every MPC interval and whenever the stance feet changed
-                if self.ticks % self.mpc_ticks == 0 or self.in_stance != self._planned_stance:
+                if self.ticks % self.mpc_ticks == 0 or self.in_stance != self.planned_stance:
                     self.replan(state, rotation, qvel, residual, frequency)
-                forces = self._planned_forces
+                forces = self.planned_forces
             else:
                 forces = self._qp_forces(state, rotation, qvel, residual, feet, com, stance_legs)
             for leg in stance_legs:
@@ -398,18 +409,35 @@ class LocomotionController:
     ) -> None:
         """Solve the stance MPC from now (its feet, reference and QP) into :attr:`plan`
         ``(N, 4, 3)``, N; its first interval's forces are applied until the next plan."""
+        reference = self.mpc_reference(state, qvel[0:3], np.asarray(residual))
+        self.apply_plan(self.mpc_inputs(state, rotation, qvel, frequency, reference))
+
+    def mpc_inputs(
+        self,
+        state: list[float],
+        rotation: np.ndarray,
+        qvel: list[float],
+        frequency: float,
+        reference: np.ndarray,
+    ) -> MPCInputs:
+        """What the MPC's solve of now starts from (:meth:`replan`), with the
+        ``reference`` of :meth:`mpc_reference`."""
         feet, contact = self.mpc_feet(state, qvel, frequency)
         x0 = np.empty(12)
         x0[0:3] = state[3:6]
         x0[3:6] = self._com
         x0[6:9] = rotation @ self._qvel[3:6]
         x0[9:12] = self._qvel[0:3]
-        reference = self.mpc_reference(state, qvel[0:3], np.asarray(residual))
-        elapsed = round((self.ticks - self._planned_tick) / self.mpc_ticks)
-        self.plan = self.mpc.solve(MPCInputs(x0, reference, rotation, feet, contact), elapsed)
-        self._planned_stance = list(self.in_stance)
-        self._planned_tick = self.ticks
-        self._planned_forces = self.plan[0].tolist()
+        return MPCInputs(x0, reference, rotation, feet, contact)
+
+    def apply_plan(self, inputs: MPCInputs, problem: MPCProblem | None = None) -> None:
+        """Solve the MPC from ``inputs`` (its QP ``problem`` of them, where the caller
+        has it: :func:`~benchmark.plants.a1.mpc_batch.mpc_problems`) into :attr:`plan`."""
+        elapsed = round((self.ticks - self.planned_tick) / self.mpc_ticks)
+        self.plan = self.mpc.solve(inputs, elapsed, problem)
+        self.planned_stance = list(self.in_stance)
+        self.planned_tick = self.ticks
+        self.planned_forces = self.plan[0].tolist()
 
     def mpc_feet(
         self, state: list[float], qvel: list[float], frequency: float
