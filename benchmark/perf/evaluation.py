@@ -150,11 +150,12 @@ def _same_rows(a: list[dict], b: list[dict]) -> bool:
 
 
 def _per_episode_costs(design: SafetyDesign, episodes: int = 400) -> dict[str, float]:
-    """Seconds per episode of what every episode pays whichever way it runs: the reset
-    (the plant's, and the Beta tables' draws for 1,000 steps) and the metrics."""
+    """Seconds per episode of what every grid episode pays whichever way it runs: the
+    reset (the plant's, and the Beta tables' draws for the grid's episode length, as at a
+    cell's first checkpoint) and the metrics."""
     from benchmark.report.metrics import episode_metrics
 
-    env = PlantEnv("cartpole", BETA, episode_steps=EPISODE_STEPS)
+    env = PlantEnv("cartpole", BETA, episode_steps=GRID.steps)
     try:
         t0 = time.perf_counter()
         for k in range(episodes):
