@@ -16,6 +16,7 @@ Commands::
                                one table, with their comparisons
     video RUN_DIR              render an A1 episode of a run to a GIF (MUJOCO_GL=egl)
     certify RUN_DIR [--model linear|plant] [--budget-s S] [--disturbance D]
+        [--agents A,...] [--seeds K,...]
                                prove one-step invariance of Ω for each trained agent, or
                                find a state that leaves it (certificates/<key>.json)
     report RUN_DIR --out PAGE  write a finished run's facts, tables and figures into a
@@ -186,6 +187,14 @@ def _names(option: str | None) -> list[str] | None:
     return None if option is None else [n.strip() for n in option.split(",") if n.strip()]
 
 
+def _integers(option: str | None, name: str) -> list[int] | None:
+    """A comma-separated option of integers as a list (None where not given)."""
+    names = _names(option)
+    if names is not None and not all(n.lstrip("-").isdigit() for n in names):
+        raise UserInputError(name, found=option, expected="comma-separated integers, e.g. 0,1")
+    return None if names is None else [int(n) for n in names]
+
+
 def _summary(args: argparse.Namespace) -> int:
     from benchmark.report.tables import write_summary
 
@@ -218,7 +227,15 @@ def _certify(args: argparse.Namespace) -> int:
     from benchmark.run_store import RunStore
 
     root = Path(args.run_dir)
-    certify_run(root, args.model, args.budget_s, args.disturbance, progress=True)
+    certify_run(
+        root,
+        args.model,
+        args.budget_s,
+        args.disturbance,
+        progress=True,
+        agents=_names(args.agents),
+        seeds=_integers(args.seeds, "--seeds"),
+    )
     write_tables(RunStore(root))
     return 0
 
@@ -330,6 +347,14 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=None,
         help="bound on each disturbance input (default: the scenario's declared bound)",
+    )
+    cert.add_argument(
+        "--agents",
+        default=None,
+        help="certify only these agents' cells, comma-separated labels (e.g. lmi_Fs,drl)",
+    )
+    cert.add_argument(
+        "--seeds", default=None, help="certify only these seeds' cells, comma-separated (e.g. 0,1)"
     )
     cert.set_defaults(func=_certify)
     rep = sub.add_parser(

@@ -313,3 +313,35 @@ def test_level_bound_holds_on_sampled_states_of_box_and_omega(design):
         if len(states):
             nxt = np.einsum("vij,kj->vki", M[b], states) + c[b][:, None]
             assert levels(nxt, design.P).max() <= bound[b] + 1e-9
+
+
+def _cells(tmp_path, keys: list[tuple[str, int]]):
+    from benchmark.run_store import RunStore
+
+    store = RunStore(tmp_path)
+    store.cells.mkdir()
+    for agent, seed in keys:
+        key = f"{agent}__seed{seed}"
+        (store.cells / f"{key}.json").write_text(
+            f'{{"key": "{key}", "agent": "{agent}", "seed": {seed}}}'
+        )
+    return store
+
+
+def test_certify_selects_cells_by_agent_and_seed_and_refuses_unknown_ones(tmp_path, capsys):
+    from benchmark.run.certification import selected_cells
+
+    store = _cells(tmp_path, [(a, k) for a in ("lmi_Fs", "drl", "phydrl") for k in (0, 1, 2)])
+    keys = [m["key"] for m in selected_cells(store, ["phydrl", "lmi_Fs"], [2, 0])]
+    assert keys == ["lmi_Fs__seed0", "lmi_Fs__seed2", "phydrl__seed0", "phydrl__seed2"]
+    assert len(selected_cells(store)) == 9
+    assert [m["key"] for m in selected_cells(store, seeds=[1])] == [
+        f"{a}__seed1" for a in ("drl", "lmi_Fs", "phydrl")
+    ]
+    with pytest.raises(UserInputError, match=r"--agents: found \['lmi'\].*'drl', 'lmi_Fs'"):
+        selected_cells(store, ["lmi", "drl"])
+    with pytest.raises(UserInputError, match=r"--seeds: found \[3\].*\[0, 1, 2\]"):
+        selected_cells(store, seeds=[0, 3])
+    assert main(["certify", str(tmp_path), "--seeds", "0,one"]) == EXIT_USER_ERROR
+    err = capsys.readouterr().err
+    assert "--seeds" in err and "'0,one'" in err and "integers" in err

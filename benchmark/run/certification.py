@@ -259,14 +259,38 @@ def _plant_model(scenario: Any, design: SafetyDesign, env: Any, bound: np.ndarra
     return PlantModel(enclosure, step, bound)
 
 
-def _policies(store: RunStore, scenario: Any, design: SafetyDesign, env: Any) -> list[Policy]:
-    """The action map of every finished cell's agent, in key order."""
+def selected_cells(
+    store: RunStore, agents: list[str] | None = None, seeds: list[int] | None = None
+) -> list[dict]:
+    """The summaries of the finished cells whose agent is among ``agents`` and seed among
+    ``seeds`` (None: any), in key order; raise for a name or seed no finished cell has."""
+    cells = sorted(store.cell_meta(), key=lambda m: m["key"])
+    for option, asked, field in (("--agents", agents, "agent"), ("--seeds", seeds, "seed")):
+        present = sorted({meta[field] for meta in cells})
+        unknown = [value for value in asked or [] if value not in present]
+        if unknown:
+            raise UserInputError(
+                option,
+                found=unknown,
+                expected=f"some of the run's finished cells' {field}s {present}",
+            )
+    return [
+        meta
+        for meta in cells
+        if (agents is None or meta["agent"] in agents) and (seeds is None or meta["seed"] in seeds)
+    ]
+
+
+def _policies(
+    cells: list[dict], store: RunStore, scenario: Any, design: SafetyDesign, env: Any
+) -> list[Policy]:
+    """The action map of each cell's agent (``cells``: their summaries), in their order."""
     from agents.registry import make_agent
     from benchmark.run.training import agent_context
 
     entries = {a.name: a for a in scenario.file.agents}
     policies = []
-    for meta in sorted(store.cell_meta(), key=lambda m: m["key"]):
+    for meta in cells:
         entry = entries[meta["agent"]]
         agent = make_agent(entry.agent, agent_context(env, design, entry, meta["seed"], 1))
         if agent.trains:
@@ -282,9 +306,12 @@ def certify_run(
     disturbance: float | None = None,
     progress: bool = False,
     missing_only: bool = False,
+    agents: list[str] | None = None,
+    seeds: list[int] | None = None,
 ) -> list[Path]:
     """Certify every finished cell of ``run_dir`` (with ``missing_only``, those without
-    a certificate); return the certificates written."""
+    a certificate; with ``agents`` or ``seeds``, those of these agents' labels or
+    seeds); return the certificates written."""
     from benchmark.env.plant_env import PlantEnv
     from benchmark.report.certificates import certificate_path
 
@@ -299,6 +326,13 @@ def certify_run(
         raise UserInputError(
             run_dir, found="no finished cells", expected="a run with a finished cell"
         )
+    cells = selected_cells(store, agents, seeds)
+    if not cells:
+        raise UserInputError(
+            "--agents, --seeds",
+            found=f"no finished cell of agents {agents} and seeds {seeds}",
+            expected="a selection that names a finished cell",
+        )
     env = PlantEnv(scenario.plant, episode_steps=scenario.eval_episode_steps)
     try:
         env.reset(seed=0)
@@ -312,7 +346,7 @@ def certify_run(
             step_model: StepModel = _plant_model(scenario, design, env, bound)
         else:
             step_model = _linear_model(scenario, design, env, bound, store.root / "design.json")
-        policies = _policies(store, scenario, design, env)
+        policies = _policies(cells, store, scenario, design, env)
         if model == "plant":
             _check_action_ranges(policies, spec)
         if missing_only:

@@ -56,6 +56,23 @@ FAST_TESTS = {
         "tests/test_learner_oracle.py",
     ],
     "ddpg": ["tests/test_learner_oracle.py", "tests/test_ddpg.py"],
+    # the certifier's bound code: the containment properties, not the slow B&B runs
+    "relaxations": [
+        "tests/test_bounds.py",
+        "tests/test_certify.py::test_each_relaxation_contains_its_function",
+        "tests/test_certify.py::test_network_and_product_bounds_contain_the_outputs",
+    ],
+    "taylor": [
+        "tests/test_taylor.py",
+        "tests/test_certify_plant.py::test_each_taylor_operation_contains_its_function",
+        "tests/test_certify_plant.py::test_the_taylor_model_contains_the_real_step_on_random_boxes",
+    ],
+    # the B&B on the plant's step: its certified boxes sampled, its counterexamples re-stepped
+    "plant_certificates": [
+        "tests/test_certify_plant.py::test_lmi_is_certified_on_a_small_omega_of_the_nonlinear_plant",
+        "tests/test_certify_plant.py::test_certified_boxes_of_a_random_phyn_policy_stay_in_omega",
+        "tests/test_certify_plant.py::test_a_bump_that_pushes_out_of_omega_is_falsified_and_re_stepped",
+    ],
 }
 
 # name: (file, mutant-name patterns (None: every function of the file), test files)
@@ -161,6 +178,18 @@ MODULES: dict[str, tuple[str, list[str] | None, list[str]]] = {
         ],
         FAST_TESTS["ddpg"],
     ),
+    # the certifier's bound code (benchmark certify, issue #30)
+    "taylor": ("benchmark/taylor.py", None, FAST_TESTS["taylor"]),
+    "bounds": ("benchmark/safety/bounds.py", None, FAST_TESTS["relaxations"]),
+    "cartpole_step": (
+        "benchmark/plants/cartpole/step_bounds.py",
+        None,
+        ["tests/test_certify_plant.py::test_the_models_float_step_is_the_fmus"]
+        + FAST_TESTS["taylor"][2:],
+    ),
+    "plant_model": ("benchmark/safety/plant_model.py", None, FAST_TESTS["plant_certificates"]),
+    # the branch and bound itself: its tests run it (about a minute for the file)
+    "certify": ("benchmark/safety/certify.py", None, ["tests/test_certify.py"]),
 }
 
 COUNTED = ("killed", "survived", "no tests", "timeout", "suspicious", "segfault")
