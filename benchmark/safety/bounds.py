@@ -307,9 +307,10 @@ def clip_relaxation(
     One piece (below, inside, above the bounds): exact. Across the lower bound only
     (convex piece): the chord above, ``v`` or ``bound_low`` below; across the upper only
     (concave): the chord below, ``v`` or ``bound_high`` above (each the choice that
-    leaves less area, as CROWN's ReLU). Across both: the line through ``(low,
-    bound_low)`` and ``(bound_high, bound_high)`` above and the line through
-    ``(bound_low, bound_low)`` and ``(high, bound_high)`` below."""
+    leaves less area, as CROWN's ReLU; on an interval narrower than :data:`NARROW`, the
+    constant ``clip(high)`` above or ``clip(low)`` below instead of the chord). Across
+    both: the line through ``(low, bound_low)`` and ``(bound_high, bound_high)`` above
+    and the line through ``(bound_low, bound_low)`` and ``(high, bound_high)`` below."""
     lo_b = np.broadcast_to(bound_low, low.shape)
     hi_b = np.broadcast_to(bound_high, low.shape)
     below, above = high <= lo_b, low >= hi_b
@@ -329,13 +330,14 @@ def clip_relaxation(
     put(below, zero, lo_b, zero, lo_b)
     put(above, zero, hi_b, zero, hi_b)
     put(inside, 1.0, zero, 1.0, zero)
-    chord = (high - lo_b) / safe(high - low)
+    narrow = high - low <= NARROW  # no chord: the constant clip(high) above, clip(low) below
+    chord = np.where(narrow, 0.0, (high - lo_b) / safe(high - low))
     ident_low = high - lo_b >= lo_b - low
     put(cross_low, np.where(ident_low, 1.0, 0.0), np.where(ident_low, 0.0, lo_b),
-        chord, lo_b - chord * low)  # fmt: skip
-    chord = (hi_b - low) / safe(high - low)
+        chord, np.where(narrow, high, lo_b - chord * low))  # fmt: skip
+    chord = np.where(narrow, 0.0, (hi_b - low) / safe(high - low))
     ident_up = hi_b - low >= high - hi_b
-    put(cross_high, chord, low - chord * low,
+    put(cross_high, chord, np.where(narrow, low, low - chord * low),
         np.where(ident_up, 1.0, 0.0), np.where(ident_up, 0.0, hi_b))  # fmt: skip
     slope_up = (hi_b - lo_b) / safe(hi_b - low)
     slope_low = (hi_b - lo_b) / safe(high - lo_b)
