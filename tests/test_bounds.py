@@ -192,6 +192,15 @@ def test_clip_is_exact_on_one_piece_and_chords_across(low, high, lines):
     assert _lines(relaxation) == _near(lines)
 
 
+def test_clip_across_a_bound_on_an_interval_exactly_narrow():
+    """``clip(v, 0, 1)`` on ``[−NARROW/2, NARROW/2]`` (a width of exactly ``NARROW``): no
+    chord, the constant ``clip(high)`` above, which holds at ``high``."""
+    half = bounds.NARROW / 2
+    low, high = np.array([-half]), np.array([half])
+    a_low, b_low, a_up, b_up = bounds.clip_relaxation(low, high, np.zeros(1), np.ones(1))
+    assert a_up[0] * half + b_up[0] >= half and a_low[0] * -half + b_low[0] <= 0.0
+
+
 def test_clip_across_both_bounds_on_other_bounds():
     """``clip(v, −2, 1)`` on ``[−3, 2]``: below, the line through ``(−2, −2)`` and
     ``(2, 1)``; above, the line through ``(−3, −2)`` and ``(1, 1)``."""
