@@ -25,15 +25,17 @@ agents:
   - agent: drl
   - agent: mbdrl
   - agent: lmi
-# Budget: 5k training steps (10 training episodes), evaluated once at the end: on the 2
-# shared cores this was run on a worker trained at about 25 steps/s (a tenth of a core),
-# and 5k steps is what fits the full run (6 seeds x 4 agents) into about half an hour
-# there; evaluation is batched and costs little beside training.
+# Budget: 20k training steps (40 training episodes), evaluated every 5k, as lane_wet_road.
+# Measured on the 5k run (/usr/bin/time, 2 workers): 453 CPU-s for the 24 cells, about
+# 360 of them training 18 agents x 5k steps (250 steps per CPU-s) and about 95 the
+# evaluation. At 20k that is 4 x 360 s of training and at most 4 x 95 s of evaluation
+# (one per checkpoint): about 1,800 CPU-s, 15 minutes on 2 free cores (10k: about 8),
+# inside the 30-minute target; the largest budget tried that fits.
 # 6 seeds: with 5 paired seeds the exact sign-flip test cannot reach p < 0.05 (its
 # smallest p is 2/2^5 = 0.0625), so no comparison could ever be decided.
 seeds: [0, 1, 2, 3, 4, 5]
 budget:
-  total_steps: 5000
+  total_steps: 20000
   eval_interval: 5000
   smoke: {total_steps: 1000, eval_interval: 500, seeds: [0], eval_episodes: 2, grid_size: 6}
 train:
