@@ -11,7 +11,9 @@
 # 0.28 m/s rms held velocity.
 # Heavier load: sprung mass 290 -> 390 kg, inside the plant's range, never trained on.
 # Faster: class C at 30 m/s (108 km/h), the band then ends at 1.67 cycle/m.
-# Budget and evaluation: those of suspension_rough_road.
+# Budget and evaluation: those of suspension_rough_road, whose full run of the same
+# agents, budget and evaluation took 1,772 cell-seconds (24 cells' wall_s, a bound on
+# their CPU time): at most 15 minutes on 2 free cores, inside the 30-minute target.
 version: 1
 name: suspension_iso_road
 description: Quarter-car active suspension on ISO 8608 road profiles, trained on class B at 20 m/s and nominal load; tested on classes C and D, a heavier load and a higher speed
