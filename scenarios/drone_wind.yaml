@@ -30,7 +30,9 @@ agents:
 # 360 of them training 18 agents x 5k steps (250 steps per CPU-s) and about 95 the
 # evaluation. At 20k that is 4 x 360 s of training and at most 4 x 95 s of evaluation
 # (one per checkpoint): about 1,800 CPU-s, 15 minutes on 2 free cores (10k: about 8),
-# inside the 30-minute target; the largest budget tried that fits.
+# inside the 30-minute target; the largest budget tried that fits. Measured at 20k:
+# 1,427 CPU-s (about 12 minutes on 2 free cores), 42 minutes' wall beside other
+# sessions' work (load average 7).
 # 6 seeds: with 5 paired seeds the exact sign-flip test cannot reach p < 0.05 (its
 # smallest p is 2/2^5 = 0.0625), so no comparison could ever be decided.
 seeds: [0, 1, 2, 3, 4, 5]
