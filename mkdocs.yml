@@ -52,6 +52,7 @@ nav:
       - cartpole_actuator: results/cartpole_actuator.md
       - lane_wet_road: results/lane_wet_road.md
       - suspension_rough_road: results/suspension_rough_road.md
+      - suspension_iso_road: results/suspension_iso_road.md
       - drone_wind: results/drone_wind.md
       - Certified invariance: results/certified_invariance.md
       - Batched evaluation: results/batched_evaluation.md

@@ -35,6 +35,8 @@ lane_wet_road:
   - scenario: scenarios/lane_wet_road.yaml
 suspension_rough_road:
   - scenario: scenarios/suspension_rough_road.yaml
+suspension_iso_road:
+  - scenario: scenarios/suspension_iso_road.yaml
 drone_wind:
   - scenario: scenarios/drone_wind.yaml
 certified_invariance:
