@@ -14,6 +14,8 @@
 # Budget and evaluation: those of suspension_rough_road, whose full run of the same
 # agents, budget and evaluation took 1,772 cell-seconds (24 cells' wall_s, a bound on
 # their CPU time): at most 15 minutes on 2 free cores, inside the 30-minute target.
+# Measured: 1,788 CPU-s (about 15 minutes on 2 free cores), 46 minutes' wall beside
+# other sessions' work (load average 5.6).
 version: 1
 name: suspension_iso_road
 description: Quarter-car active suspension on ISO 8608 road profiles, trained on class B at 20 m/s and nominal load; tested on classes C and D, a heavier load and a higher speed
