@@ -42,7 +42,7 @@ drone_wind:
 certified_invariance:
   - scenario: scenarios/cartpole_authors.yaml
     certify: true
-  - scenario: scenarios/perf/nominal_study.yaml
+  - scenario: scenarios/cartpole_nominal.yaml
     certify: true
 batched_evaluation: []
 drl_differential: []
