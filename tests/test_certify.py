@@ -345,3 +345,50 @@ def test_certify_selects_cells_by_agent_and_seed_and_refuses_unknown_ones(tmp_pa
     assert main(["certify", str(tmp_path), "--seeds", "0,one"]) == EXIT_USER_ERROR
     err = capsys.readouterr().err
     assert "--seeds" in err and "'0,one'" in err and "integers" in err
+
+
+def test_a_certificate_at_another_bound_is_kept_beside_the_declared_one(tmp_path):
+    """``--disturbance D`` writes ``certificates/disturbance-D/``; the declared bound's
+    certificate (the tables' column) is left as it was, and the page lists both."""
+    import json
+
+    import pandas as pd
+
+    from benchmark.report.results_page import _certificates_text
+    from benchmark.run_store import RunStore
+
+    scenario = tmp_path / "bounds.yaml"
+    scenario.write_text(
+        "version: 1\nname: bounds\ndescription: bounds\nplant: cartpole\n"
+        "agents: [{agent: lmi}]\nseeds: [0]\nbudget: {total_steps: 0, eval_interval: 1, "
+        "smoke: {total_steps: 0, eval_interval: 1}}\n"
+        "train: {variations: {beta_disturbance: {scale: 1.5}}}\n"
+        "test: [{name: nominal}]\nevaluation: {episodes: 1}\n"
+    )
+    run = tmp_path / "run"
+    assert main(["run", str(scenario), "--run-dir", str(run), "--workers", "1", "--quiet"]) == 0
+    assert main(["certify", str(run), "--budget-s", "1"]) == 0
+    declared = run / "certificates" / "lmi__seed0.json"
+    first = declared.read_bytes()
+    assert json.loads(first)["disturbance_bound"] == {"dist_x_acc": 1.5, "dist_theta_acc": 1.5}
+    assert main(["certify", str(run), "--budget-s", "1", "--disturbance", "0"]) == 0
+    other = run / "certificates" / "disturbance-0.0" / "lmi__seed0.json"
+    assert json.loads(other.read_text())["disturbance_bound"] == {
+        "dist_x_acc": 0.0,
+        "dist_theta_acc": 0.0,
+    }
+    assert declared.read_bytes() == first
+    assert (run / "plots" / "certificate_disturbance-0.0_lmi__seed0.png").is_file()
+    assert main(["certify", str(run), "--budget-s", "1", "--disturbance", "1.5"]) == 0
+    folder = run / "certificates"
+    assert sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*.json")) == [
+        "disturbance-0.0/lmi__seed0.json",
+        "lmi__seed0.json",
+    ]
+    assert main(["tables", str(run)]) == 0
+    table = pd.read_csv(run / "table.csv")
+    assert (
+        table["certified_share_mean"].iloc[0] == json.loads(declared.read_text())["certified_share"]
+    )
+    text = _certificates_text(RunStore(run))
+    assert "dist_theta_acc 1.5, dist_x_acc 1.5" in text and "dist_theta_acc 0, dist_x_acc 0" in text

@@ -1,5 +1,8 @@
 """The certificates of a run (``certificates/<key>.json``, ``benchmark certify``; those
-on the plant's nonlinear step in ``certificates/plant/``) in its tables and figures.
+on the plant's nonlinear step in ``certificates/plant/``; those at another disturbance
+bound than the scenario's declared one (``--disturbance D``) in a further folder
+``disturbance-<D>/`` of either, so that one bound never overwrites another) in its tables
+and figures.
 
 * :func:`with_certificates`: from the linear model's certificates, the cell table's
   columns ``certified_share`` (the sound lower bound of the certified share of Ω's
@@ -32,11 +35,32 @@ LINEAR = "linear"
 """The model whose certificates fill the tables' columns."""
 
 
-def certificate_path(store: RunStore, key: str, model: str = LINEAR) -> Any:
-    """``certificates/<key>.json`` of the run on the linear model, and
-    ``certificates/<model>/<key>.json`` on another (``plant``)."""
+def bound_folder(disturbance: float | None) -> str | None:
+    """The folder of the certificates at the bound ``disturbance`` given on the command
+    line (``disturbance-<D>``, ``D`` with the fewest digits that write it back exactly), or
+    None for the scenario's declared bound."""
+    return None if disturbance is None else f"disturbance-{float(disturbance)!r}"
+
+
+def certificate_path(
+    store: RunStore, key: str, model: str = LINEAR, bound: str | None = None
+) -> Any:
+    """``certificates/<key>.json`` of the run on the linear model at the declared bound,
+    ``certificates/<model>/<key>.json`` on another model (``plant``), each with the
+    folder ``bound`` (:func:`bound_folder`) before the file at another bound."""
     folder = store.root / FOLDER
-    return folder / f"{key}.json" if model == LINEAR else folder / model / f"{key}.json"
+    if model != LINEAR:
+        folder = folder / model
+    if bound is not None:
+        folder = folder / bound
+    return folder / f"{key}.json"
+
+
+def figure_name(key: str, model: str = LINEAR, bound: str | None = None) -> str:
+    """``certificate_<key>``, with the model (not the linear one) and the bound folder
+    (:func:`bound_folder`) before the key where given."""
+    parts = ["certificate", *([model] if model != LINEAR else []), *([bound] if bound else [])]
+    return "_".join([*parts, key])
 
 
 def with_certificates(cells: pd.DataFrame, store: RunStore) -> pd.DataFrame:
@@ -55,10 +79,15 @@ def with_certificates(cells: pd.DataFrame, store: RunStore) -> pd.DataFrame:
 
 
 def plot_certificate(
-    store: RunStore, key: str, result: Any, design: Any, scenario: Any, model: str = LINEAR
+    store: RunStore,
+    key: str,
+    result: Any,
+    design: Any,
+    scenario: Any,
+    model: str = LINEAR,
+    bound: str | None = None,
 ) -> None:
-    """``plots/certificate_<key>``, or ``plots/certificate_<model>_<key>`` on another
-    model than the linear one (module docstring)."""
+    """``plots/<figure_name>`` (:func:`figure_name`; module docstring)."""
     from benchmark.report.plots import COLOURS, plt, save_figure
 
     grid_cfg = scenario.file.evaluation.envelope_grid
@@ -99,9 +128,7 @@ def plot_certificate(
         f"({result.shares['certified']['low']:.1%} certified)",
     )
     ax.legend(fontsize=6, loc="upper right")
-    save_figure(
-        fig, store, f"certificate_{key}" if model == LINEAR else f"certificate_{model}_{key}"
-    )
+    save_figure(fig, store, figure_name(key, model, bound))
 
 
 def _grid(store: RunStore, key: str) -> pd.DataFrame:

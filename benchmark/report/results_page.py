@@ -124,17 +124,21 @@ def _tables_text(table_md: str) -> str:
 
 
 def _certificates_text(store: RunStore) -> str | None:
-    """A table of the run's certificates (``benchmark certify``), one row per cell and
-    model (the linear model's first), or None for a run without any."""
+    """A table of the run's certificates (``benchmark certify``), one row per cell,
+    model and bound (the linear model's at the declared bound first), or None for a run
+    without any. A falsified certificate whose budget ran out before a box holding a
+    counterexample was split to the falsified depth has 0 falsified boxes and its
+    counterexamples kept."""
     folder = store.root / CERTIFICATES
-    paths = sorted(folder.glob("*.json")) + sorted(folder.glob("*/*.json"))
+    paths = sorted(folder.rglob("*.json"), key=lambda p: (len(p.relative_to(folder).parts), p))
     if not paths:
         return None
     rows = [
         "### Certificates (`benchmark certify`)",
         "",
-        "| cell | status | certified share of Ω [%] | undecided [%] | counterexamples "
-        "| disturbance bound | boxes explored | seconds |",
+        "| cell | status | certified share of Ω [%] | undecided [%] "
+        "| falsified boxes (counterexamples kept) | disturbance bound | boxes explored "
+        "| seconds |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for path in paths:
@@ -145,7 +149,8 @@ def _certificates_text(store: RunStore) -> str | None:
         rows.append(
             f"| {cell} | {data['status']} | {100 * share['low']:.1f}–"
             f"{100 * share['high']:.1f} | {100 * data['undecided_share']:.1f} "
-            f"| {data['counterexample_count']} | {bound or '—'} "
+            f"| {data['counterexample_count']} ({len(data['counterexamples'])}) "
+            f"| {bound or '—'} "
             f"| {data['boxes_explored']} | {data['seconds']:.1f} |"
         )
     return "\n".join(rows)

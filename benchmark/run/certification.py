@@ -313,7 +313,7 @@ def certify_run(
     a certificate; with ``agents`` or ``seeds``, those of these agents' labels or
     seeds); return the certificates written."""
     from benchmark.env.plant_env import PlantEnv
-    from benchmark.report.certificates import certificate_path
+    from benchmark.report.certificates import bound_folder, certificate_path
 
     if model not in MODELS:
         raise UserInputError("--model", found=model, expected=f"one of {MODELS}")
@@ -349,12 +349,17 @@ def certify_run(
         policies = _policies(cells, store, scenario, design, env)
         if model == "plant":
             _check_action_ranges(policies, spec)
+        folder = (
+            None
+            if np.array_equal(bound, declared_disturbance(scenario))
+            else (bound_folder(disturbance))
+        )
         if missing_only:
             policies = [
-                p for p in policies if not certificate_path(store, p.agent, model).is_file()
+                p for p in policies if not certificate_path(store, p.agent, model, folder).is_file()
             ]
         return [
-            _certify_cell(store, scenario, design, policy, step_model, budget_s, progress)
+            _certify_cell(store, scenario, design, policy, step_model, budget_s, progress, folder)
             for policy in policies
         ]
     finally:
@@ -383,16 +388,19 @@ def _certify_cell(
     step_model: StepModel,
     budget_s: float,
     progress: bool,
+    bound: str | None,
 ) -> Path:
-    """Certify one cell's policy; write its certificate and figure."""
+    """Certify one cell's policy; write its certificate and figure (in the folder
+    ``bound`` of a bound other than the declared one, :func:`~benchmark.report.
+    certificates.bound_folder`)."""
     from benchmark.report.certificates import certificate_path, plot_certificate
 
     started = time.perf_counter()
     result = certify(policy, step_model, design.P, budget_s=budget_s)
-    path = certificate_path(store, policy.agent, step_model.name)
+    path = certificate_path(store, policy.agent, step_model.name, bound)
     names = list(scenario.plant.spec.disturbance_names)
     write_json(path, certificate_json(result, policy, step_model, design, names, budget_s))
-    plot_certificate(store, policy.agent, result, design, scenario, step_model.name)
+    plot_certificate(store, policy.agent, result, design, scenario, step_model.name, bound)
     if progress:
         share = result.shares["certified"]["low"]
         print(
