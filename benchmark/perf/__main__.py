@@ -23,6 +23,8 @@ two measurements taken back to back in the same process.
 5. Executor scaling: an 8-cell grid with 1 and 2 local workers and on Ray (2 CPUs).
 6. Harness overhead of a mid-size run: the share of wall time outside environment
    steps, agent calls and training updates; target < 10 %.
+7. Certificates (``benchmark.perf.certificates``): the LMI controller of the authors'
+   design certified on the linear model without disturbance; target 100 % in ≤ 10 s.
 """
 
 from __future__ import annotations
@@ -220,6 +222,7 @@ def main() -> int:
         ("evaluation", "benchmark.perf.evaluation", "measure_evaluation"),
         ("composite", "benchmark.perf.composite", "measure_composite"),
         ("comparisons", "benchmark.perf.comparisons", "measure_comparisons"),
+        ("certificates", "benchmark.perf.certificates", "measure_certificates"),
     ):
         print(f"== {name} ==", flush=True)
         report[name] = _optional(module, function)
