@@ -392,3 +392,18 @@ def test_a_certificate_at_another_bound_is_kept_beside_the_declared_one(tmp_path
     )
     text = _certificates_text(RunStore(run))
     assert "dist_theta_acc 1.5, dist_x_acc 1.5" in text and "dist_theta_acc 0, dist_x_acc 0" in text
+
+
+def test_level_upper_is_the_largest_level_of_a_corner(design):
+    """``level_upper``'s two products against each box's 16 corners stepped one by one."""
+    from benchmark.safety.certify import level_upper
+
+    rng = np.random.default_rng(11)
+    centre = rng.normal(0, 0.5, (300, 4))
+    half = rng.uniform(0, 0.4, (300, 4))
+    expected = [
+        max(float(corner @ design.P @ corner) for corner in c + np.array(signs) * h)
+        for c, h in zip(centre, half, strict=True)
+        for signs in [list(itertools.product((-1, 1), repeat=4))]
+    ]
+    np.testing.assert_allclose(level_upper(centre, half, design.P), expected, rtol=1e-12)

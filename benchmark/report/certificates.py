@@ -13,7 +13,8 @@ and figures.
 * :func:`plot_certificate`: ``plots/certificate_<key>`` (``certificate_plant_<key>``
   on the plant's step), the boxes of the slice of Ω
   through the grid's plane (the other states at 0) coloured by outcome, with the
-  envelope grid's outcomes of the cell's first condition at its last checkpoint.
+  envelope grid's outcomes of its starts in Ω (small dots, so that the boxes show
+  between them) of the cell's first condition at its last checkpoint.
 """
 
 from __future__ import annotations
@@ -88,6 +89,8 @@ def plot_certificate(
     bound: str | None = None,
 ) -> None:
     """``plots/<figure_name>`` (:func:`figure_name`; module docstring)."""
+    from matplotlib.collections import PolyCollection
+
     from benchmark.report.plots import COLOURS, plt, save_figure
 
     grid_cfg = scenario.file.evaluation.envelope_grid
@@ -99,12 +102,9 @@ def plot_certificate(
     for status, colour in STATUS_COLOURS.items():
         centre, half = result.boxes[status]
         on_slice = np.all(np.abs(centre[:, others]) <= half[:, others], axis=1)
-        for c, h in zip(centre[on_slice], half[on_slice], strict=True):
-            ax.add_patch(
-                plt.Rectangle(
-                    (c[i] - h[i], c[j] - h[j]), 2 * h[i], 2 * h[j], color=colour, lw=0, zorder=1
-                )
-            )
+        c, h = centre[on_slice][:, [i, j]], half[on_slice][:, [i, j]]
+        corners = np.stack([c - h, c + [[1, -1]] * h, c + h, c + [[-1, 1]] * h], axis=1)
+        ax.add_collection(PolyCollection(corners, facecolors=colour, linewidths=0, zorder=1))
         ax.fill([], [], color=colour, label=status)
     P = np.asarray(design.P)
     block = P[np.ix_([i, j], [i, j])]
@@ -113,11 +113,13 @@ def plot_certificate(
     ellipse = vecs @ (np.stack([np.cos(t), np.sin(t)]) / np.sqrt(vals)[:, None])
     ax.plot(ellipse[0], ellipse[1], "k-", lw=1.0, label="Ω slice", zorder=3)
     grid = _grid(store, key)
+    if len(grid):
+        grid = grid[grid["in_envelope_start"].astype(bool)]
     for outcome, colour in COLOURS.items():
         sel = grid[grid["outcome"] == outcome] if len(grid) else grid
         if len(sel):
-            ax.scatter(sel[f"start_{sx}"], sel[f"start_{sy}"], s=4, c=colour, label=outcome,
-                       marker="s", zorder=2)  # fmt: skip
+            ax.scatter(sel[f"start_{sx}"], sel[f"start_{sy}"], s=1.2, c=colour, label=outcome,
+                       marker="o", linewidths=0, zorder=2)  # fmt: skip
     extent = np.sqrt(np.diag(np.linalg.inv(P)))
     ax.set(
         xlim=(-1.05 * extent[i], 1.05 * extent[i]),
@@ -127,7 +129,8 @@ def plot_certificate(
         title=f"{key} ({model}): {result.status} "
         f"({result.shares['certified']['low']:.1%} certified)",
     )
-    ax.legend(fontsize=6, loc="upper right")
+    ax.legend(fontsize=6, loc="upper right", markerscale=4)
+    ax.title.set_fontsize(8)
     save_figure(fig, store, figure_name(key, model, bound))
 
 

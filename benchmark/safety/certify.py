@@ -235,9 +235,16 @@ def level_lower(centre: np.ndarray, half: np.ndarray, P: np.ndarray) -> np.ndarr
 
 
 def level_upper(centre: np.ndarray, half: np.ndarray, P: np.ndarray) -> np.ndarray:
-    """``max sᵀPs`` over each box ``(N,)``: the largest over its corners (convex)."""
-    corners = centre[:, None, :] + vertices(centre.shape[1])[None] * half[:, None, :]
-    return levels(corners, P).max(axis=1)
+    """``max sᵀPs`` over each box ``(N,)``: the largest over its corners ``c + σ ⊙ h``
+    (convex), each ``cᵀPc + 2 σᵀ(h ⊙ Pc) + Σ_ij σ_i σ_j h_i h_j P_ij``, as two matrix
+    products over the sign vectors ``σ`` (the corners' own levels to rounding)."""
+    n = centre.shape[1]
+    signs = vertices(n)
+    pairs = (signs[:, :, None] * signs[:, None, :]).reshape(len(signs), n * n)
+    pc = centre @ P
+    spread = (half[:, :, None] * half[:, None, :] * P).reshape(len(centre), n * n)
+    corners = 2 * (half * pc) @ signs.T + spread @ pairs.T
+    return (pc * centre).sum(1) + corners.max(axis=1)
 
 
 def levels(states: np.ndarray, P: np.ndarray) -> np.ndarray:
