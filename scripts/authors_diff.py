@@ -47,6 +47,14 @@ evaluation's step, score and whether it saved ``_best``; ``envelope --omega-only
 ``summary``: per run and seed, the share of fixed states where the actor saturates at
 ±1, the critic loss, the episode lengths.
 
+``compare``: their actors (``--theirs``, from the ``envelope.json`` that ``envelope``
+writes in each ``--out``) against an agent of a harness run of ``cartpole_authors``
+(``--run``, ``--agent``), unpaired, on the share of Ω's grid starts that end unsafe,
+by the harness's own comparison (``benchmark.report.comparisons.compare``)::
+
+    .venv/bin/python scripts/authors_diff.py compare --out /work/scratch/diff_unseeded \
+        --theirs theirs_unseeded_run1_50000_last50000 ... --run RUN_DIR --agent drl
+
 ``testdata``: writes ``tests/data/authors_update.npz`` (numbers only) for
 ``tests/test_authors_update.py``.
 
@@ -1041,12 +1049,71 @@ def cmd_envelope(args: argparse.Namespace) -> None:
     result = run_authors(args, "envelope", data)
     omega = _omega_mask()
     suffixes = ("",) if args.disturbed_only else ("", "__no_disturbance")
+    shares = {}
     for name in [n + suffix for n in names for suffix in suffixes]:
         c = result[name] if args.omega_only else result[name][omega]
+        shares[name] = {
+            "starts": int(len(c)),
+            **{k: float(np.mean(c == v)) for k, v in (("stay", 0), ("leave", 1), ("unsafe", 2))},
+        }
         print(
-            f"{name:32s} from Ω's {omega.sum()} starts: stay {np.mean(c == 0):6.1%} "
-            f"leave {np.mean(c == 1):6.1%} unsafe {np.mean(c == 2):6.1%}"
+            f"{name:32s} from Ω's {omega.sum()} starts: stay {shares[name]['stay']:6.1%} "
+            f"leave {shares[name]['leave']:6.1%} unsafe {shares[name]['unsafe']:6.1%}"
         )
+    store = out / ENVELOPE_JSON
+    kept = json.loads(store.read_text()) if store.is_file() else {}
+    store.write_text(json.dumps(kept | shares, indent=1, sort_keys=True))
+
+
+ENVELOPE_JSON = "envelope.json"
+"""``envelope``'s shares per actor (``stay``, ``leave``, ``unsafe`` of Ω's grid starts),
+merged into this file of ``--out`` run after run, for ``compare``."""
+
+
+def cmd_compare(args: argparse.Namespace) -> None:
+    """Their pure DRL against ours, unpaired (their runs are not our seeds): the share
+    of Ω's grid starts that end unsafe, of each of their actors named by ``--theirs``
+    (from the ``envelope.json`` of each ``--out``) and of ``--agent``'s seeds in the
+    harness run ``--run`` (its grid at the last checkpoint with one), compared by the
+    harness's own :func:`~benchmark.report.comparisons.compare` (Δ with its bootstrap
+    interval, the permutation p, the verdict and the seeds that would decide)."""
+    import pandas as pd
+
+    from benchmark.report.comparison_statistics import Samples
+    from benchmark.report.comparisons import compare, comparison_rng
+
+    found: dict[str, dict] = {}
+    for folder in args.out.split(","):
+        store = Path(folder) / ENVELOPE_JSON
+        if store.is_file():
+            found |= json.loads(store.read_text())
+    missing = [name for name in args.theirs if name not in found]
+    if missing:
+        sys.exit(f"--theirs: {missing} not in the envelope.json of {args.out} (run envelope)")
+    theirs = np.array([found[name]["unsafe"] for name in args.theirs])
+    ours, seeds = [], []
+    for cell in sorted(Path(args.run, "cells").glob(f"{args.agent}__seed*.parquet")):
+        episodes = pd.read_parquet(cell)
+        grid = episodes[episodes["kind"] == "grid"]
+        grid = grid[(grid["step"] == grid["step"].max()) & grid["in_envelope_start"]]
+        ours.append(float(grid["violated"].mean()))
+        seeds.append(int(cell.stem.rsplit("seed", 1)[1]))
+    if not ours:
+        sys.exit(f"--run {args.run}: no grid of agent {args.agent!r}")
+    # their runs get seeds of their own: no pairing with ours
+    a = Samples(np.array(seeds), np.array(ours))
+    b = Samples(np.arange(len(theirs)) + 10_000, theirs)
+    result = compare(a, b, "lower", comparison_rng("authors_diff", args.agent))
+    for label, values in (("theirs", theirs), (f"ours ({args.agent})", np.array(ours))):
+        print(f"{label:14s} unsafe: " + ", ".join(f"{v:.1%}" for v in values)
+              + f"; mean {values.mean():.1%} ± {values.std(ddof=1):.1%}")  # fmt: skip
+    print(
+        f"ours − theirs: {result['difference']:+.1%} [{result['difference_ci95_low']:+.1%}, "
+        f"{result['difference_ci95_high']:+.1%}], p = {result['p_value']:.3g}, "
+        f"P(ours safer) = {result['probability_of_improvement']:.2f}, verdict: ours "
+        f"{result['verdict']}; seeds to decide: {result['seeds_to_decide']} "
+        f"({result['seeds_to_decide_method']})"
+    )
 
 
 def _omega_mask() -> np.ndarray:
@@ -1101,6 +1168,12 @@ def main(argv: list[str] | None = None) -> None:
             "--disturbed-only", action="store_true", help="envelope: with their disturbance only"
         )
         p.add_argument("--snapshots", type=int, nargs="*", default=[50000], help="unseeded: steps")
+    p = sub.add_parser("compare")
+    p.set_defaults(func=cmd_compare)
+    p.add_argument("--out", required=True, help="folders of envelope.json, comma-separated")
+    p.add_argument("--theirs", nargs="+", required=True, help="their actors' names")
+    p.add_argument("--run", required=True, help="a harness run folder of cartpole_authors")
+    p.add_argument("--agent", default="drl", help="the run's agent")
     args = parser.parse_args(argv)
     if args.command == "authors-side":
         with np.load(args.src) as f:
