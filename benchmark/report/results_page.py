@@ -30,7 +30,13 @@ from benchmark.errors import UserInputError
 from benchmark.report.certificates import FOLDER as CERTIFICATES
 from benchmark.run_store import RunStore, write_text
 
-FIGURES = ("safety_*.png", "training_violations.png", "comparisons.png", "safe_region_*.png")
+FIGURES = (
+    "safety_*.png",
+    "training_violations.png",
+    "comparisons.png",
+    "safe_region_*.png",
+    "certificate_*.png",
+)
 """The figures of a run's ``plots/`` that its page shows, in this order."""
 
 _BLOCK = re.compile(
