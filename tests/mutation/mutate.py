@@ -190,6 +190,31 @@ MODULES: dict[str, tuple[str, list[str] | None, list[str]]] = {
     "plant_model": ("benchmark/safety/plant_model.py", None, FAST_TESTS["plant_certificates"]),
     # the branch and bound itself: its tests run it (about a minute for the file)
     "certify": ("benchmark/safety/certify.py", None, ["tests/test_certify.py"]),
+    # the certifier's box-level bounds of Ω's level and volume, by their sampling and
+    # exact-volume tests (seconds a mutant, where "certify" takes a minute)
+    "certify_bounds": (
+        "benchmark/safety/certify.py",
+        [
+            f"benchmark.safety.certify.x_{name}__mutmut_*"
+            for name in (
+                "level_bound",
+                "with_remainder",
+                "level_lower",
+                "level_upper",
+                "levels",
+                "omega_volume",
+                "omega_volume_exact",
+                "volume_shares",
+            )
+        ],
+        [
+            "tests/test_certify.py::test_level_bound_holds_on_sampled_states_of_box_and_omega",
+            "tests/test_certify.py::test_volume_bounds_contain_the_exact_volume_of_omega",
+            "tests/test_certify.py::test_level_upper_is_the_largest_level_of_a_corner",
+            "tests/test_certify.py::test_lmi_is_certified_on_all_of_omega_without_disturbance",
+            "tests/test_certify.py::test_a_bump_that_pushes_out_of_omega_is_falsified_there",
+        ],
+    ),
 }
 
 COUNTED = ("killed", "survived", "no tests", "timeout", "suspicious", "segfault")
