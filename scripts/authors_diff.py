@@ -1092,9 +1092,11 @@ def cmd_compare(args: argparse.Namespace) -> None:
         sys.exit(f"--theirs: {missing} not in the envelope.json of {args.out} (run envelope)")
     theirs = np.array([found[name]["unsafe"] for name in args.theirs])
     ours, seeds = [], []
-    for cell in sorted(Path(args.run, "cells").glob(f"{args.agent}__seed*.parquet")):
+    cell_agent = args.agent.removesuffix("_best")  # a `_best` row lives in its cell
+    for cell in sorted(Path(args.run, "cells").glob(f"{cell_agent}__seed*.parquet")):
         episodes = pd.read_parquet(cell)
-        grid = episodes[episodes["kind"] == "grid"]
+        # the last weights' rows (a `_best` row of the same cell is another agent label)
+        grid = episodes[(episodes["kind"] == "grid") & (episodes["agent"] == args.agent)]
         grid = grid[(grid["step"] == grid["step"].max()) & grid["in_envelope_start"]]
         ours.append(float(grid["violated"].mean()))
         seeds.append(int(cell.stem.rsplit("seed", 1)[1]))
