@@ -313,3 +313,21 @@ def test_the_certify_option_on_the_plant_model_needs_a_bound_model(tmp_path, pla
             check_certifiable(scenario)
     else:
         check_certifiable(scenario)
+
+
+def test_the_enclosure_adds_the_fmus_rounding_margin(enclosure):
+    """docs/metrics.md: every next-state component's remainder widened by
+    1e-12 · (1 + |s'_i|) for the FMU's own rounding, over the Taylor model's own."""
+    from benchmark.plants.cartpole.step_bounds import TAYLOR
+    from benchmark.taylor import Taylor
+
+    rng = np.random.default_rng(3)
+    centre = rng.uniform(-1, 1, (20, 7)) * CENTRE
+    half = rng.uniform(0, 1, (20, 7)) * HALF
+    inputs = Taylor.inputs(centre, half)
+    bare = enclosure._advance(inputs[:4], inputs[4], inputs[5:7], TAYLOR)
+    for widened, t in zip(enclosure.enclose(centre, half), bare, strict=True):
+        np.testing.assert_array_equal(widened.value, t.value)
+        np.testing.assert_allclose(
+            widened.remainder - t.remainder, 1e-12 * (1 + np.abs(t.value)), rtol=1e-3
+        )

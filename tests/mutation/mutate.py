@@ -184,7 +184,10 @@ MODULES: dict[str, tuple[str, list[str] | None, list[str]]] = {
     "cartpole_step": (
         "benchmark/plants/cartpole/step_bounds.py",
         None,
-        ["tests/test_certify_plant.py::test_the_models_float_step_is_the_fmus"]
+        [
+            "tests/test_certify_plant.py::test_the_models_float_step_is_the_fmus",
+            "tests/test_certify_plant.py::test_the_enclosure_adds_the_fmus_rounding_margin",
+        ]
         + FAST_TESTS["taylor"][2:],
     ),
     "plant_model": ("benchmark/safety/plant_model.py", None, FAST_TESTS["plant_certificates"]),
