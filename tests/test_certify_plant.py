@@ -331,3 +331,28 @@ def test_the_enclosure_adds_the_fmus_rounding_margin(enclosure):
         np.testing.assert_allclose(
             widened.remainder - t.remainder, 1e-12 * (1 + np.abs(t.value)), rtol=1e-3
         )
+
+
+def test_the_step_factory_reads_integrator_and_solver_step_and_refuses_other_plants(plant):
+    """The factory behind ``--model plant``: ``integrator: 1`` is one explicit Euler step
+    (the authors' plant), against the Euler reference; a solver step longer than the
+    period is one RK4 substep; a plant without the cart-pole's states, or parameters
+    without gravity, is refused with the plant's file and the field named."""
+    from benchmark.plants.cartpole.step_bounds import cartpole_step_bounds
+
+    rng = np.random.default_rng(4)
+    states = rng.uniform(-1, 1, (30, 4)) * [1.0, 2.0, 0.8, 3.0]
+    force, dist = rng.uniform(-15, 15, (30, 1)), rng.uniform(-2, 2, (30, 2))
+    euler = cartpole_step_bounds(plant.spec, {**plant.parameters(), "integrator": 1.0})
+    assert euler.euler
+    expected = numpy_rk4(states, force[:, 0], dist, euler=True)
+    np.testing.assert_allclose(euler.step(states, force, dist), expected, rtol=0, atol=1e-12)
+    long_step = {**plant.parameters(), "solver_step": 1.0}
+    assert cartpole_step_bounds(plant.spec, long_step).substeps == 1
+    parameters = {k: v for k, v in plant.parameters().items() if k != "gravity"}
+    with pytest.raises(UserInputError, match=r"knowledge \(the cart-pole's step bounds.*gravity"):
+        cartpole_step_bounds(plant.spec, parameters)
+    other = load_plant_definition("quarter_car").spec
+    with pytest.raises(UserInputError, match="states") as refused:
+        cartpole_step_bounds(other, plant.parameters())
+    assert "quarter_car" in str(refused.value)

@@ -187,6 +187,8 @@ MODULES: dict[str, tuple[str, list[str] | None, list[str]]] = {
         [
             "tests/test_certify_plant.py::test_the_models_float_step_is_the_fmus",
             "tests/test_certify_plant.py::test_the_enclosure_adds_the_fmus_rounding_margin",
+            "tests/test_certify_plant.py::"
+            "test_the_step_factory_reads_integrator_and_solver_step_and_refuses_other_plants",
         ]
         + FAST_TESTS["taylor"][2:],
     ),
