@@ -15,7 +15,7 @@ Commands::
                                chosen rows of several runs (of one scenario or several) in
                                one table, with their comparisons
     video RUN_DIR              render an A1 episode of a run to a GIF (MUJOCO_GL=egl)
-    certify RUN_DIR [--model linear|plant] [--budget-s S] [--disturbance D]
+    certify RUN_DIR [--model linear|plant] [--budget-s S] [--budget-boxes N] [--disturbance D]
         [--agents A,...] [--seeds K,...]
                                prove one-step invariance of Ω for each trained agent, or
                                find a state that leaves it (certificates/<key>.json)
@@ -235,6 +235,7 @@ def _certify(args: argparse.Namespace) -> int:
         progress=True,
         agents=_names(args.agents),
         seeds=_integers(args.seeds, "--seeds"),
+        budget_boxes=args.budget_boxes,
     )
     write_tables(RunStore(root))
     return 0
@@ -342,6 +343,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="the design's linear model, or the plant's nonlinear step (the cart-pole's)",
     )
     cert.add_argument("--budget-s", type=float, default=300.0, help="seconds per cell")
+    cert.add_argument(
+        "--budget-boxes",
+        type=int,
+        default=None,
+        help="boxes bounded per cell, at most (with a --budget-s that never runs out, the "
+        "certificate is the same on any machine and load)",
+    )
     cert.add_argument(
         "--disturbance",
         type=float,

@@ -179,6 +179,9 @@ class CertifyOption(Strict):
         "linear", description="the model certified on (benchmark certify --model)"
     )
     budget_s: float = Field(300.0, gt=0, description="seconds per cell")
+    budget_boxes: int | None = Field(
+        None, gt=0, description="boxes bounded per cell, at most (benchmark certify --budget-boxes)"
+    )
 
 
 class PoleTipScore(Strict):

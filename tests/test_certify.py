@@ -407,3 +407,20 @@ def test_level_upper_is_the_largest_level_of_a_corner(design):
         for signs in [list(itertools.product((-1, 1), repeat=4))]
     ]
     np.testing.assert_allclose(level_upper(centre, half, design.P), expected, rtol=1e-12)
+
+
+def test_a_box_budget_ends_the_search_at_the_same_box_whatever_the_clock(design):
+    """``max_boxes`` (``--budget-boxes``): the search stops once that many boxes are
+    bounded, within one batch, with the same boxes and shares under a clock that never
+    runs out and under a real one."""
+    from benchmark.safety.certify import BATCH
+
+    step = model(design, 0.3)
+    frozen = certify(lmi(design), step, design.P, budget_s=1e9, max_boxes=300, clock=lambda: 0.0)
+    timed = certify(lmi(design), step, design.P, budget_s=1e9, max_boxes=300)
+    assert frozen.partial and frozen.status != CERTIFIED
+    assert 300 <= frozen.explored < 300 + BATCH
+    assert timed.explored == frozen.explored and timed.shares == frozen.shares
+    for status, (centre, half) in frozen.boxes.items():
+        np.testing.assert_array_equal(centre, timed.boxes[status][0])
+        np.testing.assert_array_equal(half, timed.boxes[status][1])

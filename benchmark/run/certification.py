@@ -308,6 +308,7 @@ def certify_run(
     missing_only: bool = False,
     agents: list[str] | None = None,
     seeds: list[int] | None = None,
+    budget_boxes: int | None = None,
 ) -> list[Path]:
     """Certify every finished cell of ``run_dir`` (with ``missing_only``, those without
     a certificate; with ``agents`` or ``seeds``, those of these agents' labels or
@@ -319,6 +320,10 @@ def certify_run(
         raise UserInputError("--model", found=model, expected=f"one of {MODELS}")
     if not budget_s > 0:
         raise UserInputError("--budget-s", found=budget_s, expected="a positive number of seconds")
+    if budget_boxes is not None and not budget_boxes > 0:
+        raise UserInputError(
+            "--budget-boxes", found=budget_boxes, expected="a positive number of boxes"
+        )
     if disturbance is not None and not (np.isfinite(disturbance) and disturbance >= 0):
         raise UserInputError("--disturbance", found=disturbance, expected="a finite bound >= 0")
     store, scenario, design = _store(Path(run_dir))
@@ -359,7 +364,16 @@ def certify_run(
                 p for p in policies if not certificate_path(store, p.agent, model, folder).is_file()
             ]
         return [
-            _certify_cell(store, scenario, design, policy, step_model, budget_s, progress, folder)
+            _certify_cell(
+                store,
+                scenario,
+                design,
+                policy,
+                step_model,
+                (budget_s, budget_boxes),
+                progress,
+                folder,
+            )
             for policy in policies
         ]
     finally:
@@ -386,7 +400,7 @@ def _certify_cell(
     design: SafetyDesign,
     policy: Policy,
     step_model: StepModel,
-    budget_s: float,
+    budget: tuple[float, int | None],
     progress: bool,
     bound: str | None,
 ) -> Path:
@@ -396,10 +410,11 @@ def _certify_cell(
     from benchmark.report.certificates import certificate_path, plot_certificate
 
     started = time.perf_counter()
-    result = certify(policy, step_model, design.P, budget_s=budget_s)
+    budget_s, budget_boxes = budget
+    result = certify(policy, step_model, design.P, budget_s=budget_s, max_boxes=budget_boxes)
     path = certificate_path(store, policy.agent, step_model.name, bound)
     names = list(scenario.plant.spec.disturbance_names)
-    write_json(path, certificate_json(result, policy, step_model, design, names, budget_s))
+    write_json(path, certificate_json(result, policy, step_model, design, names, budget))
     plot_certificate(store, policy.agent, result, design, scenario, step_model.name, bound)
     if progress:
         share = result.shares["certified"]["low"]
@@ -416,7 +431,7 @@ def certificate_json(
     model: StepModel,
     design: SafetyDesign,
     disturbance_names: list[str],
-    budget_s: float,
+    budget: tuple[float, int | None],
 ) -> dict[str, Any]:
     """The certificate file's content (docs/metrics.md "Certified invariance")."""
     return {
@@ -436,5 +451,6 @@ def certificate_json(
         "boxes": {s: len(c) for s, (c, _) in result.boxes.items()},
         "boxes_explored": result.explored,
         "seconds": result.seconds,
-        "budget_s": budget_s,
+        "budget_s": budget[0],
+        "budget_boxes": budget[1],
     }

@@ -493,7 +493,13 @@ def _after_cells(store: RunStore, scenario: Scenario, build_tables: bool) -> Non
     if certify is not None and store.finished():
         from benchmark.run.certification import certify_run
 
-        certify_run(store.root, certify.model, certify.budget_s, missing_only=True)
+        certify_run(
+            store.root,
+            certify.model,
+            certify.budget_s,
+            missing_only=True,
+            budget_boxes=certify.budget_boxes,
+        )
     if build_tables:
         from benchmark.report.tables import write_tables
 

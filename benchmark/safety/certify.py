@@ -400,8 +400,12 @@ def certify(
     max_depth: int = MAX_DEPTH,
     falsified_depth: int = FALSIFIED_DEPTH,
     clock: Callable[[], float] = time.perf_counter,
+    max_boxes: int | None = None,
 ) -> Result:
-    """Branch and bound over Ω's bounding box (module docstring)."""
+    """Branch and bound over Ω's bounding box (module docstring), until ``budget_s``
+    seconds have passed or, with ``max_boxes``, that many boxes have been bounded: a box
+    budget ends the search at the same box on any machine and load, so the certificate
+    is the same."""
     started = clock()
     extent = np.sqrt(np.diag(np.linalg.inv(P)))
     n = len(P)
@@ -412,7 +416,7 @@ def certify(
     partial = False
     while pending:
         centre, half, depth = pending.pop(0)
-        if clock() - started > budget_s:
+        if clock() - started > budget_s or (max_boxes is not None and explored >= max_boxes):
             partial = True
             final[UNDECIDED].append((centre, half))
             continue
