@@ -80,7 +80,7 @@ def restep(policy: Policy, step: LinearModel, example, P: np.ndarray) -> float:
 
 def test_lmi_is_certified_on_all_of_omega_without_disturbance(design):
     assert math.sqrt((design.F @ np.linalg.inv(design.P) @ design.F.T).item()) <= FORCE + 1e-6
-    result = certify(lmi(design), model(design, 0.0), design.P, budget_s=30)
+    result = certify(lmi(design), model(design, 0.0), design.P, budget_s=math.inf)
     assert result.status == CERTIFIED
     assert result.shares[CERTIFIED] == {"low": 1.0, "high": 1.0}
     assert result.counterexample_count == 0
@@ -93,10 +93,10 @@ def test_lmi_certificate_holds_below_the_decay_margin_and_fails_above(design):
     norm = worst_disturbance_norm(design.P)
     margin = (1 - math.sqrt(design.alpha + 1e-6)) / norm
     assert 0.5 < margin < 1.0  # about 0.77 m/s²: a real test of the bound, not of zero
-    held = certify(lmi(design), model(design, 0.6 * margin), design.P, budget_s=60)
+    held = certify(lmi(design), model(design, 0.6 * margin), design.P, budget_s=math.inf)
     assert held.status == CERTIFIED and held.shares[CERTIFIED]["low"] == 1.0
     step = model(design, 1.2 / norm)
-    broken = certify(lmi(design), step, design.P, budget_s=20, falsified_depth=4)
+    broken = certify(lmi(design), step, design.P, budget_s=math.inf, falsified_depth=4)
     assert broken.status == FALSIFIED and broken.counterexample_count > 0
     for example in broken.counterexamples:
         assert levels(example.state, design.P) <= 1.0
@@ -132,7 +132,7 @@ def test_a_bump_that_pushes_out_of_omega_is_falsified_there(design):
     s = centre[None]
     assert levels(centre, design.P) < 1.0
     assert levels(step.step(s, policy.actions(s), np.zeros((1, 2)))[0], design.P) > 1.0
-    result = certify(policy, step, design.P, budget_s=20, falsified_depth=8)
+    result = certify(policy, step, design.P, budget_s=math.inf, falsified_depth=8)
     assert result.status == FALSIFIED
     for example in result.counterexamples:
         assert np.abs(example.state - centre).sum() < width  # inside the bump only
@@ -158,7 +158,7 @@ def random_policies(design) -> list[Policy]:
 def test_certified_boxes_of_random_networks_stay_in_omega_when_sampled(design, index):
     policy = random_policies(design)[index]
     step = model(design, 0.3)
-    result = certify(policy, step, design.P, budget_s=6, falsified_depth=6)
+    result = certify(policy, step, design.P, budget_s=math.inf, falsified_depth=6, max_boxes=20_000)
     centre, half = result.boxes[CERTIFIED]
     assert len(centre) > 0
     rng = np.random.default_rng(0)

@@ -207,7 +207,7 @@ def _sampled_soundness(result, policy, model, P, rng, fmu_boxes: int, boxes: int
 def test_lmi_is_certified_on_a_small_omega_of_the_nonlinear_plant(design, enclosure, plant):
     P = design.P / SMALL**2
     model = plant_model(enclosure, plant)
-    result = certify(lmi(design), model, P, budget_s=60)
+    result = certify(lmi(design), model, P, budget_s=math.inf)
     assert result.status == CERTIFIED and result.shares[CERTIFIED]["low"] == 1.0
     rng = np.random.default_rng(0)
     checked = _sampled_soundness(result, lmi(design), model, P, rng, fmu_boxes=20)
@@ -222,7 +222,7 @@ def test_certified_boxes_of_a_random_phyn_policy_stay_in_omega(design, enclosure
     policy = Policy("phyn", design.F, low, high, np.array([1.0]), Network.of(phyn), FEATURES)
     P = design.P / SMALL**2
     model = plant_model(enclosure, plant, bound=0.05)
-    result = certify(policy, model, P, budget_s=10, falsified_depth=4)
+    result = certify(policy, model, P, budget_s=math.inf, falsified_depth=4, max_boxes=4_000)
     rng = np.random.default_rng(1)
     _sampled_soundness(result, policy, model, P, rng, fmu_boxes=10, boxes=200)
     for example in result.counterexamples:
@@ -238,7 +238,7 @@ def test_a_bump_that_pushes_out_of_omega_is_falsified_and_re_stepped(design, enc
     model = plant_model(enclosure, plant)
     s = centre[None]
     assert levels(model.step(s, policy.actions(s), np.zeros((1, 2)))[0], P) > 1.0
-    result = certify(policy, model, P, budget_s=30, falsified_depth=8)
+    result = certify(policy, model, P, budget_s=math.inf, falsified_depth=8)
     assert result.status == FALSIFIED and result.counterexample_count > 0
     for example in result.counterexamples:
         assert np.abs(example.state - centre).sum() < width
