@@ -308,7 +308,7 @@ def _metrics() -> tuple[Metric, ...]:
                "on the grid's starts in Ω (runs with the grid at every checkpoint)"),
     ]  # fmt: skip
     out += [
-        Metric("certified_share", "cert.", "", "higher", "certificate", "share of Ω's "
+        Metric("certified_share", "certified", "", "higher", "certificate", "share of Ω's "
                "volume certified invariant for one step (sound lower bound; benchmark certify)"),
         Metric("falsified", "falsified", "", "lower", "certificate", "1 where the certifier "
                "found a state of Ω whose next state leaves Ω, else 0"),
