@@ -353,6 +353,10 @@ def test_the_step_factory_reads_integrator_and_solver_step_and_refuses_other_pla
     with pytest.raises(UserInputError, match=r"knowledge \(the cart-pole's step bounds.*gravity"):
         cartpole_step_bounds(plant.spec, parameters)
     other = load_plant_definition("quarter_car").spec
-    with pytest.raises(UserInputError, match="states") as refused:
+    with pytest.raises(UserInputError) as refused:
         cartpole_step_bounds(other, plant.parameters())
-    assert "quarter_car" in str(refused.value)
+    message = str(refused.value)
+    assert "quarter_car" in message
+    assert "field 'knowledge (the cart-pole's step bounds, --model plant)': " in message
+    assert f'found "states {other.state_names}, actions' in message
+    assert f"expected the cart-pole FMU: states {plant.spec.state_names}" in message
