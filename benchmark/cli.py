@@ -223,19 +223,18 @@ def _video(args: argparse.Namespace) -> int:
 
 def _certify(args: argparse.Namespace) -> int:
     from benchmark.report.tables import write_tables
-    from benchmark.run.certification import certify_run
+    from benchmark.run.certification import Budget, certify_run
     from benchmark.run_store import RunStore
 
     root = Path(args.run_dir)
     certify_run(
         root,
         args.model,
-        args.budget_s,
+        Budget(args.budget_s, args.budget_boxes),
         args.disturbance,
         progress=True,
         agents=_names(args.agents),
         seeds=_integers(args.seeds, "--seeds"),
-        budget_boxes=args.budget_boxes,
     )
     write_tables(RunStore(root))
     return 0

@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 from benchmark.catalog import SCENARIO_DIR
-from benchmark.run.certification import certify_run
+from benchmark.run.certification import Budget, certify_run
 from benchmark.run.runner import run_scenario
 from benchmark.run.scenario import load_scenario
 
@@ -32,7 +32,9 @@ def measure_certificates(budget_s: float = 120.0) -> dict[str, float | str | boo
         run_scenario(scenario, workers=1, run_dir=run, show_progress=False, build_tables=False)
         for entry in scenario.file.agents:
             wall0, cpu0 = time.perf_counter(), time.process_time()
-            (path,) = certify_run(run, budget_s=budget_s, disturbance=0.0, agents=[entry.name])
+            (path,) = certify_run(
+                run, budget=Budget(budget_s), disturbance=0.0, agents=[entry.name]
+            )
             cpu = time.process_time() - cpu0
             result[f"{entry.name}_command_wall_s"] = time.perf_counter() - wall0
             data = json.loads(path.read_text())

@@ -29,6 +29,7 @@ map the certifier reads; each is a
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -299,30 +300,45 @@ def _policies(
     return policies
 
 
+@dataclass(frozen=True)
+class Budget:
+    """What one cell's branch and bound may spend: ``seconds`` of wall time, and at most
+    ``boxes`` boxes bounded (None: no box limit; a box limit gives the same certificate on
+    any machine and load, :func:`benchmark.safety.certify.certify`)."""
+
+    seconds: float = BUDGET_S
+    boxes: int | None = None
+
+
+DEFAULT_BUDGET = Budget()
+"""300 s a cell, no box limit (``benchmark certify``'s defaults)."""
+
+
 def certify_run(
     run_dir: Path,
     model: str = "linear",
-    budget_s: float = BUDGET_S,
+    budget: Budget = DEFAULT_BUDGET,
     disturbance: float | None = None,
     progress: bool = False,
     missing_only: bool = False,
     agents: list[str] | None = None,
     seeds: list[int] | None = None,
-    budget_boxes: int | None = None,
 ) -> list[Path]:
     """Certify every finished cell of ``run_dir`` (with ``missing_only``, those without
     a certificate; with ``agents`` or ``seeds``, those of these agents' labels or
-    seeds); return the certificates written."""
+    seeds) within ``budget`` each; return the certificates written."""
     from benchmark.env.plant_env import PlantEnv
     from benchmark.report.certificates import bound_folder, certificate_path
 
     if model not in MODELS:
         raise UserInputError("--model", found=model, expected=f"one of {MODELS}")
-    if not budget_s > 0:
-        raise UserInputError("--budget-s", found=budget_s, expected="a positive number of seconds")
-    if budget_boxes is not None and not budget_boxes > 0:
+    if not budget.seconds > 0:
         raise UserInputError(
-            "--budget-boxes", found=budget_boxes, expected="a positive number of boxes"
+            "--budget-s", found=budget.seconds, expected="a positive number of seconds"
+        )
+    if budget.boxes is not None and not budget.boxes > 0:
+        raise UserInputError(
+            "--budget-boxes", found=budget.boxes, expected="a positive number of boxes"
         )
     if disturbance is not None and not (np.isfinite(disturbance) and disturbance >= 0):
         raise UserInputError("--disturbance", found=disturbance, expected="a finite bound >= 0")
@@ -370,7 +386,7 @@ def certify_run(
                 design,
                 policy,
                 step_model,
-                (budget_s, budget_boxes),
+                budget,
                 progress,
                 folder,
             )
@@ -400,7 +416,7 @@ def _certify_cell(
     design: SafetyDesign,
     policy: Policy,
     step_model: StepModel,
-    budget: tuple[float, int | None],
+    budget: Budget,
     progress: bool,
     bound: str | None,
 ) -> Path:
@@ -410,8 +426,7 @@ def _certify_cell(
     from benchmark.report.certificates import certificate_path, plot_certificate
 
     started = time.perf_counter()
-    budget_s, budget_boxes = budget
-    result = certify(policy, step_model, design.P, budget_s=budget_s, max_boxes=budget_boxes)
+    result = certify(policy, step_model, design.P, budget_s=budget.seconds, max_boxes=budget.boxes)
     path = certificate_path(store, policy.agent, step_model.name, bound)
     names = list(scenario.plant.spec.disturbance_names)
     write_json(path, certificate_json(result, policy, step_model, design, names, budget))
@@ -431,7 +446,7 @@ def certificate_json(
     model: StepModel,
     design: SafetyDesign,
     disturbance_names: list[str],
-    budget: tuple[float, int | None],
+    budget: Budget,
 ) -> dict[str, Any]:
     """The certificate file's content (docs/metrics.md "Certified invariance")."""
     return {
@@ -451,6 +466,6 @@ def certificate_json(
         "boxes": {s: len(c) for s, (c, _) in result.boxes.items()},
         "boxes_explored": result.explored,
         "seconds": result.seconds,
-        "budget_s": budget[0],
-        "budget_boxes": budget[1],
+        "budget_s": budget.seconds,
+        "budget_boxes": budget.boxes,
     }

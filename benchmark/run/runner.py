@@ -491,15 +491,10 @@ def _after_cells(store: RunStore, scenario: Scenario, build_tables: bool) -> Non
     whose cells all finished), and the tables and plots."""
     certify = scenario.file.evaluation.certify
     if certify is not None and store.finished():
-        from benchmark.run.certification import certify_run
+        from benchmark.run.certification import Budget, certify_run
 
-        certify_run(
-            store.root,
-            certify.model,
-            certify.budget_s,
-            missing_only=True,
-            budget_boxes=certify.budget_boxes,
-        )
+        budget = Budget(certify.budget_s, certify.budget_boxes)
+        certify_run(store.root, certify.model, budget, missing_only=True)
     if build_tables:
         from benchmark.report.tables import write_tables
 
