@@ -55,6 +55,13 @@ by the harness's own comparison (``benchmark.report.comparisons.compare``)::
     .venv/bin/python scripts/authors_diff.py compare --out /work/scratch/diff_unseeded \
         --theirs theirs_unseeded_run1_50000_last50000 ... --run RUN_DIR --agent drl
 
+``arms``: the arms of a paired differential (``--arms theirs hybrid ours``: their code
+from ``train``, ``hybrid`` and ``ours`` from its initial weights, per seed) against each
+other, paired by seed, on the same share, by the same comparison::
+
+    .venv/bin/python scripts/authors_diff.py arms --out /work/scratch/diff50k,DIR \
+        --seeds 0 1 2 3 4 5
+
 ``testdata``: writes ``tests/data/authors_update.npz`` (numbers only) for
 ``tests/test_authors_update.py``.
 
@@ -1082,11 +1089,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
     from benchmark.report.comparison_statistics import Samples
     from benchmark.report.comparisons import compare, comparison_rng
 
-    found: dict[str, dict] = {}
-    for folder in args.out.split(","):
-        store = Path(folder) / ENVELOPE_JSON
-        if store.is_file():
-            found |= json.loads(store.read_text())
+    found = _found_envelopes(args.out)
     missing = [name for name in args.theirs if name not in found]
     if missing:
         sys.exit(f"--theirs: {missing} not in the envelope.json of {args.out} (run envelope)")
@@ -1109,13 +1112,64 @@ def cmd_compare(args: argparse.Namespace) -> None:
     for label, values in (("theirs", theirs), (f"ours ({args.agent})", np.array(ours))):
         print(f"{label:14s} unsafe: " + ", ".join(f"{v:.1%}" for v in values)
               + f"; mean {values.mean():.1%} ± {values.std(ddof=1):.1%}")  # fmt: skip
-    print(
-        f"ours − theirs: {result['difference']:+.1%} [{result['difference_ci95_low']:+.1%}, "
-        f"{result['difference_ci95_high']:+.1%}], p = {result['p_value']:.3g}, "
-        f"P(ours safer) = {result['probability_of_improvement']:.2f}, verdict: ours "
+    print(_comparison_line("ours", "theirs", result))
+
+
+def _found_envelopes(folders: str) -> dict[str, dict]:
+    """The shares of every actor in the ``envelope.json`` of the comma-separated
+    ``folders``; a later folder's entry replaces an earlier one's."""
+    found: dict[str, dict] = {}
+    for folder in folders.split(","):
+        store = Path(folder) / ENVELOPE_JSON
+        if store.is_file():
+            found |= json.loads(store.read_text())
+    return found
+
+
+def _comparison_line(agent: str, reference: str, result: dict) -> str:
+    """One comparison of the harness's ``compare`` as a sentence, unsafe shares."""
+    return (
+        f"{agent} − {reference}: {result['difference']:+.1%} "
+        f"[{result['difference_ci95_low']:+.1%}, {result['difference_ci95_high']:+.1%}], "
+        f"p = {result['p_value']:.3g}, "
+        f"P({agent} safer) = {result['probability_of_improvement']:.2f}, "
+        f"{'paired' if result['paired'] else 'unpaired'}, verdict: {agent} "
         f"{result['verdict']}; seeds to decide: {result['seeds_to_decide']} "
         f"({result['seeds_to_decide_method']})"
     )
+
+
+def cmd_arms(args: argparse.Namespace) -> None:
+    """The arms of the paired differential (``theirs``, ``hybrid``, ``ours`` from the
+    same initial weights per seed) against each other, paired by seed: the share of
+    Ω's grid starts that end unsafe of ``<arm>_seed<s>_final_actor`` (from the
+    ``envelope.json`` of each ``--out``), each pair of ``--arms`` compared by the
+    harness's :func:`~benchmark.report.comparisons.compare`. Theirs against the hybrid
+    isolates the learner (the same plant and loop); the hybrid against ours isolates
+    the loop and plant wrapper (the same learner)."""
+    from benchmark.report.comparison_statistics import Samples
+    from benchmark.report.comparisons import compare, comparison_rng
+
+    found = _found_envelopes(args.out)
+    values = {}
+    for arm in args.arms:
+        names = [f"{arm}_seed{seed}_final_actor" for seed in args.seeds]
+        missing = [name for name in names if name not in found]
+        if missing:
+            sys.exit(f"--arms {arm}: {missing} not in the envelope.json of {args.out}")
+        values[arm] = np.array([found[name]["unsafe"] for name in names])
+        print(f"{arm:8s} unsafe: " + ", ".join(f"{v:.1%}" for v in values[arm])
+              + f"; mean {values[arm].mean():.1%} ± {values[arm].std(ddof=1):.1%}")  # fmt: skip
+    seeds = np.array(args.seeds)
+    for k, reference in enumerate(args.arms):
+        for agent in args.arms[k + 1 :]:
+            result = compare(
+                Samples(seeds, values[agent]),
+                Samples(seeds, values[reference]),
+                "lower",
+                comparison_rng("authors_diff_arms", agent, reference),
+            )
+            print(_comparison_line(agent, reference, result))
 
 
 def _omega_mask() -> np.ndarray:
@@ -1176,6 +1230,11 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--theirs", nargs="+", required=True, help="their actors' names")
     p.add_argument("--run", required=True, help="a harness run folder of cartpole_authors")
     p.add_argument("--agent", default="drl", help="the run's agent")
+    p = sub.add_parser("arms")
+    p.set_defaults(func=cmd_arms)
+    p.add_argument("--out", required=True, help="folders of envelope.json, comma-separated")
+    p.add_argument("--arms", nargs="+", default=["theirs", "hybrid", "ours"])
+    p.add_argument("--seeds", type=int, nargs="+", required=True)
     args = parser.parse_args(argv)
     if args.command == "authors-side":
         with np.load(args.src) as f:
