@@ -24,7 +24,9 @@ agents:
   - agent: phydrl
   - agent: drl
   - agent: lmi
-seeds: [0, 1]
+# 6 seeds: with fewer, no paired comparison can reach the 5 % level (docs/metrics.md "Comparisons
+# between agents": the smallest p of n paired seeds is 2/2^n)
+seeds: [0, 1, 2, 3, 4, 5]
 budget:
   total_steps: 50000
   eval_interval: 5000
