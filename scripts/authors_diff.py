@@ -1170,6 +1170,58 @@ def cmd_arms(args: argparse.Namespace) -> None:
                 comparison_rng("authors_diff_arms", agent, reference),
             )
             print(_comparison_line(agent, reference, result))
+    _falls_by_window(args, seeds)
+
+
+def _falls_by_window(args: argparse.Namespace, seeds: np.ndarray, window: int = 5000) -> None:
+    """Where the arms separate: per window of ``window`` training steps, each arm's
+    training episodes that ended at a fall (their ``failed``), per seed (from
+    ``<arm>_seed<s>.npz`` of the ``--out`` folders), each pair of arms compared paired
+    by seed; the first window where a pair's verdict is decided, and its figures."""
+    from benchmark.report.comparison_statistics import Samples
+    from benchmark.report.comparisons import compare, comparison_rng
+
+    folders = [Path(folder) for folder in args.out.split(",")]
+    falls = {}
+    for arm in args.arms:
+        rows = []
+        for seed in args.seeds:
+            found = [
+                f / f"{arm}_seed{seed}.npz"
+                for f in folders
+                if (f / f"{arm}_seed{seed}.npz").is_file()
+            ]
+            if not found:
+                sys.exit(f"--arms {arm}: no {arm}_seed{seed}.npz in {args.out}")
+            with np.load(found[-1]) as f:
+                ends = f["episode_end"]
+            failed = ends[ends[:, 1] == 1, 0]
+            windows = int(ends[-1, 0] // window)  # the complete windows
+            rows.append(np.bincount((failed - 1) // window, minlength=windows)[:windows])
+        width = min(len(r) for r in rows)
+        falls[arm] = np.array([r[:width] for r in rows], float)
+        means = ", ".join(f"{m:.0f}" for m in falls[arm].mean(axis=0))
+        print(f"{arm:8s} training falls per {window // 1000}k steps (mean over seeds): {means}")
+    for k, reference in enumerate(args.arms):
+        for agent in args.arms[k + 1 :]:
+            width = min(falls[agent].shape[1], falls[reference].shape[1])
+            first = "not decided in any window"
+            for w in range(width):
+                result = compare(
+                    Samples(seeds, falls[agent][:, w]),
+                    Samples(seeds, falls[reference][:, w]),
+                    "lower",
+                    comparison_rng("authors_diff_falls", agent, reference, str(w)),
+                )
+                if result["verdict"] in ("better", "worse"):
+                    first = (
+                        f"first decided at steps {w * window}-{(w + 1) * window}: {agent} "
+                        f"{result['verdict']}, {result['difference']:+.0f} falls "
+                        f"[{result['difference_ci95_low']:+.0f}, "
+                        f"{result['difference_ci95_high']:+.0f}], p = {result['p_value']:.3g}"
+                    )
+                    break
+            print(f"{agent} against {reference}, training falls: {first}")
 
 
 def _omega_mask() -> np.ndarray:
