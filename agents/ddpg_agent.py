@@ -30,7 +30,7 @@ from __future__ import annotations
 
 from abc import abstractmethod
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import fields
+from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any, get_type_hints
 
@@ -39,7 +39,7 @@ import torch
 
 from agents.api import Agent, AgentContext, Exploration, Option
 from agents.ddpg import DDPG, DDPGConfig
-from agents.phyn import ACTIVATIONS, PhyNetwork, mlp_network
+from agents.phyn import ACTIVATIONS, INITIALISATIONS, PhyNetwork, glorot_uniform_, mlp_network
 from benchmark.errors import UserInputError
 from benchmark.plants.bundle import agent_defaults, plant_knowledge
 from benchmark.safety.rewards import quadratic_reward, reward_forms
@@ -100,7 +100,30 @@ def network_options(
             actor_activation, (str,), "actor hidden activation", ACTIVATIONS
         ),
         "critic_activation": Option("relu", (str,), "critic hidden activation", ACTIVATIONS),
+        "initialisation": Option(
+            INITIALISATIONS[0],
+            (str,),
+            "initial weights: fan_in_uniform (U(±1/√fan_in) weights and biases, torch's) or "
+            "glorot_uniform (U(±√(6/(fan_in + fan_out))) weights, zero biases, Keras's)",
+            INITIALISATIONS,
+        ),
+        "input_scaling": Option(
+            True,
+            (bool,),
+            "network features divide each non-angle state by the plant knowledge's scale "
+            "(false: the states as they are; angles stay sin and cos)",
+        ),
     }
+
+
+def initialised(
+    network: PhyNetwork, options: Mapping[str, Any], generator: torch.Generator
+) -> PhyNetwork:
+    """``network`` with the initial weights of the option ``initialisation``: as drawn
+    (``fan_in_uniform``) or redrawn by :func:`~agents.phyn.glorot_uniform_`."""
+    if options["initialisation"] == "glorot_uniform":
+        return glorot_uniform_(network, generator)
+    return network
 
 
 def mlp_networks(
@@ -118,7 +141,7 @@ def mlp_networks(
     )
 
     def make_critic() -> PhyNetwork:
-        return mlp_network(
+        critic = mlp_network(
             n_features + n_action,
             1,
             options["critic_hidden"],
@@ -126,8 +149,9 @@ def mlp_networks(
             "identity",
             generator,
         )
+        return initialised(critic, options, generator)
 
-    return actor, make_critic
+    return initialised(actor, options, generator), make_critic
 
 
 def _equal(a: np.ndarray, b: np.ndarray) -> bool:
@@ -157,6 +181,8 @@ class DDPGAgentBase(Agent):
         torch.set_num_threads(context.torch_threads)
         o, m = self.options, context.spec.n_action
         self.knowledge = plant_knowledge(context.spec, context.task, context.observation_space)
+        if not o["input_scaling"]:
+            self.knowledge = replace(self.knowledge, scale=np.ones_like(self.knowledge.scale))
         self.low = np.asarray(context.action_space.low, dtype=np.float64)
         self.high = np.asarray(context.action_space.high, dtype=np.float64)
         self.scale = np.broadcast_to(np.asarray(o["scale"], dtype=np.float64), (m,)).copy()

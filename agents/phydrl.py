@@ -27,6 +27,7 @@ from agents.ddpg_agent import (
     DDPGAgentBase,
     Networks,
     ddpg_options,
+    initialised,
     mlp_networks,
     network_options,
     scale_option,
@@ -146,7 +147,7 @@ class PhyDRLAgent(DDPGAgentBase):
         )
 
         def make_critic() -> PhyNetwork:
-            return phyn_network(
+            critic = phyn_network(
                 d + m,
                 1,
                 o["critic_hidden"],
@@ -158,8 +159,9 @@ class PhyDRLAgent(DDPGAgentBase):
                 known=known,
                 generator=generator,
             )
+            return initialised(critic, o, generator)
 
-        return actor, make_critic
+        return initialised(actor, o, generator), make_critic
 
     def _known_critic(self) -> np.ndarray:
         """The critic's known part ``(1, width)`` over its first-layer monomials: the
