@@ -9,7 +9,13 @@
 # * 1000-step episodes, no exploration noise, target-policy smoothing on (the defaults);
 # * Phy-DRL as they ran it: residual + safety-embedded reward with MLPs (both ICLR configs
 #   set use_taylor_nn: false); pure DRL: u = 15 a, CLF reward sᵀP_s s - s'ᵀP_s s'.
-# What is not theirs: float16 network inputs (ours are float32).
+# * their networks: fed the raw [x, x_dot, sin theta, cos theta, theta_dot] (input_scaling:
+#   false) and started from Keras's Glorot-uniform weights with zero biases (initialisation:
+#   glorot_uniform), for both rows of theirs (phydrl_mlp, drl). With our scaled inputs and
+#   torch's initialisation drl never learned here (100 % unsafe on 6 seeds); the trial
+#   scenarios/trials/drl_authors_networks.yaml isolates which of the two it is.
+# What is not theirs: float16 network inputs (ours are float32), and the PhyN row (`phydrl`):
+# their ICLR runs have no PhyN; it keeps our inputs and initialisation.
 # Their figures from Ω's 1,590 grid starts at 50k steps (METHOD §7): Phy-DRL 0% unsafe and
 # 97.9% stay in Ω; pure DRL 34-51% unsafe; F_s alone 39% unsafe (28% stay, 33% leave).
 version: 1
@@ -19,9 +25,10 @@ plant: plants/cartpole_authors.yaml
 agents:
   - agent: phydrl
     label: phydrl_mlp             # the ICLR Phy-DRL row: residual + safety reward, MLPs
-    options: {network: mlp}
+    options: {network: mlp, input_scaling: false, initialisation: glorot_uniform}
   - agent: phydrl                 # with PhyN (the paper's full method)
   - agent: drl
+    options: {input_scaling: false, initialisation: glorot_uniform}
   - agent: lmi                    # their "F alone" row: F_s s without the 1.2 factor
     label: lmi_Fs
     options: {residual_gain: false}
