@@ -1182,19 +1182,25 @@ def _falls_by_window(args: argparse.Namespace, seeds: np.ndarray, window: int = 
     from benchmark.report.comparisons import compare, comparison_rng
 
     folders = [Path(folder) for folder in args.out.split(",")]
+    logs: dict[tuple[str, int], np.ndarray] = {}
+    for arm in args.arms:
+        for seed in args.seeds:
+            name = f"{arm}_seed{seed}.npz"
+            found = [f / name for f in folders if (f / name).is_file()]
+            if not found:
+                sys.exit(f"--arms {arm}: no {name} in {args.out}")
+            with np.load(found[-1]) as f:
+                logs[arm, seed] = f["episode_end"]
+    unordered = sorted({s for (_, s), ends in logs.items() if np.any(np.diff(ends[:, 0]) < 0)})
+    if unordered:
+        print(f"left out of the training falls: seeds {unordered}, whose episode log goes "
+              "backwards in steps (an earlier version's log)")  # fmt: skip
+    seeds = np.array([s for s in args.seeds if s not in unordered])
     falls = {}
     for arm in args.arms:
         rows = []
-        for seed in args.seeds:
-            found = [
-                f / f"{arm}_seed{seed}.npz"
-                for f in folders
-                if (f / f"{arm}_seed{seed}.npz").is_file()
-            ]
-            if not found:
-                sys.exit(f"--arms {arm}: no {arm}_seed{seed}.npz in {args.out}")
-            with np.load(found[-1]) as f:
-                ends = f["episode_end"]
+        for seed in seeds:
+            ends = logs[arm, seed]
             failed = ends[ends[:, 1] == 1, 0]
             windows = int(ends[-1, 0] // window)  # the complete windows
             rows.append(np.bincount((failed - 1) // window, minlength=windows)[:windows])

@@ -45,4 +45,5 @@ certified_invariance:
   - scenario: scenarios/cartpole_nominal.yaml
     certify: true
 batched_evaluation: []
-drl_differential: []
+drl_differential:
+  - scenario: scenarios/trials/drl_authors_networks.yaml
