@@ -39,7 +39,8 @@ import torch
 
 from agents.api import Agent, AgentContext, Exploration, Option
 from agents.ddpg import DDPG, DDPGConfig
-from agents.phyn import ACTIVATIONS, INITIALISATIONS, PhyNetwork, glorot_uniform_, mlp_network
+from agents.initialisation import INITIALISATIONS, glorot_uniform_
+from agents.phyn import ACTIVATIONS, PhyNetwork, mlp_network
 from benchmark.errors import UserInputError
 from benchmark.plants.bundle import agent_defaults, plant_knowledge
 from benchmark.safety.rewards import quadratic_reward, reward_forms

@@ -1,5 +1,5 @@
 """The learning agents' options ``initialisation`` and ``input_scaling``
-(agents/ddpg_agent.py, agents/phyn.py): Keras's Glorot law by its formula, the raw
+(agents/ddpg_agent.py, agents/initialisation.py): Keras's Glorot law by its formula, the raw
 features by hand, and the certificate's action map seeing what the agent sees."""
 
 from __future__ import annotations
@@ -12,7 +12,8 @@ import torch
 
 from agents.action_maps import policy_of
 from agents.api import AgentContext
-from agents.phyn import glorot_uniform_, mlp_network, phyn_network
+from agents.initialisation import glorot_uniform_
+from agents.phyn import mlp_network, phyn_network
 from agents.registry import make_agent
 from benchmark.env.plant_env import PlantEnv
 from benchmark.safety.plant_design import design_for
