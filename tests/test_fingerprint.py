@@ -188,7 +188,14 @@ def test_a_built_in_agent_covers_the_agents_files_it_imports():
         return {p.name for p in fp.agent_source_files(resolve_agent_class(agent))}
 
     assert names("lmi") == {"lmi.py", "api.py"}
-    assert names("drl") == {"drl.py", "api.py", "ddpg_agent.py", "ddpg.py", "phyn.py"}
+    assert names("drl") == {
+        "drl.py",
+        "api.py",
+        "ddpg_agent.py",
+        "ddpg.py",
+        "phyn.py",
+        "initialisation.py",
+    }
     assert {"phydrl.py", "known_critic.py", "phyn.py"} <= names("phydrl")
     assert {"mbdrl.py", "drl.py", "phydrl.py"} <= names("mbdrl")
 
