@@ -121,7 +121,7 @@ def initialised(
     network: PhyNetwork, options: Mapping[str, Any], generator: torch.Generator
 ) -> PhyNetwork:
     """``network`` with the initial weights of the option ``initialisation``: as drawn
-    (``fan_in_uniform``) or redrawn by :func:`~agents.phyn.glorot_uniform_`."""
+    (``fan_in_uniform``) or redrawn by :func:`~agents.initialisation.glorot_uniform_`."""
     if options["initialisation"] == "glorot_uniform":
         return glorot_uniform_(network, generator)
     return network

@@ -15,9 +15,10 @@ from agents.phyn import PhyNetwork
 
 INITIALISATIONS = ("fan_in_uniform", "glorot_uniform")
 """How a network's initial weights are drawn: ``fan_in_uniform`` (each layer's weights
-and biases from U(±1/√fan_in), torch's ``nn.Linear``; what :class:`~agents.phyn.PhyNLayer` draws)
-or ``glorot_uniform`` (weights from U(±√(6 / (fan_in + fan_out))) and zero biases,
-Keras's ``Dense`` default, as the authors' TensorFlow networks start)."""
+and biases from U(±1/√fan_in), torch's ``nn.Linear``, what
+:class:`~agents.phyn.PhyNLayer` draws) or ``glorot_uniform`` (weights from
+U(±√(6 / (fan_in + fan_out))) and zero biases, Keras's ``Dense`` default, as the
+authors' TensorFlow networks start)."""
 
 
 def glorot_uniform_(network: PhyNetwork, generator: torch.Generator | None = None) -> PhyNetwork:
@@ -26,7 +27,8 @@ def glorot_uniform_(network: PhyNetwork, generator: torch.Generator | None = Non
 
     A layer's ``fan_in`` is the links a row keeps (its link mask's row sum, all inputs
     for a dense layer) and ``fan_out`` its width, so that a dense layer of shape
-    ``(fan_out, fan_in)`` gets Keras's ``limit = √(6 / (fan_in + fan_out))``. Cut links stay 0.
+    ``(fan_out, fan_in)`` gets Keras's ``limit = √(6 / (fan_in + fan_out))``. Cut links
+    stay 0.
     """
     with torch.no_grad():
         for layer in network.layers:
