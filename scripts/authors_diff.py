@@ -71,6 +71,7 @@ Threads: TensorFlow and torch run with one thread each (the machine is shared).
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import subprocess
@@ -1161,19 +1162,18 @@ def cmd_arms(args: argparse.Namespace) -> None:
         print(f"{arm:8s} unsafe: " + ", ".join(f"{v:.1%}" for v in values[arm])
               + f"; mean {values[arm].mean():.1%} ± {values[arm].std(ddof=1):.1%}")  # fmt: skip
     seeds = np.array(args.seeds)
-    for k, reference in enumerate(args.arms):
-        for agent in args.arms[k + 1 :]:
-            result = compare(
-                Samples(seeds, values[agent]),
-                Samples(seeds, values[reference]),
-                "lower",
-                comparison_rng("authors_diff_arms", agent, reference),
-            )
-            print(_comparison_line(agent, reference, result))
-    _falls_by_window(args, seeds)
+    for reference, agent in itertools.combinations(args.arms, 2):
+        result = compare(
+            Samples(seeds, values[agent]),
+            Samples(seeds, values[reference]),
+            "lower",
+            comparison_rng("authors_diff_arms", agent, reference),
+        )
+        print(_comparison_line(agent, reference, result))
+    _falls_by_window(args)
 
 
-def _falls_by_window(args: argparse.Namespace, seeds: np.ndarray, window: int = 5000) -> None:
+def _falls_by_window(args: argparse.Namespace, window: int = 5000) -> None:
     """Where the arms separate: per window of ``window`` training steps, each arm's
     training episodes that ended at a fall (their ``failed``), per seed (from
     ``<arm>_seed<s>.npz`` of the ``--out`` folders), each pair of arms compared paired
@@ -1208,26 +1208,25 @@ def _falls_by_window(args: argparse.Namespace, seeds: np.ndarray, window: int = 
         falls[arm] = np.array([r[:width] for r in rows], float)
         means = ", ".join(f"{m:.0f}" for m in falls[arm].mean(axis=0))
         print(f"{arm:8s} training falls per {window // 1000}k steps (mean over seeds): {means}")
-    for k, reference in enumerate(args.arms):
-        for agent in args.arms[k + 1 :]:
-            width = min(falls[agent].shape[1], falls[reference].shape[1])
-            first = "not decided in any window"
-            for w in range(width):
-                result = compare(
-                    Samples(seeds, falls[agent][:, w]),
-                    Samples(seeds, falls[reference][:, w]),
-                    "lower",
-                    comparison_rng("authors_diff_falls", agent, reference, str(w)),
+    for reference, agent in itertools.combinations(args.arms, 2):
+        width = min(falls[agent].shape[1], falls[reference].shape[1])
+        first = "not decided in any window"
+        for w in range(width):
+            result = compare(
+                Samples(seeds, falls[agent][:, w]),
+                Samples(seeds, falls[reference][:, w]),
+                "lower",
+                comparison_rng("authors_diff_falls", agent, reference, str(w)),
+            )
+            if result["verdict"] in ("better", "worse"):
+                first = (
+                    f"first decided at steps {w * window}-{(w + 1) * window}: {agent} "
+                    f"{result['verdict']}, {result['difference']:+.0f} falls "
+                    f"[{result['difference_ci95_low']:+.0f}, "
+                    f"{result['difference_ci95_high']:+.0f}], p = {result['p_value']:.3g}"
                 )
-                if result["verdict"] in ("better", "worse"):
-                    first = (
-                        f"first decided at steps {w * window}-{(w + 1) * window}: {agent} "
-                        f"{result['verdict']}, {result['difference']:+.0f} falls "
-                        f"[{result['difference_ci95_low']:+.0f}, "
-                        f"{result['difference_ci95_high']:+.0f}], p = {result['p_value']:.3g}"
-                    )
-                    break
-            print(f"{agent} against {reference}, training falls: {first}")
+                break
+        print(f"{agent} against {reference}, training falls: {first}")
 
 
 def _omega_mask() -> np.ndarray:
