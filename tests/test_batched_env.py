@@ -395,3 +395,23 @@ def test_beta_tables_are_drawn_short_where_another_variation_draws_after_them(va
     finally:
         batch.close()
         reference.close()
+
+
+def test_an_action_of_the_wrong_size_is_refused_not_broadcast():
+    """The planar drone has two motors: one number is not an action of it. Before, the
+    single environment and the batch broadcast it onto both motors and stepped."""
+    env = PlantEnv("quadrotor_2d")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"an action of 2 entries, not \(1,\)"):
+        env.step(np.array([0.1]))
+    env.close()
+    batch = PlantEnvBatch("quadrotor_2d", (), 3, episode_steps=10)
+    for slot in range(3):
+        batch.reset(slot, seed=slot)
+    with pytest.raises(ValueError, match=r"actions of shape \(3, 2\), not \(3, 1\)"):
+        batch.step(None, np.zeros((3, 1)))
+    with pytest.raises(ValueError, match=r"actions of shape \(2, 2\), not \(2,\)"):
+        batch.step(np.array([0, 2]), np.zeros(2))
+    stepped = batch.step(None, np.zeros((3, 2)))
+    assert stepped.observations.shape == (3, 6)
+    batch.close()

@@ -32,6 +32,7 @@ The current errors and step counts are the batch's arrays (:attr:`PlantEnvBatch.
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, NamedTuple
 
@@ -212,13 +213,18 @@ class PlantEnvBatch:
     def step(self, rows: np.ndarray | None, actions: np.ndarray) -> BatchStep:
         """One control period of the slots ``rows`` (``(k,)`` distinct indices of running
         episodes; None: every slot, in order) with actions ``(k, m)`` (module docstring;
-        a row with a non-finite action is refused, :meth:`_refusing`)."""
+        a row with a non-finite action is refused, :meth:`_refusing`). Actions of another
+        shape raise ValueError (none is broadcast)."""
         every = rows is None
         rows = self._every if every else np.ascontiguousarray(rows, dtype=np.int64)
         applied = np.asarray(actions, dtype=np.float64)
+        k = len(rows)
+        if applied.shape != (k, self.plant_spec.n_action):
+            raise ValueError(
+                f"actions of shape {(k, self.plant_spec.n_action)}, not {applied.shape}"
+            )
         if np.count_nonzero(np.isfinite(applied)) < applied.size:
             return self._refusing(rows, applied, ~np.isfinite(applied).all(axis=1))
-        k = len(rows)
         observations, failures = self._advance(rows, every, applied)
         settled = self._settle
         return BatchStep(
@@ -235,9 +241,15 @@ class PlantEnvBatch:
         """:meth:`step` of a batch of one slot with ``action`` ``(m,)``, as Gymnasium's
         ``Env.step`` returns it (:meth:`PlantEnv.step <benchmark.env.plant_env.PlantEnv.step>`):
         the observation ``(n,)``, the reward, terminated, truncated and the info's
-        ``violation`` and ``failure``."""
-        applied = np.asarray(action, dtype=np.float64).reshape(1, -1)
-        if np.count_nonzero(np.isfinite(applied)) < applied.size:
+        ``violation`` and ``failure``. An action of other than ``m`` entries raises
+        ValueError (none is broadcast)."""
+        applied = np.asarray(action, dtype=np.float64)
+        if applied.size != self.plant_spec.n_action:
+            raise ValueError(
+                f"an action of {self.plant_spec.n_action} entries, not {applied.shape}"
+            )
+        applied = applied.reshape(1, -1)
+        if not all(map(math.isfinite, applied.tolist()[0])):
             part = self.step(None, applied)
             info = {"violation": part.violations.item(), "failure": part.failures[0]}
             flags = part.rewards.item(), part.terminated.item(), part.truncated.item()

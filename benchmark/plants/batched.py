@@ -191,9 +191,9 @@ class FMUPlantBatch(PlantBatch):
             k, at = len(rows), rows.ctypes.data
             if k and not (rows.min() >= 0 and rows.max() < self.size):
                 raise IndexError(f"rows {rows.tolist()} of a batch of {self.size}")
-        if actions is not self.actions:
+        if actions is not self.actions or rows is not None:  # else (N, m) by construction
             actions = np.ascontiguousarray(actions, dtype=np.float64)
-        _check_shape("actions", actions, (k, self.spec.n_action))
+            _check_shape("actions", actions, (k, self.spec.n_action))
         if disturbances is not None:
             disturbances = np.ascontiguousarray(disturbances, dtype=np.float64)
             _check_shape("disturbances", disturbances, (k, len(self.spec.disturbance_names)))
