@@ -18,6 +18,7 @@ from benchmark.report import comparison_tables, notes, plots, tables
 from benchmark.report import seeds_to_decide as power
 from benchmark.report.comparison_statistics import (
     Samples,
+    benjamini_hochberg,
     bootstrap,
     improvement,
     iqm,
@@ -766,3 +767,16 @@ def test_the_resampling_is_seeded_by_the_comparisons_names():
     again = comparison_rng("c", "violation_rate_omega", "phydrl", "lmi").random(4)
     other = comparison_rng("c", "violation_rate_omega", "drl", "lmi").random(4)
     assert np.array_equal(first, again) and not np.array_equal(first, other)
+
+
+def test_benjamini_hochberg_against_the_step_up_by_hand() -> None:
+    """p = (0.01, 0.04, 0.03, 0.005), m = 4: sorted 0.005, 0.01, 0.03, 0.04 scale to
+    4·p/i = 0.02, 0.02, 0.04, 0.04, already monotone. (0.04, 0.041, 0.5): 0.12, 0.0615,
+    0.5, whose running minimum from the top makes the first 0.0615. A NaN is no test."""
+    assert benjamini_hochberg(np.array([0.01, 0.04, 0.03, 0.005])) == pytest.approx(
+        [0.02, 0.04, 0.04, 0.02]
+    )
+    assert benjamini_hochberg(np.array([0.04, 0.041, 0.5])) == pytest.approx([0.0615, 0.0615, 0.5])
+    adjusted = benjamini_hochberg(np.array([0.02, np.nan, 0.9]))
+    assert adjusted[0] == pytest.approx(0.04) and math.isnan(adjusted[1]) and adjusted[2] == 0.9
+    assert benjamini_hochberg(np.array([0.6, 0.7])) == pytest.approx([0.7, 0.7])

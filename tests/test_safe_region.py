@@ -207,3 +207,38 @@ def test_a_cartpole_run_with_a_test_grid_writes_its_map(tmp_path) -> None:
     for figure in ("safe_region_lmi", "safe_region_drl", "safe_region_drl_vs_lmi"):
         assert (root / "plots" / f"{figure}.png").is_file()
     assert not (root / "plots" / f"curves_{cells[0]}.png").exists()
+
+
+def _map_rows(falling_cells: set[str], cells: list[str], seeds: int = 8) -> pd.DataFrame:
+    """``grid_episodes``-shaped rows: two episodes per seed and cell; lmi never falls,
+    phydrl falls from both starts of ``falling_cells`` on every seed."""
+    rows = []
+    for agent in ("phydrl", "lmi"):
+        for seed in range(seeds):
+            for cell in cells:
+                for episode_id in ("omega0", "reset0"):
+                    fell = float(agent == "phydrl" and cell in falling_cells)
+                    rows.append({"agent": agent, "seed": seed, "condition": cell,
+                                 "episode_id": episode_id, "failed": fell,
+                                 "violated": fell})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def test_the_map_verdicts_are_adjusted_over_its_cells() -> None:
+    """8 paired seeds that all differ give p = 2/2^8 = 0.0078 (two sign patterns of 256
+    as extreme). Where phydrl falls in every cell of 10, Benjamini–Hochberg keeps every
+    p at 0.0078 (10 · p / 10): every cell is worse. Where it falls in one cell of 10,
+    that cell's adjusted p is 10 · 0.0078 = 0.078 > 0.05: one cell of ten cannot be
+    told from chance at a 5 % false discovery rate, and the verdict says so."""
+    cells = [f"mu0.{k}_v1.0" for k in range(10)]
+    everywhere = cell_comparisons(_map_rows(set(cells), cells), ["phydrl", "lmi"], cells, "lmi")
+    assert everywhere["p_value"].to_numpy() == pytest.approx(2 / 256)
+    assert everywhere["p_adjusted"].to_numpy() == pytest.approx(2 / 256)
+    assert set(everywhere["verdict"]) == {"worse"}
+    once = cell_comparisons(_map_rows({cells[3]}, cells), ["phydrl", "lmi"], cells, "lmi")
+    lone = once[(once["condition"] == cells[3]) & (once["rate"] == "failure_rate")].iloc[0]
+    assert lone["p_value"] == pytest.approx(2 / 256)
+    assert lone["p_adjusted"] == pytest.approx(10 * 2 / 256)
+    assert lone["verdict"] == "no detectable difference"
+    assert "adjusted over the map's 10 cells" in lone["reason"]
+    assert set(once["verdict"]) == {"no detectable difference"}

@@ -199,3 +199,20 @@ def point_improvement(a: np.ndarray, b: np.ndarray) -> float:
 
         return float(probability_of_improvement(a[:, None], b[:, None]))
     return float(improvement(a, b))
+
+
+def benjamini_hochberg(p_values: np.ndarray) -> np.ndarray:
+    """The Benjamini–Hochberg adjusted p-values of a family of tests, ``(m,)`` like
+    ``p_values``: ``min over j ≥ i of m·p_(j)/j`` for the ``i``-th smallest, capped at 1.
+    A test whose adjusted value is below α is a discovery at a false discovery rate of
+    α over the family. NaN entries (tests not made) stay NaN and do not count in ``m``."""
+    p = np.asarray(p_values, dtype=float)
+    adjusted = np.full(p.shape, np.nan)
+    made = np.flatnonzero(~np.isnan(p))
+    if not len(made):
+        return adjusted
+    order = made[np.argsort(p[made], kind="stable")]
+    m = len(order)
+    scaled = p[order] * m / np.arange(1, m + 1)
+    adjusted[order] = np.minimum(np.minimum.accumulate(scaled[::-1])[::-1], 1.0)
+    return adjusted

@@ -18,7 +18,8 @@ the share with no violation from any start. :func:`share_table` gives each agent
 and 95 % interval over seeds and its comparison against the reference agent;
 :func:`cell_comparisons` compares each cell's failure and violation rates against the
 reference's, with the statistics of :mod:`benchmark.report.comparisons` (the episodes
-resampled within seeds, paired by seed and episode).
+resampled within seeds, paired by seed and episode), its verdicts adjusted over the
+cells (Benjamini–Hochberg, a 5 % false discovery rate per agent and rate).
 
 :func:`write_safe_region` writes ``safe_region_cells.csv``, ``safe_region_cell_comparisons.csv``,
 ``safe_region_seed_shares.csv`` (the shares per agent and seed), ``safe_region_share.csv``
@@ -37,7 +38,7 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-from benchmark.report.comparison_statistics import Samples
+from benchmark.report.comparison_statistics import ALPHA, Samples, benjamini_hochberg
 from benchmark.report.comparisons import compare, comparison_rng
 from benchmark.report.legacy import current_kinds
 from benchmark.report.metrics import RANDOM_KINDS, episode_failed, seed_statistics
@@ -174,7 +175,36 @@ def cell_comparisons(
                 figures = compare(own, ref, "lower", rng)
                 out.append({"agent": agent, "reference": reference, "condition": cell,
                             "rate": rate, **figures})  # fmt: skip
-    return pd.DataFrame(out)
+    return _adjusted_over_cells(pd.DataFrame(out))
+
+
+def _adjusted_over_cells(compared: pd.DataFrame) -> pd.DataFrame:
+    """``compared`` with ``p_adjusted``, the Benjamini–Hochberg adjustment of ``p_value``
+    over the cells of each agent and rate (a family of as many tests as cells), and each
+    verdict of better or worse kept only where ``p_adjusted < α``: the map's verdicts
+    hold at a false discovery rate of 5 % over its cells, where the raw p-values would
+    mark about one cell in twenty by chance alone."""
+    if compared.empty:
+        return compared.assign(p_adjusted=pd.Series(dtype=float))
+    compared = compared.copy()
+    compared["p_adjusted"] = np.nan
+    for _, family in compared.groupby(["agent", "rate"]):
+        adjusted = benjamini_hochberg(family["p_value"].to_numpy(dtype=float))
+        compared.loc[family.index, "p_adjusted"] = adjusted
+    decided = compared["verdict"].isin(["better", "worse"])
+    dropped = decided & ~(compared["p_adjusted"] < ALPHA)
+    cells = compared.groupby(["agent", "rate"])["p_value"].transform("count")
+    compared.loc[dropped, "verdict"] = "no detectable difference"
+    compared.loc[dropped, "reason"] = [
+        f"p = {p:.3g} alone, {q:.3g} adjusted over the map's {int(m)} cells (Benjamini–Hochberg)"
+        for p, q, m in zip(
+            compared.loc[dropped, "p_value"],
+            compared.loc[dropped, "p_adjusted"],
+            cells[dropped],
+            strict=True,
+        )
+    ]
+    return compared
 
 
 def _number(value: float, digits: int = 2) -> str:
