@@ -772,7 +772,8 @@ def test_the_resampling_is_seeded_by_the_comparisons_names():
 def test_benjamini_hochberg_against_the_step_up_by_hand() -> None:
     """p = (0.01, 0.04, 0.03, 0.005), m = 4: sorted 0.005, 0.01, 0.03, 0.04 scale to
     4·p/i = 0.02, 0.02, 0.04, 0.04, already monotone. (0.04, 0.041, 0.5): 0.12, 0.0615,
-    0.5, whose running minimum from the top makes the first 0.0615. A NaN is no test."""
+    0.5, whose running minimum from the top makes the first 0.0615. (0.6, 0.7): 1.2 and
+    0.7, the running minimum keeps both at most 1. A NaN is no test."""
     assert benjamini_hochberg(np.array([0.01, 0.04, 0.03, 0.005])) == pytest.approx(
         [0.02, 0.04, 0.04, 0.02]
     )

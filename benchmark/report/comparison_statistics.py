@@ -203,9 +203,10 @@ def point_improvement(a: np.ndarray, b: np.ndarray) -> float:
 
 def benjamini_hochberg(p_values: np.ndarray) -> np.ndarray:
     """The Benjamini–Hochberg adjusted p-values of a family of tests, ``(m,)`` like
-    ``p_values``: ``min over j ≥ i of m·p_(j)/j`` for the ``i``-th smallest, capped at 1.
-    A test whose adjusted value is below α is a discovery at a false discovery rate of
-    α over the family. NaN entries (tests not made) stay NaN and do not count in ``m``."""
+    ``p_values``: ``min over j ≥ i of m·p_(j)/j`` for the ``i``-th smallest (at most 1:
+    ``j = m`` is the largest p itself). A test whose adjusted value is below α is a
+    discovery at a false discovery rate of α over the family. NaN entries (tests not
+    made) stay NaN and do not count in ``m``."""
     p = np.asarray(p_values, dtype=float)
     adjusted = np.full(p.shape, np.nan)
     made = np.flatnonzero(~np.isnan(p))
@@ -214,5 +215,5 @@ def benjamini_hochberg(p_values: np.ndarray) -> np.ndarray:
     order = made[np.argsort(p[made], kind="stable")]
     m = len(order)
     scaled = p[order] * m / np.arange(1, m + 1)
-    adjusted[order] = np.minimum(np.minimum.accumulate(scaled[::-1])[::-1], 1.0)
+    adjusted[order] = np.minimum.accumulate(scaled[::-1])[::-1]
     return adjusted
