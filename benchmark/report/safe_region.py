@@ -186,14 +186,13 @@ def _adjusted_over_cells(compared: pd.DataFrame) -> pd.DataFrame:
     mark about one cell in twenty by chance alone."""
     if compared.empty:
         return compared.assign(p_adjusted=pd.Series(dtype=float))
-    compared = compared.copy()
-    compared["p_adjusted"] = np.nan
-    for _, family in compared.groupby(["agent", "rate"]):
-        adjusted = benjamini_hochberg(family["p_value"].to_numpy(dtype=float))
-        compared.loc[family.index, "p_adjusted"] = adjusted
+    families = compared.groupby(["agent", "rate"])["p_value"]
+    compared = compared.assign(
+        p_adjusted=families.transform(lambda p: benjamini_hochberg(p.to_numpy(dtype=float)))
+    )
+    cells = families.transform("count")
     decided = compared["verdict"].isin(["better", "worse"])
     dropped = decided & ~(compared["p_adjusted"] < ALPHA)
-    cells = compared.groupby(["agent", "rate"])["p_value"].transform("count")
     compared.loc[dropped, "verdict"] = "no detectable difference"
     compared.loc[dropped, "reason"] = [
         f"p = {p:.3g} alone, {q:.3g} adjusted over the map's {int(m)} cells (Benjamini–Hochberg)"
