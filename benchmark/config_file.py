@@ -67,14 +67,52 @@ def _keys_of(model: type[BaseModel]) -> str:
     return ", ".join(required) + (f" (and optionally {', '.join(optional)})" if optional else "")
 
 
+def _mapping_without_repeated_keys(loader: yaml.SafeLoader, node: yaml.MappingNode) -> dict:
+    """A YAML mapping, refused where a key is written twice in it: YAML's loaders keep
+    the last, so a repeated ``friction: [...]`` would drop the first without a word. A
+    key taken in by a merge (``<<: *anchor``) may be overridden, as YAML allows."""
+    seen: dict[Any, int] = {}
+    for key_node, _ in node.value:
+        if key_node.tag == "tag:yaml.org,2002:merge":
+            continue
+        key = loader.construct_object(key_node, deep=True)
+        if isinstance(key, list | dict):
+            continue
+        line = key_node.start_mark.line + 1
+        if key in seen:
+            raise yaml.constructor.ConstructorError(
+                "while reading a mapping",
+                node.start_mark,
+                f"found the key {key!r} twice (lines {seen[key]} and {line}): "
+                "YAML would keep the last alone",
+                key_node.start_mark,
+            )
+        seen[key] = line
+    return yaml.SafeLoader.construct_mapping(loader, node)
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader that refuses repeated keys."""
+
+
+class _FastLoader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
+    """libyaml's safe loader (where PyYAML has it) that refuses repeated keys."""
+
+
+for _loader in (_Loader, _FastLoader):
+    _loader.add_constructor(
+        yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping_without_repeated_keys
+    )
+
+
 def _load(text: str) -> Any:
     """The YAML document in ``text``, parsed by libyaml where PyYAML has it (5 times as
     fast); a text it refuses is parsed again by PyYAML's own parser, whose error shows
     the line."""
     try:
-        return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+        return yaml.load(text, Loader=_FastLoader)
     except yaml.YAMLError:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_Loader)
 
 
 def read_yaml(path: Path, model: type[BaseModel] | None = None) -> dict[str, Any]:

@@ -22,6 +22,18 @@ NONFINITE_ACTION = "non-finite action"
 step it asked for was not taken)."""
 
 
+FOUND_CHARACTERS = 400
+"""The most characters of a bad input quoted in its message (a pasted 10,000-value list
+is not repeated whole)."""
+
+
+def _shortened(text: str) -> str:
+    """``text``, cut to :data:`FOUND_CHARACTERS` with its full length said where longer."""
+    if len(text) <= FOUND_CHARACTERS:
+        return text
+    return f"{text[:FOUND_CHARACTERS]}… ({len(text):,} characters)"
+
+
 class UserInputError(Exception):
     """A bad user input, reported with where it is and what was expected; ``also`` holds
     further errors found in the same input, reported in the same message."""
@@ -48,7 +60,7 @@ class UserInputError(Exception):
         if self.field:
             parts.append(f"field '{self.field}'")
         text = ": ".join(parts)
-        said = [f"found {self.found!r}"] if self.found is not None else []
+        said = [f"found {_shortened(repr(self.found))}"] if self.found is not None else []
         said += [f"expected {self.expected}"] if self.expected else []
         if said:
             text += ": " + ", ".join(said)

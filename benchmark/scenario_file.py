@@ -117,7 +117,9 @@ class TestGrid(Strict):
         for name, values in parameters.items():
             if not all(math.isfinite(v) for v in values):
                 raise ValueError(f"finite numbers for parameter {name!r} (found {values})")
-            _unique([repr(float(v)) for v in values], f"the values of {name!r}")
+        parameters = {name: [float(v) + 0.0 for v in values] for name, values in parameters.items()}
+        for name, values in parameters.items():
+            _unique([repr(v) for v in values], f"the values of {name!r}")
         cells = math.prod(len(values) for values in parameters.values())
         if cells > MAX_TEST_GRID_CELLS:
             sizes = " x ".join(str(len(v)) for v in parameters.values())
@@ -132,6 +134,7 @@ class TestGrid(Strict):
         unknown = [name for name in self.labels if name not in self.parameters]
         if unknown:
             raise ValueError(f"labels of grid parameters {list(self.parameters)}, found {unknown}")
+        _unique([self.labels.get(n, n) for n in self.parameters], "the axes' labels")
         fixed = [name for name in self.parameters if name in self.variations.parameters]
         if fixed:
             raise ValueError(f"{fixed} both a grid axis and in variations.parameters")

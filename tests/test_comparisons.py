@@ -158,6 +158,24 @@ def test_seeds_to_decide_beyond_simulation_is_the_normal_approximation():
     assert seeds == hand and seeds > 100
 
 
+def test_seeds_to_decide_says_more_than_the_search_where_the_approximation_is_inside_it(
+    monkeypatch,
+):
+    # wet_road's phydrl - lmi at -1.4 m/s, fall shares of 5 starts on 8 paired seeds
+    # (lower is better): Δ = -0.05, var(d) = 0.22 / 7, so (z + z)^2 var / Δ^2 = 98.7 by hand.
+    # Where resampling falls short at 100 seeds (here: no count is simulated), the answer
+    # is "more than 100", not the approximation's 99 below the count that fell short.
+    phydrl = np.array([0.8, 1.0, 0.6, 0.6, 0.6, 0.8, 0.8, 0.6])
+    lmi = np.array([0.6, 0.8, 0.8, 0.8, 0.8, 1.0, 0.8, 0.6])
+    monkeypatch.setattr(power, "_candidates", lambda n: [])
+    seeds, method = seeds_to_decide(-phydrl, -lmi, True, False, 1.0, rng())
+    hand = math.ceil((1.959963984540054 + 0.8416212335729143) ** 2 * (0.22 / 7) / 0.05**2)
+    assert hand == 99
+    assert seeds == 101 and method == (
+        "more than 100: resampling fell short at 100 seeds (the normal approximation gives 99)"
+    )
+
+
 # --- the two-level bootstrap ----------------------------------------------------------
 
 
@@ -539,9 +557,9 @@ def test_two_sided_p_values_by_hand():
 
 
 def test_sign_flips_all_of_them_or_random_ones():
-    flips = power._flips(3, rng())
+    flips = power._flips(3, power.POWER_PERMUTATIONS, rng())
     assert sorted(map(tuple, flips)) == sorted(itertools.product((1.0, -1.0), repeat=3))
-    many = power._flips(13, rng())  # 2^13 > 4,000: random ones
+    many = power._flips(13, power.POWER_PERMUTATIONS, rng())  # 2^13 > 4,000: random ones
     assert many.shape == (power.POWER_PERMUTATIONS, 13)
     assert set(np.unique(many)) == {-1.0, 1.0}
 
@@ -665,9 +683,12 @@ def test_more_two_sided_and_flip_cases_by_hand():
     # tails 3/5 (exact) or 4/6: p capped at 1
     assert power._two_sided(null, np.array([2.0, 0.0]), True) == pytest.approx([0.4, 1.0])
     assert power._two_sided(null, np.array([2.0, 0.0]), False) == pytest.approx([2 / 3, 1.0])
-    assert power._flips(11, rng()).shape == (2048, 11)  # 2^11 <= 4,000: all
-    assert power._flips(12, rng()).shape == (power.POWER_PERMUTATIONS, 12)
-    assert power._flips(8, rng()).shape == (256, 8)
+    assert power._flips(11, power.POWER_PERMUTATIONS, rng()).shape == (
+        2048,
+        11,
+    )  # 2^11 <= 4,000: all
+    assert power._flips(12, power.POWER_PERMUTATIONS, rng()).shape == (power.POWER_PERMUTATIONS, 12)
+    assert power._flips(8, power.POWER_PERMUTATIONS, rng()).shape == (256, 8)
 
 
 def test_simulated_unpaired_decisions_per_data_set_and_direction():
@@ -781,3 +802,22 @@ def test_benjamini_hochberg_against_the_step_up_by_hand() -> None:
     adjusted = benjamini_hochberg(np.array([0.02, np.nan, 0.9]))
     assert adjusted[0] == pytest.approx(0.04) and math.isnan(adjusted[1]) and adjusted[2] == 0.9
     assert benjamini_hochberg(np.array([0.6, 0.7])) == pytest.approx([0.7, 0.7])
+
+
+def test_simulated_decisions_at_a_smaller_level_and_in_chunks(monkeypatch):
+    # 8 paired seeds all one way: exact p = 2/256 = 0.0078, rejected at 5 % and not at
+    # 5 %/36 = 0.0014; 12 seeds (2/4096 = 0.00049, all 4,096 flips since 4,096 <= 8 ·
+    # 7,200) are rejected at both
+    assert power.permutations_for(0.05) == power.POWER_PERMUTATIONS
+    assert power.permutations_for(0.05 / 36) == 7200
+    eight, twelve = np.ones((1, 8)), np.ones((1, 12))
+    assert power._decisions(eight, 0 * eight, True, False, rng()).tolist() == [1.0]
+    assert power._decisions(eight, 0 * eight, True, False, rng(), 0.05 / 36).tolist() == [0.0]
+    assert power._decisions(twelve, 0 * twelve, True, False, rng(), 0.05 / 36).tolist() == [1.0]
+    # the unpaired simulation held in chunks of data sets decides as in one piece
+    gen = np.random.default_rng(5)
+    a, b = gen.normal(0.8, 1.0, size=(30, 6)), gen.normal(0.0, 1.0, size=(30, 6))
+    whole = power._decisions(a, b, False, False, rng())
+    monkeypatch.setattr(power, "CHUNK_ELEMENTS", 7 * power.POWER_PERMUTATIONS * 12)
+    assert power._decisions(a, b, False, False, rng()).tolist() == whole.tolist()
+    assert 0 < np.abs(whole).sum() < 30

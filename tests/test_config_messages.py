@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from benchmark import config_file
 from benchmark.config_file import read_yaml, validate
 from benchmark.errors import UserInputError
 from benchmark.scenario_file import ScenarioFile
@@ -91,3 +92,20 @@ def test_every_shipped_file_reads_as_pyyamls_own_parser_reads_it():
     assert len(files) > 20
     for path in files:
         assert read_yaml(path) == yaml.safe_load(path.read_text()), path
+
+
+def test_a_key_written_twice_is_refused_not_overwritten(tmp_path):
+    """YAML's loaders keep the last of two equal keys: a grid axis or a whole section
+    written twice would drop the first silently. Both parsers refuse it, naming the key
+    and its lines; a key a merge (``<<``) brings in may still be overridden."""
+    path = tmp_path / "twice.yaml"
+    path.write_text("test_grid:\n  parameters:\n    mu: [0.3, 0.4]\n    mu: [0.5]\n")
+    with pytest.raises(UserInputError) as caught:
+        read_yaml(path)
+    assert str(path) in str(caught.value)
+    assert "found the key 'mu' twice (lines 3 and 4)" in str(caught.value)
+    with pytest.raises(yaml.YAMLError, match="twice"):
+        yaml.load(path.read_text(), Loader=config_file._Loader)
+    merged = tmp_path / "merged.yaml"
+    merged.write_text("base: &b {x: 1, y: 2}\nover:\n  <<: *b\n  x: 3\n")
+    assert read_yaml(merged) == {"base": {"x": 1, "y": 2}, "over": {"x": 3, "y": 2}}

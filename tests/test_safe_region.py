@@ -23,6 +23,7 @@ from benchmark.report.safe_region import (
     share_markdown,
     share_table,
 )
+from benchmark.report.tables import write_summary
 from benchmark.run.runner import run_scenario
 from benchmark.run.scenario import load_scenario
 
@@ -143,6 +144,11 @@ def test_the_share_table_compares_each_agent_with_the_reference() -> None:
     assert row["difference"] == pytest.approx(1 / 12)
     assert row["verdict"] == expected["verdict"]
     assert row["difference_ci95_low"] == expected["difference_ci95_low"]
+    assert (row["seeds_to_decide"], row["seeds_to_decide_method"]) == (
+        expected["seeds_to_decide"],
+        expected["seeds_to_decide_method"],
+    )
+    assert row["seeds_to_decide_method"] == "resampling the observed seeds"
     lmi = table[(table["share"] == "safe_region_share") & (table["agent"] == "lmi")].iloc[0]
     assert lmi["mean"] == 0.5 and lmi["std"] == 0.0
     assert isinstance(row["verdict"], str) and not isinstance(lmi.get("verdict"), str)
@@ -207,6 +213,10 @@ def test_a_cartpole_run_with_a_test_grid_writes_its_map(tmp_path) -> None:
     for figure in ("safe_region_lmi", "safe_region_drl", "safe_region_drl_vs_lmi"):
         assert (root / "plots" / f"{figure}.png").is_file()
     assert not (root / "plots" / f"curves_{cells[0]}.png").exists()
+    unadjusted = pd.read_csv(root / "comparisons.csv")
+    assert set(unadjusted["condition"]) == {test["name"] for test in data["test"]}
+    _, summary_md, _ = write_summary([root], None, conditions=cells)
+    assert "## Comparisons" not in summary_md and "| fc0.0_mp0.1 |" in summary_md
 
 
 def _map_rows(falling_cells: set[str], cells: list[str], seeds: int = 8) -> pd.DataFrame:
@@ -242,3 +252,21 @@ def test_the_map_verdicts_are_adjusted_over_its_cells() -> None:
     assert lone["verdict"] == "no detectable difference"
     assert "adjusted over the map's 10 cells" in lone["reason"]
     assert set(once["verdict"]) == {"no detectable difference"}
+
+
+def test_an_undecided_cell_states_the_seeds_that_decide_it_on_the_map() -> None:
+    """6 paired seeds that all differ give p = 2/2^6 = 0.031: decided alone, not on a map
+    of 10 cells (adjusted 0.31). The seeds that decide it there are those whose exact
+    sign-flip p falls below 5 %/10 = 0.005 (Bonferroni, enough for Benjamini–Hochberg
+    whatever the other cells show): 2/2^k < 0.005 first at k = 9 (2/512), not at 8
+    (2/256 = 0.0078), where the 5 % level alone is already reached at 6."""
+    cells = [f"mu0.{k}_v1.0" for k in range(10)]
+    once = cell_comparisons(_map_rows({cells[3]}, cells, seeds=6), ["phydrl", "lmi"], cells, "lmi")
+    lone = once[(once["condition"] == cells[3]) & (once["rate"] == "failure_rate")].iloc[0]
+    assert lone["p_value"] == pytest.approx(2 / 64) and lone["p_adjusted"] > 0.05
+    assert lone["seeds_to_decide"] == 9
+    assert lone["seeds_to_decide_method"] == (
+        "resampling the observed seeds, at 0.005: 5 % over the map's 10 cells (Bonferroni)"
+    )
+    same = once[once["condition"] != cells[3]]
+    assert set(same["seeds_to_decide_method"]) == {"no difference observed"}

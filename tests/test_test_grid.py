@@ -4,6 +4,7 @@ checkpoint unless asked otherwise (issue 29, item 1)."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -129,6 +130,17 @@ BAD_GRIDS = {
         {"parameters": {"friction_cart": [1.0, 1.0]}},
         ("test_grid.parameters", "unique"),
     ),
+    "zero twice, once negative (the same friction, one cell)": (
+        {"parameters": {"friction_cart": [0.0, -0.0]}},
+        ("test_grid.parameters", "unique", "['0.0', '0.0']"),
+    ),
+    "two axes of one label (cells named 'm1.0_m1.0')": (
+        {
+            "parameters": {"friction_cart": [1.0], "mass_pole": [1.0]},
+            "labels": {"friction_cart": "m", "mass_pole": "m"},
+        },
+        ("test_grid", "labels must be unique"),
+    ),
     "an axis also fixed": (
         {
             "parameters": {"friction_cart": [1.0]},
@@ -156,3 +168,20 @@ def test_a_bad_test_grid_exits_2_naming_the_file_and_field(name, tmp_path, capsy
     assert "Traceback" not in message
     for text in (str(path), *says):
         assert text in message, message
+
+
+def test_negative_zero_names_the_cell_of_zero(tmp_path) -> None:
+    """-0.0 is the value 0.0: its cell is named and run as 0.0, so that a grid cannot hold
+    one cell twice under two names."""
+    data = tiny_with_grid({"parameters": {"friction_cart": [-0.0, 1.0]}})
+    cells = load_scenario(write(tmp_path, data)).file.test_conditions[2:]
+    assert [c.name for c in cells] == ["friction_cart0.0", "friction_cart1.0"]
+    assert math.copysign(1.0, cells[0].variations.parameters["friction_cart"]) == 1.0
+
+
+def test_the_10001_cells_message_quotes_the_lists_shortened(tmp_path, capsys) -> None:
+    data = tiny_with_grid({"parameters": {"mass_pole": [0.01 + i / 1e4 for i in range(10001)]}})
+    code = main(["validate", str(write(tmp_path, data))])
+    message = capsys.readouterr().err
+    assert code == 2 and "10001" in message
+    assert "characters)" in message and len(message) < 1500, len(message)

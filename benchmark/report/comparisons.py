@@ -33,7 +33,10 @@ For each comparison (agent ``A`` against reference ``B``, one condition, one met
   (resampling; pairs of seeds where paired), searched up to
   :data:`~benchmark.report.seeds_to_decide.SIMULATED_SEEDS_MAX`; beyond it, the normal approximation
   ``(z₀.₉₇₅ + z₀.₈)² σ² / δ²`` (σ² the paired differences' variance, or the sum of the
-  two agents' variances), sound at that size.
+  two agents' variances), sound at that size; where that is 100 or fewer although
+  resampling fell short at 100, "more than 100" (101). A test at a smaller level (the
+  safe-region map's cells, :func:`benchmark.report.safe_region.cell_comparisons`) takes
+  its own level in place of 5 % and enough random sign flips or relabellings for it.
 
 A steps-to-safe value of a seed that never became safe is censored: it counts as worse
 than any reached value. Where a compared seed has such a value, the difference of means
@@ -149,10 +152,13 @@ def comparison_rng(*names: str) -> np.random.Generator:
     return np.random.default_rng([RESAMPLING_SEED, key])
 
 
-def compare(a: Samples, b: Samples, better: str, rng: np.random.Generator) -> dict:
+def compare(
+    a: Samples, b: Samples, better: str, rng: np.random.Generator, alpha: float = ALPHA
+) -> dict:
     """Every figure of one comparison of ``a`` (the agent) against ``b`` (the
     reference) in direction ``better`` (``"lower"`` or ``"higher"``): the fields of
-    :class:`Comparison` after ``better``."""
+    :class:`Comparison` after ``better``, the verdict and the seeds to decide at level
+    ``alpha``."""
     nan = math.nan
     out = dict.fromkeys(
         ("mean_agent", "mean_reference", "difference", "difference_ci95_low",
@@ -219,14 +225,14 @@ def compare(a: Samples, b: Samples, better: str, rng: np.random.Generator) -> di
         excludes = low_d > 0 or high_d < 0
     p = permutation_p_value(ao, bo, paired, censored, rng)
     out["p_value"] = p
-    if p < ALPHA and excludes and direction != 0:
+    if p < alpha and excludes and direction != 0:
         out["verdict"] = "better" if direction > 0 else "worse"
         return out
     out["verdict"] = "no detectable difference"
     if direction == 0:
         out["seeds_to_decide_method"] = "no difference observed"
         return out
-    seeds, method = seeds_to_decide(ao, bo, paired, censored, direction, rng)
+    seeds, method = seeds_to_decide(ao, bo, paired, censored, direction, rng, alpha)
     out |= {"seeds_to_decide": seeds, "seeds_to_decide_method": method}
     return out
 

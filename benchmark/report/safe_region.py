@@ -137,6 +137,7 @@ def share_table(shares: pd.DataFrame, agents: Sequence[str], reference: str | No
                             "p_value",
                             "verdict",
                             "seeds_to_decide",
+                            "seeds_to_decide_method",
                         )
                     }  # fmt: skip
                 )
@@ -163,7 +164,7 @@ def cell_comparisons(
     comparison of :func:`~benchmark.report.comparisons.compare` against ``reference``
     (lower is better), from :func:`grid_episodes`' ``rows``."""
     columns = {"failure_rate": "failed", "violation_rate": "violated"}
-    out = []
+    out, samples = [], []
     for agent in agents:
         if agent == reference:
             continue
@@ -175,7 +176,8 @@ def cell_comparisons(
                 figures = compare(own, ref, "lower", rng)
                 out.append({"agent": agent, "reference": reference, "condition": cell,
                             "rate": rate, **figures})  # fmt: skip
-    return _adjusted_over_cells(pd.DataFrame(out))
+                samples.append((own, ref))
+    return _seeds_over_the_map(_adjusted_over_cells(pd.DataFrame(out)), samples)
 
 
 def _adjusted_over_cells(compared: pd.DataFrame) -> pd.DataFrame:
@@ -203,6 +205,31 @@ def _adjusted_over_cells(compared: pd.DataFrame) -> pd.DataFrame:
             strict=True,
         )
     ]
+    return compared
+
+
+def _seeds_over_the_map(
+    compared: pd.DataFrame, samples: list[tuple[Samples, Samples]]
+) -> pd.DataFrame:
+    """``compared`` with the seeds to decide of each undecided cell at the level that
+    decides it on the map: 5 % over the ``m`` cells of its agent and rate (Bonferroni,
+    α/m), a raw p-value under which its Benjamini–Hochberg adjusted one is below 5 %
+    whatever the other cells show; the seeds at 5 % alone would understate it.
+    ``samples``: each row's (agent, reference) samples, in ``compared``'s order."""
+    cells = compared.groupby(["agent", "rate"])["p_value"].transform("count")
+    redo = (compared["verdict"] == "no detectable difference") & (
+        compared["seeds_to_decide_method"] != "no difference observed"
+    )
+    for i in np.flatnonzero(redo.to_numpy()):
+        row = compared.iloc[i]
+        level = ALPHA / cells.iloc[i]
+        rng = comparison_rng(row["condition"], row["rate"], row["agent"], row["reference"])
+        figures = compare(*samples[i], "lower", rng, alpha=level)
+        compared.loc[compared.index[i], ["seeds_to_decide", "seeds_to_decide_method"]] = [
+            figures["seeds_to_decide"],
+            f"{figures['seeds_to_decide_method']}, at {level:.2g}: 5 % over the map's "
+            f"{int(cells.iloc[i])} cells (Bonferroni)",
+        ]
     return compared
 
 

@@ -51,7 +51,11 @@ def run_comparisons_of(
     """The comparisons of a run (:mod:`benchmark.report.comparisons`) against
     ``reference`` (default: the scenario's ``report.reference``, else its ``lmi`` row),
     over the headline metrics, the scenario's ``report.compare`` and ``compare``; no
-    rows where the run has no reference. ``source`` names ``reference`` in messages."""
+    rows where the run has no reference. ``source`` names ``reference`` in messages.
+    A scenario's written-out conditions are compared here; the cells of its test grid
+    are compared in its safe-region map, whose verdicts are adjusted for the number of
+    cells (:func:`benchmark.report.safe_region.cell_comparisons`), and have no rows
+    here, where an unadjusted verdict per cell would mark about one in twenty by chance."""
     from benchmark.report.comparisons import (
         COLUMNS,
         compared_metric_keys,
@@ -64,8 +68,10 @@ def run_comparisons_of(
     metrics = compared_metric_keys(scenario, compare)
     if label is None:
         return pd.DataFrame(columns=list(COLUMNS))
+    written = {t.name for t in scenario.test}
+    conditions = [c for c in run.plan.conditions if scenario.test_grid is None or c in written]
     if reference is not None:
-        for condition in run.plan.conditions:
+        for condition in conditions:
             ran = run.cells.loc[run.cells["condition"] == condition, "agent"]
             if label not in set(ran):
                 raise UserInputError(
@@ -79,7 +85,7 @@ def run_comparisons_of(
         run.cells,
         current_kinds(run.episodes),
         run.plan.agents,
-        run.plan.conditions,
+        conditions,
         label,
         metrics,
     )
