@@ -172,7 +172,7 @@ def test_seeds_to_decide_says_more_than_the_search_where_the_approximation_is_in
     hand = math.ceil((1.959963984540054 + 0.8416212335729143) ** 2 * (0.22 / 7) / 0.05**2)
     assert hand == 99
     assert seeds == 101 and method == (
-        "more than 100: resampling fell short at 100 seeds (the normal approximation gives 99)"
+        "resampling fell short at 100 seeds; the normal approximation gives 99"
     )
 
 
@@ -477,6 +477,15 @@ def test_the_markdown_cells_by_hand():
         "wet_-1.4, phydrl vs lmi, Ω viol. [%]: no detectable difference with 3 paired seeds; "
         "about 9 seeds would detect the observed −33-point difference (resampling the "
         "observed seeds)"
+    )
+    beyond = row.copy()
+    beyond["seeds_to_decide"] = 101.0
+    beyond["seeds_to_decide_method"] = (
+        "resampling fell short at 100 seeds; the normal approximation gives 99"
+    )
+    assert comparison_tables.undecided_sentence(beyond, several=False).endswith(
+        "; more than 100 seeds would detect the observed −33-point difference (resampling "
+        "fell short at 100 seeds; the normal approximation gives 99)"
     )
 
 

@@ -94,10 +94,16 @@ def test_same_seeds_give_the_same_table(first_run, tmp_path):
 
 
 def test_restart_skips_finished_cells(first_run):
+    """A finished run called again runs nothing and keeps its manifest: the executor,
+    command and commit of the call that ran its cells (the call that ran none recorded
+    a local executor of 0 CPUs)."""
+    manifest = (first_run.store.root / "manifest.json").read_bytes()
     again = run_scenario(
-        load_scenario(TINY), workers=1, run_dir=first_run.store.root, show_progress=False
+        load_scenario(TINY), workers=2, run_dir=first_run.store.root, show_progress=False
     )
     assert again.ran == [] and len(again.skipped) == 4
+    assert (first_run.store.root / "manifest.json").read_bytes() == manifest
+    assert RunStore(first_run.store.root).manifest()["executor"]["cpus"] >= 1
 
 
 def test_a_resumed_run_removes_the_temporary_files_a_killed_run_left(first_run):

@@ -266,7 +266,7 @@ def test_an_undecided_cell_states_the_seeds_that_decide_it_on_the_map() -> None:
     assert lone["p_value"] == pytest.approx(2 / 64) and lone["p_adjusted"] > 0.05
     assert lone["seeds_to_decide"] == 9
     assert lone["seeds_to_decide_method"] == (
-        "resampling the observed seeds, at 0.005: 5 % over the map's 10 cells (Bonferroni)"
+        "resampling the observed seeds (at 0.005: 5 % over the map's 10 cells, Bonferroni)"
     )
     same = once[once["condition"] != cells[3]]
     assert set(same["seeds_to_decide_method"]) == {"no difference observed"}

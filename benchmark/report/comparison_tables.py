@@ -14,7 +14,7 @@ import pandas as pd
 from benchmark.report.comparison_statistics import ALPHA, BOOTSTRAP_RESAMPLES, LEVEL
 from benchmark.report.formats import display_format, metric_header
 from benchmark.report.metrics import METRICS
-from benchmark.report.seeds_to_decide import POWER
+from benchmark.report.seeds_to_decide import FELL_SHORT, POWER
 
 MARKS_TEX = {"better": r"\uparrow", "worse": r"\downarrow"}
 EXACT_PAIRED_SEEDS = 6
@@ -110,10 +110,9 @@ def undecided_sentence(row: pd.Series, several: bool) -> str | None:
     )
     if math.isnan(row["seeds_to_decide"]):
         return f"{head}; the observed {_observed(row)} is {method}"
-    return (
-        f"{head}; about {int(row['seeds_to_decide'])} seeds would detect the observed "
-        f"{_observed(row)} ({method})"
-    )
+    seeds = int(row["seeds_to_decide"])
+    count = f"more than {seeds - 1}" if method.startswith(FELL_SHORT) else f"about {seeds}"
+    return f"{head}; {count} seeds would detect the observed {_observed(row)} ({method})"
 
 
 def method_note(references: Sequence[str], paired: bool, few_paired: bool) -> str:

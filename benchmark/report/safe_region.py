@@ -227,8 +227,8 @@ def _seeds_over_the_map(
         figures = compare(*samples[i], "lower", rng, alpha=level)
         compared.loc[compared.index[i], ["seeds_to_decide", "seeds_to_decide_method"]] = [
             figures["seeds_to_decide"],
-            f"{figures['seeds_to_decide_method']}, at {level:.2g}: 5 % over the map's "
-            f"{int(cells.iloc[i])} cells (Bonferroni)",
+            f"{figures['seeds_to_decide_method']} (at {level:.2g}: 5 % over the map's "
+            f"{int(cells.iloc[i])} cells, Bonferroni)",
         ]
     return compared
 

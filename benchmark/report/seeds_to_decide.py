@@ -23,6 +23,9 @@ POWER = 0.8
 POWER_DATASETS = 200
 POWER_PERMUTATIONS = 500
 SIMULATED_SEEDS_MAX = 100
+FELL_SHORT = "resampling fell short at"
+"""How the method of a count beyond the search begins where the normal approximation
+falls inside it: the count is then "more than" the search's largest (its value less 1)."""
 CHUNK_ELEMENTS = 1 << 24
 """Entries of the relabelled arrays held at once by the unpaired test's simulation."""
 
@@ -148,8 +151,5 @@ def seeds_to_decide(
     z = stats.norm.ppf(1 - alpha / 2) + stats.norm.ppf(POWER)
     k = math.ceil(z**2 * variance / delta**2)
     if k <= limit:
-        return float(limit + 1), (
-            f"more than {limit}: resampling fell short at {limit} seeds "
-            f"(the normal approximation gives {k})"
-        )
+        return float(limit + 1), (f"{FELL_SHORT} {limit} seeds; the normal approximation gives {k}")
     return float(k), "normal approximation"

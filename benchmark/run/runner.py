@@ -525,18 +525,23 @@ def run_scenario(
         cells = cells_of(scenario)
         todo = [c for c in cells if c.key not in finished]
         skipped = [c.key for c in cells if c.key in finished]
-        with ExitStack() as opened:
-            ran_on, run_cells = _open_executor(
-                choice, scenario, checked.design, todo, fingerprint, opened
-            )
-            _write_run_header(store, scenario, fingerprint, checked, ran_on)
-            progress = CellProgress(scenario, len(cells), len(skipped), show_progress)
-            landing = CellLanding(store, progress)
-            try:
-                run_cells(landing, progress.step)
-            finally:
-                progress.close()
+        failed: dict[str, str] = {}
+        if not todo:
+            # nothing runs: the manifest stays that of the runs that ran the cells (their
+            # executor, command and commit), not this call's, which started no worker
+            store.remove_interrupted_writes()
+        else:
+            with ExitStack() as opened:
+                ran_on, run_cells = _open_executor(
+                    choice, scenario, checked.design, todo, fingerprint, opened
+                )
+                _write_run_header(store, scenario, fingerprint, checked, ran_on)
+                progress = CellProgress(scenario, len(cells), len(skipped), show_progress)
+                landing = CellLanding(store, progress)
+                try:
+                    run_cells(landing, progress.step)
+                finally:
+                    progress.close()
+            failed = landing.failed
         _after_cells(store, scenario, build_tables)
-        return RunSummary(
-            store=store, ran=[c.key for c in todo], skipped=skipped, failed=landing.failed
-        )
+        return RunSummary(store=store, ran=[c.key for c in todo], skipped=skipped, failed=failed)
