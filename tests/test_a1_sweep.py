@@ -62,3 +62,15 @@ def test_a_part_of_the_sweep_runs_to_a_table(tmp_path: Path) -> None:
     assert nominal["failure_rate_reset_mean"] == 0.0
     assert nominal["violation_rate_reset_mean"] == 0.0
     assert 0.0 < nominal["tracking_rms_reset_mean"] < 0.3
+
+
+def test_a1_fig4_is_snow_road_and_wet_road_in_one_run() -> None:
+    """``a1_fig4`` holds both halves of Fig. 4: every key of ``snow_road`` and
+    ``wet_road`` but the name, description and test conditions is the same in all three,
+    and its conditions are snow's then wet's, so each half's numbers are its own run's."""
+    files = {n: yaml.safe_load((SCENARIOS / f"{n}.yaml").read_text()) for n in
+             ("a1_fig4", "snow_road", "wet_road")}  # fmt: skip
+    own = {"name", "description", "test"}
+    shared = [{k: v for k, v in data.items() if k not in own} for data in files.values()]
+    assert shared[0] == shared[1] == shared[2] and "test_grid" in shared[0]
+    assert files["a1_fig4"]["test"] == files["snow_road"]["test"] + files["wet_road"]["test"]

@@ -3,6 +3,7 @@ rebuilt from stored data alone."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -207,3 +208,33 @@ def test_a_dead_local_worker_fails_its_cells_and_a_rerun_completes(tmp_path):
     assert again.returncode == 0, again.stderr
     assert len(list((run_dir / "cells").glob("*.json"))) == 4
     assert not list((run_dir / "failed").glob("*.json"))
+
+
+def test_a_conditions_rows_and_the_training_do_not_depend_on_the_other_conditions(tmp_path):
+    """The tiny scenario run with its two test conditions and with ``beta`` alone: the
+    same ``beta`` episodes at every checkpoint and the same training (curve, violations,
+    final agent), bit for bit, since the evaluation draws from generators keyed by (run
+    seed, condition, episode) and never from the training's. This is what lets one
+    scenario hold both halves of a figure that train alike (``scenarios/a1_fig4.yaml``)
+    and give each half's numbers exactly."""
+    data = yaml.safe_load(TINY.read_text())
+    data["agents"] = [{"agent": "drl"}]
+    both, alone = dict(data), dict(data, test=[data["test"][0]])
+    stores = []
+    for name, scenario in (("both", both), ("alone", alone)):
+        path = tmp_path / f"{name}.yaml"
+        path.write_text(yaml.safe_dump(scenario))
+        summary = run_scenario(
+            load_scenario(path, "smoke"), workers=1, run_dir=tmp_path / name,
+            show_progress=False, build_tables=False,
+        )  # fmt: skip
+        stores.append(summary.store.root / "cells")
+    rows = [pd.read_parquet(cells / "drl__seed0.parquet") for cells in stores]
+    beta = [r[r["condition"] == "beta"].drop(columns=["wall_s"], errors="ignore") for r in rows]
+    assert set(rows[0]["condition"]) == {"beta", "delay"} and len(beta[0]) > 0
+    pd.testing.assert_frame_equal(beta[0].reset_index(drop=True), beta[1].reset_index(drop=True))
+    meta = [json.loads((cells / "drl__seed0.json").read_text()) for cells in stores]
+    for key in ("train_curve", "train_violation_steps", "train_episodes", "parameters"):
+        assert meta[0][key] == meta[1][key], key
+    agents = [(cells / "drl__seed0.agent").read_bytes() for cells in stores]
+    assert agents[0] == agents[1]
