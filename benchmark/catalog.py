@@ -2,9 +2,11 @@
 
 Scenarios are ``scenarios/<name>.yaml`` in the repository; a bundled plant's file is
 ``benchmark/plants/<name>/plant.yaml``. ``PHYDRL_BENCH_SCENARIOS`` (a ``:``-separated
-list of folders) adds folders of a user's own scenarios, searched first, with their
-plant files as ``<folder>/plants/<name>.yaml``. A path to an existing file is used as
-it is.
+list of folders) adds folders of a user's own scenarios, with their plant files as
+``<folder>/plants/<name>.yaml``. A name found in two folders (a user's ``cartpole``
+beside the bundled one) is refused, never resolved silently to one of them: a bundled
+scenario's ``plant: cartpole`` would otherwise run the user's plant. A path to an
+existing file is used as it is.
 
 Results: a run writes to ``--run-dir``, else below :func:`results_dir`.
 """
@@ -37,19 +39,29 @@ def scenario_dirs() -> list[Path]:
 def _find(
     name_or_path: str | Path, folders: list[Path], what: str, file_name: str | None = None
 ) -> Path:
-    """``<folder>/<name>.yaml`` in the first folder that has it, or with ``file_name``,
-    ``<folder>/<name>/<file_name>``."""
+    """``<folder>/<name>.yaml`` in the one folder that has it, or with ``file_name``,
+    ``<folder>/<name>/<file_name>``; a :class:`UserInputError` where none or several do."""
     path = Path(name_or_path)
     if path.suffix in (".yaml", ".yml") or path.is_file():
         if path.is_file():
             return path.resolve()
         raise UserInputError(path, found="no such file", expected=f"an existing {what} file")
+    found = []
     for folder in folders:
         candidate = folder / f"{name_or_path}.yaml"
         if file_name is not None and folder == PLANTS_PACKAGE_DIR:
             candidate = folder / str(name_or_path) / file_name
         if candidate.is_file():
-            return candidate
+            found.append(candidate)
+    if len(found) > 1:
+        raise UserInputError(
+            what,
+            found=str(name_or_path),
+            expected=f"a {what} name found in one folder only, or the path of its file "
+            f"(both {' and '.join(str(p) for p in found)} hold it)",
+        )
+    if found:
+        return found[0]
     known = sorted({p.stem for f in folders if f.is_dir() for p in f.glob("*.yaml")})
     if file_name is not None:
         known += sorted(p.parent.name for p in PLANTS_PACKAGE_DIR.glob(f"*/{file_name}"))
@@ -70,9 +82,6 @@ def find_plant_file(name_or_path: str | Path) -> Path:
 
 
 def list_scenario_files() -> list[Path]:
-    """Every scenario file, user folders first, one per name."""
-    seen: dict[str, Path] = {}
-    for folder in scenario_dirs():
-        for path in sorted(folder.glob("*.yaml")):
-            seen.setdefault(path.stem, path)
-    return list(seen.values())
+    """Every scenario file, user folders first: a name in two folders is listed twice
+    (and naming it is refused, :func:`find_scenario_file`)."""
+    return [path for folder in scenario_dirs() for path in sorted(folder.glob("*.yaml"))]
