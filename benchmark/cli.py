@@ -92,9 +92,10 @@ def _is_plant_file(target: str) -> bool:
 
 
 def _validate_plant_file(path: Path) -> str:
-    """Check a plant file as ``validate`` does (schema, simulator, safety design); the
-    line it prints."""
+    """Check a plant file as ``validate`` does (schema, simulator, safety design, its first
+    reset); the line it prints."""
     from benchmark.plants.plant_file import load_plant_definition, open_plant
+    from benchmark.run.checks import check_plant_starts
     from benchmark.run.scenario import check_simulator_file
     from benchmark.safety.plant_design import design_for
 
@@ -104,6 +105,7 @@ def _validate_plant_file(path: Path) -> str:
         design_for(definition, plant)
     finally:
         plant.close()
+    check_plant_starts(definition)
     spec = definition.spec
     return (
         f"{definition.source}: ok (plant file of {definition.name}; states "
@@ -140,10 +142,14 @@ def _is_scenario(target: str) -> bool:
 
 
 def _design(args: argparse.Namespace) -> int:
+    from benchmark.run.checks import check_plant_starts
+
     if _is_scenario(args.target):
         from benchmark.run.scenario import load_scenario, scenario_design
 
-        design = scenario_design(load_scenario(args.target))
+        scenario = load_scenario(args.target)
+        design = scenario_design(scenario)
+        check_plant_starts(scenario.plant)
     else:
         from benchmark.plants.plant_file import load_plant_definition, open_plant
         from benchmark.safety.plant_design import design_for
@@ -154,6 +160,7 @@ def _design(args: argparse.Namespace) -> int:
             design = design_for(definition, plant)
         finally:
             plant.close()
+        check_plant_starts(definition)
     print(json.dumps(design.to_json(), indent=2))
     return 0
 

@@ -1,9 +1,12 @@
 """Checks before a run: parameter names (one check for variations and the design's
-model parameters), the agents' options against the solved design, and the scenario
-checked once, before any cell, the cells taking what was built."""
+model parameters), the agents' options against the solved design, the scenario
+checked once, before any cell, the cells taking what was built, and the plant reset
+once by ``validate`` and ``design`` (of a plant file or a scenario), a plant that cannot
+start refused."""
 
 from __future__ import annotations
 
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -11,11 +14,14 @@ import yaml
 
 import benchmark.run.checks as checks
 import benchmark.run.runner as runner
+from benchmark.catalog import PLANTS_PACKAGE_DIR
+from benchmark.cli import main
 from benchmark.errors import UserInputError
 from benchmark.plants.interface import PlantSpec
 from benchmark.run.checks import check_agent_options
 from benchmark.run.runner import run_scenario
 from benchmark.run.scenario import load_scenario, scenario_design
+from tests.ssp_files import BUILD
 
 TINY = Path(__file__).parent / "data" / "tiny_cartpole.yaml"
 
@@ -93,3 +99,98 @@ def test_a_run_checks_its_parameter_values_once_before_any_cell(tmp_path, monkey
     )
     assert not summary.failed and summary.ran == ["lmi__seed0"]
     assert events == ["probe", "cell"]
+
+
+def edited_cartpole(folder: Path, *edits: tuple[str, str]) -> Path:
+    """A copy of the cart-pole FMU (the same binary) with textual ``(old, new)`` edits of
+    its model description."""
+    copy = folder / "edited.fmu"
+    with zipfile.ZipFile(BUILD / "cartpole.fmu") as src, zipfile.ZipFile(copy, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                text = data.decode()
+                for old, new in edits:
+                    assert old in text
+                    text = text.replace(old, new)
+                data = text.encode()
+            dst.writestr(item, data)
+    return copy
+
+
+SWAPPED_STARTS = (  # x0 sets the cart's velocity, x_dot0 its position
+    ('name="x0" valueReference="15"', 'name="x0" valueReference="16"'),
+    ('name="x_dot0" valueReference="16"', 'name="x_dot0" valueReference="15"'),
+)
+X0_IS_THE_INTEGRATOR = (  # setting x0 sets the integrator, which takes only 0 or 1
+    ('name="x0" valueReference="15"', 'name="x0" valueReference="19"'),
+    ('name="integrator" valueReference="19"', 'name="integrator" valueReference="15"'),
+)
+
+
+def broken_plant_file(folder: Path, edits: tuple[tuple[str, str], ...]) -> tuple[Path, Path]:
+    """The cart-pole's plant file over :func:`edited_cartpole` (without the integrator
+    among its parameters), and that FMU."""
+    fmu = edited_cartpole(folder, *edits)
+    data = yaml.safe_load((PLANTS_PACKAGE_DIR / "cartpole" / "plant.yaml").read_text())
+    data["plant"]["fmu"] = str(fmu)
+    del data["plant"]["parameters"]["integrator"]
+    path = folder / "plant.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path, fmu
+
+
+def scenario_over(folder: Path, plant_file: Path) -> Path:
+    """A one-agent scenario (the LMI controller, whose design is analytic) over
+    ``plant_file``."""
+    data = yaml.safe_load(TINY.read_text())
+    data.update(plant=str(plant_file), agents=[{"agent": "lmi"}], seeds=[0])
+    path = folder / "scenario.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.mark.parametrize("target", ["plant_file", "scenario"])
+@pytest.mark.parametrize("command", ["validate", "design"])
+def test_a_plant_that_fails_at_its_first_reset_exits_2_naming_the_fmu(
+    tmp_path, capsys, command, target
+):
+    """The cart-pole's design is analytic: nothing but this reset would start the FMU."""
+    plant_file, fmu = broken_plant_file(tmp_path, X0_IS_THE_INTEGRATOR)
+    path = plant_file if target == "plant_file" else scenario_over(tmp_path, plant_file)
+    assert main([command, str(path)]) == 2
+    out = capsys.readouterr()
+    assert out.out == ""
+    assert (
+        f"error: {plant_file}: field 'plant.fmu': found '{fmu}', expected a plant that "
+        "starts: its first reset failed (FMU cartpole: cannot initialise:"
+    ) in out.err
+    assert "the FMU said: parameter integrator = " in out.err
+    assert "must be 0 (RK4) or 1 (explicit Euler)" in out.err
+
+
+@pytest.mark.parametrize("command", ["validate", "design"])
+def test_a_plant_file_whose_fmu_swaps_two_starts_exits_2(tmp_path, capsys, command):
+    """Only a reset to a start where x and x_dot differ tells the swap (the defaults are
+    both 0); a scenario's preflight made one, a plant file's ``validate`` did not."""
+    plant_file, _ = broken_plant_file(tmp_path, SWAPPED_STARTS)
+    assert main([command, str(plant_file)]) == 2
+    err = capsys.readouterr().err
+    assert f"error: {plant_file}: field 'plant.initial_state': found 'x = " in err
+    assert "through x0; x_dot = " in err and "through x_dot0" in err
+
+
+def test_a_first_training_reset_that_fails_is_refused_at_the_training_variations(tmp_path):
+    """A value the plant refuses at its reset, here on every draw (the cart-pole FMU's
+    integrator takes 0 or 1 only): the agents' check resets the training environment."""
+
+    def refused_integrator(data: dict) -> None:
+        data["train"]["variations"]["parameters"] = {"integrator": 0.5}
+
+    scenario = load_scenario(_scenario_file(tmp_path, refused_integrator))
+    with pytest.raises(UserInputError) as caught:
+        check_agent_options(scenario, scenario_design(scenario))
+    assert caught.value.source == str(scenario.source)
+    assert caught.value.field == "train.variations"
+    assert caught.value.found.startswith("reset: FMU cartpole: cannot initialise")
+    assert "starts under (it starts without them)" in caught.value.expected

@@ -90,6 +90,21 @@ def test_a_bad_connection_or_connector_is_refused_naming_the_element(
     assert said.format(component=component) in message
 
 
+def test_a_parameter_binding_in_another_unit_than_the_fmus_is_refused(tmp_path, capsys):
+    """``pulley_radius`` bound as 100 mm would reach the FMU, whose unit is m, as 100 m."""
+    metres = '<ssv:Real value="0.1" unit="m"/>'
+    assert metres in bundled_ssd()
+    ssd = bundled_ssd().replace(metres, '<ssv:Real value="100" unit="mm"/>')
+    message = refused(bundled_plant(tmp_path, ssd), capsys)
+    line = line_of(ssd, "<ssd:ParameterBinding>")
+    assert str(tmp_path / "system.ssd") in message
+    assert f"field 'ParameterBinding of Component 'motor' (line {line})'" in message
+    assert (
+        "found \"pulley_radius = 100 in unit 'mm'\", expected the unit of DCMotor's "
+        "pulley_radius: 'm'"
+    ) in message
+
+
 def unitless_motor(folder: Path) -> Path:
     """The motor FMU with every unit removed from its model description (the same
     binary), so that two of them may be wired force to velocity."""

@@ -38,7 +38,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from benchmark.errors import PlantFailure
-from benchmark.plants.fmu_loop import NO_INSTANCE, NONFINITE, STAGES, FMUBatchArrays, compiled_loop
+from benchmark.plants.fmu_loop import (
+    EARLY_RETURN,
+    NO_INSTANCE,
+    NONFINITE,
+    STAGES,
+    TERMINATE,
+    WARNED,
+    FMUBatchArrays,
+    compiled_loop,
+)
 from benchmark.plants.interface import Plant, PlantSpec
 
 if TYPE_CHECKING:
@@ -205,17 +214,24 @@ class FMUPlantBatch(PlantBatch):
         codes = self._codes[:k]
         for j in np.flatnonzero(codes).tolist():
             i = j if rows is None else int(rows[j])
-            stage, status = int(codes[j]) >> 8, int(codes[j]) & 0xFF
+            plant, code = self._fmu_plants[i], int(codes[j])
+            for call, name in STAGES.items():
+                if code >> (WARNED + call - 1) & 1:
+                    plant.warned(name)
+            stage, status = code >> 8 & 0xFF, code & 0xFF
+            if stage == 0:
+                continue
+            if stage in (2, TERMINATE, EARLY_RETURN):
+                stops = stage == TERMINATE, stage == EARLY_RETURN
+                failures[i] = plant.do_step_failed(status, *stops)
+                continue
             if stage == NO_INSTANCE:
                 what = "stepped without an FMU instance"
             elif stage == NONFINITE:
                 what = f"non-finite state {self.states[i].tolist()}"
-            elif stage == 2:
-                t = int(self._clock[i]) * float(self.spec.control_period)
-                what = f"doStep at t={t:.6g} s returned FMI status {status}"
             else:
                 what = f"{STAGES[stage]} returned FMI status {status}"
-            failures[i] = self._fmu_plants[i].failed(what)
+            failures[i] = plant.failed(what)
         return failures
 
     def close(self) -> None:

@@ -14,6 +14,11 @@ physics knowledge (network features, symmetry, the step's bound model) and agent
 defaults apply (``knowledge: cartpole``), or ``generic``:
 :func:`~benchmark.plants.knowledge.generic_knowledge` and the agents' own defaults. So a
 copy of a bundled plant's file under another name keeps its knowledge by saying so.
+
+The knowledge and the analytic linear models of a bundled FMU plant assume its FMU's
+units (the cart-pole's ``theta`` in radians): a plant file that names them over another
+FMU must declare the same units for the states, actions and parameters the two share by
+name (:func:`check_units`).
 """
 
 from __future__ import annotations
@@ -156,6 +161,74 @@ def check_knowledge(spec: PlantSpec) -> None:
             found=spec.knowledge,
             expected=f"knowledge that fits this plant ({exc.args[0]}), or {GENERIC!r}",
         ) from None
+
+
+@cache
+def _bundled_units(name: str) -> dict[tuple[str, str], tuple | None]:
+    """The units of bundle ``name``'s FMU variables, by ``(plant-file group, variable)``
+    for its plant file's ``state``, ``action`` and ``parameters``
+    (:func:`~benchmark.plants.ssd.unit_of`); empty for a bundle that is not one FMU (an
+    adapter, an SSP system) or whose FMU is not built."""
+    from benchmark.config_file import read_yaml
+    from benchmark.plants.fmu_model import check_fmu_file
+    from benchmark.plants.ssd import unit_of
+
+    plant_file = bundles()[name].plant_file
+    plant = read_yaml(plant_file)["plant"]
+    if plant["type"] != "fmu" or not (plant_file.parent / plant["fmu"]).is_file():
+        return {}
+    md = check_fmu_file(plant_file.parent / plant["fmu"], str(plant_file))
+    by_name = {v.name: v for v in md.modelVariables}
+    return {
+        (group, variable): unit_of(md, by_name[variable])
+        for group in ("state", "action", "parameters")
+        for variable in plant.get(group, [])
+        if variable in by_name
+    }
+
+
+def check_units(spec: PlantSpec, linear_model: str) -> None:
+    """Refuse a ``knowledge`` or ``design.linear_model`` of a bundled FMU plant over an FMU
+    that declares another unit than the bundle's FMU for a state, action or parameter of
+    the same name (``theta`` in degrees under the cart-pole's knowledge, which assumes
+    radians). A variable without a unit on either side is not compared; an FMU plant file
+    whose FMU is missing is left to the FMU's own checks."""
+    from benchmark.plants.fmu_model import check_fmu_file
+    from benchmark.plants.ssd import same_unit, unit_of
+
+    if spec.kind != "fmu" or spec.fmu_path is None or not spec.fmu_path.is_file():
+        return
+    owners = {m: b.name for b in bundles().values() for m in b.linear_models}
+    named = [("knowledge", spec.knowledge), ("design.linear_model", owners.get(linear_model))]
+    references = [(f, b, _bundled_units(b)) for f, b in named if b in bundles()]
+    if not any(units for _, _, units in references):
+        return
+    source = plant_source(spec)
+    md = check_fmu_file(spec.fmu_path, source)
+    by_name = {v.name: v for v in md.modelVariables}
+    groups = {
+        "state": spec.state_names,
+        "action": spec.action_names,
+        "parameters": spec.parameter_names,
+    }
+    for field_name, bundle, units in references:
+        for group, names in groups.items():
+            for name in names:
+                if (group, name) not in units or name not in by_name:
+                    continue
+                theirs, ours = units[(group, name)], unit_of(md, by_name[name])
+                if theirs is None or ours is None or same_unit(theirs, ours):
+                    continue
+                chosen = linear_model if field_name == "design.linear_model" else bundle
+                raise UserInputError(
+                    source,
+                    field=field_name,
+                    found=f"{chosen}, which assumes {name} in {theirs[0]!r} (the unit in "
+                    f"{bundle}'s FMU), over {spec.fmu_path.name}, which declares {name} "
+                    f"(plant.{group}) in {ours[0]!r}",
+                    expected="a bundle whose FMU declares the units of this one, or "
+                    f"{GENERIC!r} knowledge and {FINITE_DIFFERENCE!r} linear model",
+                )
 
 
 def plant_knowledge(

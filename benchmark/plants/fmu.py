@@ -27,24 +27,36 @@ once while a plant is open (:mod:`benchmark.plants.fmu_log`).
 
 Every FMI status is checked. A failed step (status Discard, Error or Fatal, or a NaN or
 Inf output) raises :class:`~benchmark.errors.PlantFailure`; the next :meth:`reset`
-recovers the instance (re-instantiating it if the reset itself fails).
+recovers the instance (re-instantiating it if the reset itself fails). So does a
+``doStep`` after which the FMU asks to end the simulation (FMI 3.0's
+``terminateSimulation``; FMI 2.0's ``fmi2Terminated`` status after a Discard), with a
+reason that says so and when, and an FMI 3.0 ``doStep`` that returns early
+(``earlyReturn``, which the harness never allows: the step was not completed). A call
+that returns Warning has done its work (the FMI standard's meaning): its result is used,
+the plant counts it (:attr:`FMUPlant.warnings`, since the last reset) and logs which
+call warned, each distinct line once (the FMU's own message comes through its log).
 """
 
 from __future__ import annotations
 
 import ctypes
+import logging
 import math
 import warnings
 from collections.abc import Mapping
 
 import numpy as np
+from fmpy.fmi1 import FMICallException
 
 from benchmark.errors import PlantFailure, UserInputError
 from benchmark.plants.fmu_log import REPEATS, fmi2_callbacks, fmi3_log
 from benchmark.plants.fmu_model import FMUModel
 from benchmark.plants.interface import PlantSpec
 
+_WARNING = 1  # FMI status Warning: the call did its work, with something to report
 _FAILED = 2  # FMI status codes >= Discard mean the call did not do its work
+_ERROR = 3  # from Error on, the standard leaves a call's out-arguments undefined
+_FMI2_TERMINATED = 3  # the fmi2StatusKind of fmi2GetBooleanStatus's "slave wants to end"
 
 INITIAL_STATE_RTOL = 1e-6
 """Relative tolerance (with an absolute floor of the same size) of the state read back
@@ -99,6 +111,10 @@ class FMUPlant:
             none), e.g. entries of a batch's arrays, which its compiled loop
             (:mod:`benchmark.plants.fmu_loop`) steps the instance through; None: cells of
             its own.
+
+    Attributes:
+        warnings: the FMI calls that returned Warning since the last :meth:`reset` began
+            (its own calls included), counted by :meth:`warned`.
     """
 
     def __init__(
@@ -142,6 +158,11 @@ class FMUPlant:
         self._snapshot = None
         self._instantiated = False
         self._failed = False
+        self.warnings = 0
+        # doStep's terminateSimulation and earlyReturn (FMI 3.0; never set for FMI 2.0),
+        # and both read at once: nonzero where either is set
+        self._stops = (ctypes.c_bool * 2)()
+        self._stop = ctypes.c_uint16.from_buffer(self._stops)
 
     def _load(self) -> None:
         """Load the FMU's library and bind the functions of the step and reset paths."""
@@ -157,8 +178,7 @@ class FMUPlant:
         self._set, self._get, self._do, self._reset, self._enter_init, self._exit_init = calls[:6]
         self._setup = calls[6] if len(calls) > 6 else None
         if self._fmi3:
-            self._event, self._terminate = ctypes.c_bool(), ctypes.c_bool()
-            self._early, self._last_t = ctypes.c_bool(), ctypes.c_double()
+            self._event, self._last_t = ctypes.c_bool(), ctypes.c_double()
         # All three take only ctypes objects, bound once per instance in _bind_calls, so
         # a call converts no arguments; the communication point is a c_double updated
         # in place.
@@ -183,8 +203,9 @@ class FMUPlant:
         self._instance = (c,)
         self._handle.value = self._fmu.component
         if self._fmi3:
-            flags = (self._event, self._terminate, self._early, self._last_t)
-            self._do_step = (c, self._t, h, no, *map(ctypes.byref, flags))
+            event, last_t = ctypes.byref(self._event), ctypes.byref(self._last_t)
+            stops = ctypes.byref(self._stops, 0), ctypes.byref(self._stops, 1)
+            self._do_step = (c, self._t, h, no, event, *stops, last_t)
             self._enter_init_args = (c, no, zero, zero, no, zero)
         else:
             self._do_step = (c, self._t, h, no)
@@ -260,6 +281,8 @@ class FMUPlant:
     def _check(self, status: int, what: str) -> None:
         if status >= _FAILED:
             raise PlantFailure(f"FMU {self.spec.name}: {what} returned FMI status {status}")
+        if status == _WARNING:
+            self.warned(what)
 
     def _fail(self, what: str) -> None:
         """A failed call: mark the instance for re-initialisation and raise."""
@@ -273,6 +296,7 @@ class FMUPlant:
                 found="none",
                 expected="initial-state variables to start from a given state",
             )
+        self.warnings = 0
         try:
             if state is None and self._snapshot is not None and not self._failed:
                 self._fmu.setFMUState(self._snapshot)
@@ -354,20 +378,65 @@ class FMUPlant:
         clipped, then the disturbances), without raising: the new state is in the state
         buffer, not yet checked for finiteness. Returns None, or why the step failed
         (:meth:`failed`). :meth:`step` is this with the inputs written first; a batch's
-        compiled loop (:mod:`benchmark.plants.fmu_loop`) makes the same calls."""
+        compiled loop (:mod:`benchmark.plants.fmu_loop`) makes the same calls. A call that
+        returns Warning is counted (:meth:`warned`); a ``doStep`` that fails, asks to
+        terminate or returns early is :meth:`do_step_failed`."""
         status = self._set(*self._set_inputs)
-        if status >= _FAILED:
-            return self.failed(f"setting the inputs returned FMI status {status}")
+        if status:
+            if status >= _FAILED:
+                return self.failed(f"setting the inputs returned FMI status {status}")
+            self.warned("setting the inputs")
         clock = self._clock
         self._t.value = clock.value * self._h
         status = self._do(*self._do_step)
-        if status >= _FAILED:
-            return self.failed(f"doStep at t={self._t.value:.6g} s returned FMI status {status}")
+        if status or self._stop.value:
+            if status >= _FAILED or self._stop.value:
+                return self.do_step_failed(status, *self._stops)
+            self.warned("doStep")
         clock.value += 1
         status = self._get(*self._get_state)
-        if status >= _FAILED:
-            return self.failed(f"reading the state returned FMI status {status}")
+        if status:
+            if status >= _FAILED:
+                return self.failed(f"reading the state returned FMI status {status}")
+            self.warned("reading the state")
         return None
+
+    def do_step_failed(self, status: int, terminate: bool = False, early: bool = False) -> str:
+        """Mark the instance failed (:meth:`failed`) and return why its ``doStep`` from the
+        clock's time failed: its status was Discard or worse, or (FMI 3.0) it set
+        ``terminateSimulation`` or ``earlyReturn``, which count only below status Error
+        (the standard leaves them undefined there). An FMI 2.0 Discard is a request to
+        terminate where the FMU's ``fmi2Terminated`` status says so."""
+        self._stop.value = 0  # for an FMU that does not set them at every step
+        t = f"t={self._clock.value * self._h:.6g} s"
+        asks_to_end = terminate or (
+            status == _FAILED and not self._fmi3 and self._fmi2_terminated()
+        )
+        if status < _ERROR and asks_to_end:
+            what = f"asked to terminate the simulation in doStep at {t} (FMI status {status})"
+        elif status >= _FAILED:
+            what = f"doStep at {t} returned FMI status {status}"
+        else:
+            what = f"doStep at {t} returned early (earlyReturn, which the harness does not allow)"
+            what += ": the step was not completed"
+        return self.failed(what)
+
+    def _fmi2_terminated(self) -> bool:
+        """Whether an FMI 2.0 instance whose ``doStep`` returned Discard asks to end the
+        simulation (``fmi2GetBooleanStatus(fmi2Terminated)``); False where it cannot say
+        (the step's failure is reported either way)."""
+        try:
+            return self._fmu.getBooleanStatus(_FMI2_TERMINATED)
+        except FMICallException:
+            return False
+
+    def warned(self, what: str) -> None:
+        """Count a call that returned Warning (:attr:`warnings`; its result is used) and log
+        which call it was, each distinct line once (:data:`~benchmark.plants.fmu_log.REPEATS`
+        counts the repeats and logs the count at :meth:`close`)."""
+        self.warnings += 1
+        line = f"FMU {self.spec.name}: {what} returned FMI status 1 (Warning); its result is used"
+        REPEATS.log(logging.WARNING, line)
 
     def failed(self, what: str) -> str:
         """Mark the instance failed (the next :meth:`reset` re-initialises it) and return

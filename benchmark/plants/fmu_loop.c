@@ -7,16 +7,25 @@
  * step (clock[i] += 1), get its state into states + i * n_out, and check that it is finite.
  * The calls and their order are FMUPlant.step's. codes[j] is 0, or (stage << 8) | status
  * for the call that failed (stage 1 set, 2 doStep, 3 get; status >= 2, Discard or worse),
- * NO_INSTANCE << 8 for an instance of address 0, or NONFINITE << 8 for a state that is not
- * finite; the row's later calls are then not made. Returns the number of rows with a code. */
+ * (TERMINATE << 8) | status for an FMI 3.0 doStep below Error that set terminateSimulation,
+ * (EARLY_RETURN << 8) | status for one below Discard that set earlyReturn, NO_INSTANCE << 8
+ * for an instance of address 0, or NONFINITE << 8 for a state that is not finite; the
+ * row's later calls are then not made. To that, bit WARNED + stage - 1 is added for each
+ * call that returned Warning (status 1: done, its result used). Returns the number of rows
+ * with a code (failed or warned). */
 #include <math.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
+#define WARNING 1
 #define FAILED 2
+#define ERROR 3
 #define NO_INSTANCE 4
 #define NONFINITE 5
+#define TERMINATE 6
+#define EARLY_RETURN 7
+#define WARNED 16
 
 typedef int (*set3_f)(void *, const uint32_t *, size_t, const double *, size_t);
 typedef int (*get3_f)(void *, const uint32_t *, size_t, double *, size_t);
@@ -59,28 +68,39 @@ static int32_t advance(const fmu_batch_t *b, int64_t i)
     double *in = b->inputs + i * b->n_in, *out = b->states + i * b->n_out;
     double t = (double)b->clock[i] * b->h;
     int status;
+    int32_t warned = 0; /* the WARNED bits */
     if (c == NULL) return NO_INSTANCE << 8;
     if (b->fmi3) {
-        bool event, terminate, early;
-        double last;
+        bool event = false, terminate = false, early = false;
+        double last = t;
         if ((status = ((set3_f)b->set)(c, b->in_vr, b->n_in, in, b->n_in)) >= FAILED)
             return (1 << 8) | status;
+        warned |= (status == WARNING) << WARNED;
         status = ((do3_f)b->do_step)(c, t, b->h, false, &event, &terminate, &early, &last);
-        if (status >= FAILED) return (2 << 8) | status;
+        if (status >= ERROR) return warned | (2 << 8) | status;
+        if (terminate) return warned | (TERMINATE << 8) | status;
+        if (status >= FAILED) return warned | (2 << 8) | status;
+        if (early) return warned | (EARLY_RETURN << 8) | status;
+        warned |= (status == WARNING) << (WARNED + 1);
         b->clock[i] += 1;
         if ((status = ((get3_f)b->get)(c, b->out_vr, b->n_out, out, b->n_out)) >= FAILED)
-            return (3 << 8) | status;
+            return warned | (3 << 8) | status;
+        warned |= (status == WARNING) << (WARNED + 2);
     } else {
         if ((status = ((set2_f)b->set)(c, b->in_vr, b->n_in, in)) >= FAILED)
             return (1 << 8) | status;
-        if ((status = ((do2_f)b->do_step)(c, t, b->h, 0)) >= FAILED) return (2 << 8) | status;
+        warned |= (status == WARNING) << WARNED;
+        if ((status = ((do2_f)b->do_step)(c, t, b->h, 0)) >= FAILED)
+            return warned | (2 << 8) | status;
+        warned |= (status == WARNING) << (WARNED + 1);
         b->clock[i] += 1;
         if ((status = ((get2_f)b->get)(c, b->out_vr, b->n_out, out)) >= FAILED)
-            return (3 << 8) | status;
+            return warned | (3 << 8) | status;
+        warned |= (status == WARNING) << (WARNED + 2);
     }
     for (size_t s = 0; s < b->n_out; s++)
-        if (!isfinite(out[s])) return NONFINITE << 8;
-    return 0;
+        if (!isfinite(out[s])) return warned | NONFINITE << 8;
+    return warned;
 }
 
 int64_t step_batch(const fmu_batch_t *b, int64_t k, const int64_t *rows, const double *actions,

@@ -21,6 +21,9 @@ SOURCE = Path(__file__).with_name("fmu_loop.c")
 NO_INSTANCE, NONFINITE = 4, 5
 """The stages of a code (``code >> 8``) for an instance that has no FMU instance, and for
 a state that is not finite."""
+TERMINATE, EARLY_RETURN, WARNED = 6, 7, 16
+"""The stages of a ``doStep`` that set ``terminateSimulation`` or ``earlyReturn``, and the
+first bit of the calls that returned Warning (bit ``WARNED + stage − 1``)."""
 STAGES = {1: "setting the inputs", 2: "doStep", 3: "reading the state"}
 """The call each failure stage names, as :meth:`FMUPlant.advance` does."""
 

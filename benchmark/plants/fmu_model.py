@@ -5,7 +5,16 @@ value references and its archive extracted once, for every instance of it (one
 
 The file must be a readable FMI 2.0 or 3.0 co-simulation FMU (:func:`check_fmu_file`),
 and each name of the plant spec a scalar Float64 (Real) variable of the causality its
-group takes (:data:`_CAUSALITY`).
+group takes (:data:`_CAUSALITY`). Two names must not be one variable of the FMU (FMI 2.0
+aliases share a value reference: :func:`_refuse_aliases`), and no range of the plant
+file may reach beyond the variable's declared ``min`` and ``max`` (:func:`_refuse_wider_ranges`).
+
+A tunable parameter's default is its ``start`` in ``modelDescription.xml``, a finite
+number (:func:`_start`), and the value the FMU's binary starts from must be it: the
+parameters are read back from a fresh instance in initialisation mode
+(:meth:`FMUModel._read_defaults`), and a value that differs from its ``start`` by more
+than :data:`START_RTOL` is refused naming both (a design would be solved for the one,
+and the plant simulated with the other).
 
 An FMU that declares a fixed internal step (FMI 3.0's ``fixedInternalStepSize``) must
 be stepped at a whole number of them (:func:`check_internal_step`): else it integrates
@@ -37,6 +46,7 @@ from fmpy.fmi3 import FMU3Slave
 from fmpy.model_description import ModelDescription, ModelVariable
 
 from benchmark.errors import UserInputError
+from benchmark.plants.fmu_log import fmi2_callbacks, fmi3_log
 from benchmark.plants.interface import PlantSpec, plant_source
 
 EXTRACT_PREFIX = "phydrl-bench-fmu-"
@@ -52,6 +62,10 @@ _CAUSALITY = {
 }
 """The causalities each plant-spec group may name; an initial-state output or local must
 also be settable before initialisation (:func:`_fits`)."""
+
+START_RTOL = 1e-6
+"""Relative tolerance (with an absolute floor of the same size) of a tunable parameter's
+value read back from the FMU against its ``start`` in ``modelDescription.xml``."""
 
 
 def _fits(variable: ModelVariable, group: str, real_type: str) -> bool:
@@ -69,6 +83,96 @@ def _kinds(group: str, real_type: str) -> str:
     if group == "initial_state":
         return f'a {real_type} parameter, or output or local with initial="exact",'
     return f"a {real_type} {'/'.join(sorted(_CAUSALITY[group]))}"
+
+
+def _number(variable: ModelVariable, attribute: str) -> float | None:
+    """``variable``'s ``attribute`` (``start``, ``min`` or ``max``; ``min`` and ``max`` also
+    from its declared type) as a number, NaN where it is not one; None where there is none."""
+    text = getattr(variable, attribute)
+    declared = variable.declaredType
+    if text is None and attribute != "start" and declared is not None:
+        text = getattr(declared, attribute)
+    if text is None:
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        return math.nan
+
+
+def _start(variable: ModelVariable, source: str, fmu: Path) -> float | None:
+    """The ``start`` of the tunable parameter ``variable``, None without one; one that is
+    not a finite number is refused at ``plant.parameters``."""
+    start = _number(variable, "start")
+    if start is not None and not math.isfinite(start):
+        raise UserInputError(
+            source,
+            field="plant.parameters",
+            found=f'{variable.name} start="{variable.start}" in {fmu.name}',
+            expected="a finite number as the start value of a tunable parameter",
+        )
+    return start
+
+
+def _refuse_aliases(variables: dict[str, list[ModelVariable]], source: str, fmu: Path) -> None:
+    """Refuse two names of the plant spec that are one variable of the FMU (one value
+    reference of one type, as FMI 2.0 aliases are), naming both: the harness would write
+    both, and one write would silently replace the other. ``variables``: each group's
+    variables, in :data:`_CAUSALITY`'s order. An initial-state variable may be its state's."""
+    first: dict[tuple[str, int], tuple[str, str]] = {}
+    for group, group_variables in variables.items():
+        for variable in group_variables:
+            key = (variable.type, variable.valueReference)
+            name, role = first.setdefault(key, (variable.name, group))
+            if name != variable.name and not (role == "state" and group == "initial_state"):
+                raise UserInputError(
+                    source,
+                    field=f"plant.{group}",
+                    found=f"{variable.name} (value reference {variable.valueReference} in "
+                    f"{fmu.name}, as {name} of plant.{role})",
+                    expected="variables that are distinct in the FMU, not aliases of one another",
+                )
+
+
+def _refuse_wider_ranges(
+    variables: dict[str, list[ModelVariable]], spec: PlantSpec, source: str
+) -> None:
+    """Refuse a range of the plant spec (a state's or an action's finite bounds, a tunable
+    parameter's range) that reaches beyond its variable's declared ``min`` or ``max``: the
+    FMU would clamp or refuse the values outside them (an action of 15 N applied as 5 N).
+    Infinite state and action bounds are no range (an SSP component's)."""
+    fmu = spec.fmu_path.name
+    ranges = {
+        "state": zip(spec.state_low.tolist(), spec.state_high.tolist(), strict=True),
+        "action": zip(spec.action_low.tolist(), spec.action_high.tolist(), strict=True),
+        "parameters": (spec.parameter_ranges.get(n) for n in spec.parameter_names),
+    }
+    for group, bounds in ranges.items():
+        for variable, given in zip(variables[group], bounds, strict=True):
+            if given is None:
+                continue
+            low, high = given
+            declared = [_number(variable, "min"), _number(variable, "max")]
+            if any(d is not None and math.isnan(d) for d in declared):
+                raise UserInputError(
+                    source,
+                    field=f"plant.{group}.{variable.name}",
+                    found=f"{variable.name} min={variable.min!r} max={variable.max!r} in {fmu}",
+                    expected="numbers as the declared min and max",
+                )
+            fmu_low = -math.inf if declared[0] is None else declared[0]
+            fmu_high = math.inf if declared[1] is None else declared[1]
+            below = low < fmu_low and (group == "parameters" or math.isfinite(low))
+            above = high > fmu_high and (group == "parameters" or math.isfinite(high))
+            if below or above:
+                raise UserInputError(
+                    source,
+                    field=f"plant.{group}.{variable.name}",
+                    found=f"[{low:g}, {high:g}], beyond {variable.name}'s declared min "
+                    f"{fmu_low:g} and max {fmu_high:g} in {fmu}",
+                    expected="a range inside the FMU's [min, max] (the FMU would clamp or "
+                    "refuse the values outside it)",
+                )
 
 
 def substeps(period: float, step: float) -> int | None:
@@ -202,7 +306,8 @@ class FMUModel:
         state_refs, input_refs, initial_refs: value references of the state, of the
             inputs (actions, then disturbances) and of the initial-state variables.
         parameter_refs: value reference of each tunable parameter, by name.
-        defaults: each tunable parameter's start value (NaN without one), by name.
+        defaults: each tunable parameter's value in a fresh instance, by name: its
+            ``start`` (module docstring), or the FMU's own value where it declares none.
         unzip_dir: the extracted FMU (removed by :meth:`close`).
     """
 
@@ -214,8 +319,8 @@ class FMUModel:
         by_name = {v.name: v for v in md.modelVariables}
         real_type = "Float64" if self.fmi3 else "Real"
 
-        def resolve(names: tuple[str, ...], group: str) -> list[int]:
-            refs = []
+        def resolve(names: tuple[str, ...], group: str) -> list[ModelVariable]:
+            found_variables = []
             for name in names:
                 var = by_name.get(name)
                 if var is None or not _fits(var, group, real_type):
@@ -238,20 +343,24 @@ class FMUModel:
                         found=f"{name} (an array variable)",
                         expected="scalar variables: array variables are not supported",
                     )
-                refs.append(var.valueReference)
-            return refs
+                found_variables.append(var)
+            return found_variables
 
-        self.state_refs = resolve(spec.state_names, "state")
-        self.input_refs = resolve(spec.action_names, "action") + resolve(
-            spec.disturbance_names, "disturbance"
-        )
-        self.initial_refs = resolve(spec.initial_state_names, "initial_state")
-        refs = resolve(spec.parameter_names, "parameters")
-        self.parameter_refs = dict(zip(spec.parameter_names, refs, strict=True))
-        self.defaults = {
-            name: float(by_name[name].start) if by_name[name].start is not None else math.nan
-            for name in spec.parameter_names
+        variables = {
+            "state": resolve(spec.state_names, "state"),
+            "action": resolve(spec.action_names, "action"),
+            "disturbance": resolve(spec.disturbance_names, "disturbance"),
+            "initial_state": resolve(spec.initial_state_names, "initial_state"),
+            "parameters": resolve(spec.parameter_names, "parameters"),
         }
+        _refuse_aliases(variables, source, spec.fmu_path)
+        _refuse_wider_ranges(variables, spec, source)
+        refs = {group: [v.valueReference for v in vs] for group, vs in variables.items()}
+        self.state_refs = refs["state"]
+        self.input_refs = refs["action"] + refs["disturbance"]
+        self.initial_refs = refs["initial_state"]
+        self.parameter_refs = dict(zip(spec.parameter_names, refs["parameters"], strict=True))
+        starts = {v.name: _start(v, source, spec.fmu_path) for v in variables["parameters"]}
         if spec.options.get("internal_step") != "adaptive":
             check_internal_step(
                 md, spec.control_period, spec.fmu_path, source, "plant.control_period"
@@ -259,19 +368,80 @@ class FMUModel:
         self.can_snapshot = bool(getattr(md.coSimulation, "canGetAndSetFMUstate", False))
         remove_stale_extractions()
         self.unzip_dir = Path(tempfile.mkdtemp(prefix=f"{EXTRACT_PREFIX}{os.getpid()}-"))
-        try:
-            extract(str(spec.fmu_path), str(self.unzip_dir))
-        except BaseException:
-            shutil.rmtree(self.unzip_dir, ignore_errors=True)
-            raise
+        self._template: FMU2Slave | FMU3Slave | None = None
         self.slave_kwargs = dict(
             guid=md.guid,
             unzipDirectory=str(self.unzip_dir),
             modelIdentifier=md.coSimulation.modelIdentifier,
             instanceName=spec.name,
         )
+        try:
+            extract(str(spec.fmu_path), str(self.unzip_dir))
+            self.defaults = self._read_defaults(starts)
+        except BaseException:
+            self.close()
+            raise
 
-        self._template: FMU2Slave | FMU3Slave | None = None
+    def _read_defaults(self, starts: dict[str, float | None]) -> dict[str, float]:
+        """The tunable parameters' values in a fresh instance in initialisation mode,
+        before anything is set (the values the FMU's binary starts from), by name; each
+        must equal its ``start`` (``starts``, None where the FMU declares none) within
+        :data:`START_RTOL`, else a plant-file error naming both values."""
+        if not starts:
+            return {}
+        refs = list(self.parameter_refs.values())
+        fmu = self.spec.fmu_path.name
+        slave = None
+        try:
+            slave = self.slave()
+            if self.fmi3:
+                slave.instantiate(logMessage=fmi3_log)
+            else:
+                callbacks = fmi2_callbacks()
+                slave.instantiate(callbacks=callbacks)
+        except Exception as exc:
+            if slave is not None:
+                slave.freeLibrary()
+            raise UserInputError(
+                self.source,
+                field="plant.fmu",
+                found=f"{fmu}: {exc}",
+                expected="an FMU whose library loads and instantiates here (its parameters "
+                "are read back from it)",
+            ) from None
+        try:
+            if self.fmi3:
+                slave.enterInitializationMode()
+                values = slave.getFloat64(refs)
+            else:
+                slave.setupExperiment(startTime=0.0)
+                slave.enterInitializationMode()
+                values = slave.getReal(refs)
+        except Exception as exc:
+            raise UserInputError(
+                self.source,
+                field="plant.fmu",
+                found=f"{fmu}: {exc}",
+                expected="an FMU whose parameters can be read in initialisation mode",
+            ) from None
+        finally:
+            slave.freeInstance()
+        read = dict(zip(starts, values, strict=True))
+        wrong = [
+            f"{name}: {got:.10g} in the FMU, start={start:.10g} in modelDescription.xml"
+            for name, got in read.items()
+            if (start := starts[name]) is not None
+            and not abs(got - start) <= START_RTOL * (1.0 + abs(start))
+        ]
+        if wrong:
+            raise UserInputError(
+                self.source,
+                field="plant.parameters",
+                found="; ".join(wrong) + f" ({fmu})",
+                expected="the start values that the FMU's binary uses (a design would be "
+                "solved for the one and the plant simulated with the other)",
+            )
+        return read
 
     def slave(self) -> FMU2Slave | FMU3Slave:
         """A new FMPy slave for one instance (not yet instantiated).

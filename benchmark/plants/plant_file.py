@@ -41,7 +41,7 @@ from benchmark.config_file import (
     vector_by_name,
 )
 from benchmark.errors import UserInputError
-from benchmark.plants.bundle import adapters, check_knowledge, knowledge_names
+from benchmark.plants.bundle import adapters, check_knowledge, check_units, knowledge_names
 from benchmark.plants.interface import Plant, PlantSpec, plant_source
 from benchmark.plants.knowledge import GENERIC
 from benchmark.plants.task import DesignSpec, FixedDesignSpec, TaskSpec
@@ -267,6 +267,7 @@ def _resolve(data: PlantFile, source: Path) -> PlantDefinition:
         )
     if p.internal_step == "adaptive":
         options.update(internal_step=p.internal_step)
+    _refuse_shared_variables(p, source)
     ranges = p.parameters if isinstance(p.parameters, dict) else {}
     for name, (low, high) in ranges.items():
         if not low <= high:  # NaN too
@@ -296,6 +297,7 @@ def _resolve(data: PlantFile, source: Path) -> PlantDefinition:
         plant_file=source,
     )
     check_knowledge(spec)
+    check_units(spec, data.design.linear_model)
     numeric = {k: v for k, v in t.set_point.items() if not isinstance(v, str)}
     linked = {k: v for k, v in t.set_point.items() if isinstance(v, str)}
     for state, param in linked.items():
@@ -368,6 +370,34 @@ def _resolve(data: PlantFile, source: Path) -> PlantDefinition:
         design=design,
         set_point_parameters=linked,
     )
+
+
+ROLES = ("state", "action", "disturbance", "initial_state", "parameters")
+"""The plant section's groups of FMU (or adapter) variables, each variable in one of them."""
+
+
+def _refuse_shared_variables(p: PlantSection, source: Path) -> None:
+    """Refuse a variable named in two of the plant section's :data:`ROLES`, or twice in one
+    (a disturbance that is the action: the harness writes both, and the second write
+    silently cancels the action), at the field of its second mention. An initial-state
+    variable may be its state variable itself (``initial_state: [x0, x1]`` for the states
+    ``x0, x1``), the one overlap allowed."""
+    role_of: dict[str, str] = {}
+    for role in ROLES:
+        for name in getattr(p, role):
+            first = role_of.get(name)
+            if first is not None and not (first == "state" and role == "initial_state"):
+                where = "twice" if first == role else f"also in plant.{first}"
+                raise UserInputError(
+                    source,
+                    field=f"plant.{role}",
+                    found=f"{name} ({where})",
+                    expected="each variable in one role only, once (state, action, "
+                    "disturbance, initial_state, parameters; an initial_state may be its "
+                    "state variable itself): the harness would set both, and one value would "
+                    "silently replace the other",
+                )
+            role_of[name] = role
 
 
 def _state_indices(

@@ -22,6 +22,8 @@ does not read or check them:
   SSD declares for a variable the FMU gives none is that connector's implied unit), equal
   units at both ends of a connection (the master converts none; a connector without a unit
   agrees only with another without one), one connection per input;
+* every parameter binding's unit (``ssv:Real unit="mm"``, which FMPy reads) equal to the
+  FMU variable's unit, as a connector's must be (the value is passed as written);
 * which outputs respond directly to inputs (direct feedthrough, from the FMUs'
   ``ModelStructure``), for the master's order (:mod:`benchmark.plants.composite`).
 
@@ -400,7 +402,9 @@ def _parameter_values(
     variables: dict[str, ModelVariable],
     path: Path,
 ) -> dict[str, float]:
-    """The Real values of a component's parameter bindings, by FMU variable name."""
+    """The Real values of a component's parameter bindings, by FMU variable name; a
+    value's unit must be the FMU variable's (a unit on a variable without one is taken
+    as given, as for a connector)."""
     values: dict[str, float] = {}
     bindings = element.findall("ssd:ParameterBindings/ssd:ParameterBinding", namespaces=ns)
     for binding, parsed in zip(bindings, fmpy_component.parameterBindings, strict=True):
@@ -425,6 +429,16 @@ def _parameter_values(
                         + (f" (prefixed {prefix!r})" if prefix else "")
                         + ": "
                         + ", ".join(fitting),
+                    )
+                fmu_unit = unit_of(model, variable)
+                if parameter.unit and fmu_unit is not None and fmu_unit[0] != parameter.unit:
+                    raise UserInputError(
+                        path,
+                        field=where,
+                        found=f"{name} = {parameter.value} in unit {parameter.unit!r}",
+                        expected=f"the unit of {model.modelName}'s {variable.name}: "
+                        f"{fmu_unit[0]!r} (a bound value is passed to the FMU as written, "
+                        "not converted)",
                     )
                 values[variable.name] = float(parameter.value)
     return values

@@ -152,21 +152,23 @@ def comparison_rng(*names: str) -> np.random.Generator:
     return np.random.default_rng([RESAMPLING_SEED, key])
 
 
+FIGURES = (
+    "mean_agent", "mean_reference", "difference", "difference_ci95_low",
+    "difference_ci95_high", "iqm_agent", "iqm_reference", "probability_of_improvement",
+    "probability_of_improvement_ci95_low", "probability_of_improvement_ci95_high",
+    "p_value", "seeds_to_decide",
+)  # fmt: skip
+"""The numeric fields of a :class:`Comparison` that :func:`compare` fills (NaN where not made)."""
+
+
 def compare(
     a: Samples, b: Samples, better: str, rng: np.random.Generator, alpha: float = ALPHA
 ) -> dict:
-    """Every figure of one comparison of ``a`` (the agent) against ``b`` (the
-    reference) in direction ``better`` (``"lower"`` or ``"higher"``): the fields of
-    :class:`Comparison` after ``better``, the verdict and the seeds to decide at level
-    ``alpha``."""
+    """Every figure of one comparison of ``a`` (the agent) against ``b`` (the reference)
+    in direction ``better`` (``"lower"`` or ``"higher"``): the fields of :class:`Comparison`
+    after ``better``, the verdict and the seeds to decide at level ``alpha``."""
     nan = math.nan
-    out = dict.fromkeys(
-        ("mean_agent", "mean_reference", "difference", "difference_ci95_low",
-         "difference_ci95_high", "iqm_agent", "iqm_reference", "probability_of_improvement",
-         "probability_of_improvement_ci95_low", "probability_of_improvement_ci95_high",
-         "p_value", "seeds_to_decide"),
-        nan,
-    )  # fmt: skip
+    out = dict.fromkeys(FIGURES, nan)
     common = np.intersect1d(a.seeds, b.seeds)
     paired = len(common) >= MIN_SEEDS
     if paired:

@@ -1,7 +1,9 @@
 """The checks made before a run beyond those of :func:`~benchmark.run.scenario.load_scenario`,
 which need the simulator, the safety design or the agents: :func:`preflight` runs them
 all once, before any work starts (the runner before any cell, ``validate`` for each
-file): the design solved, every parameter value the scenario sets tried on the simulator
+file): the design solved, the plant reset once (:func:`check_plant_starts`, which
+``validate`` and ``design`` of a plant file make too), every parameter value the
+scenario sets tried on the simulator
 (:func:`probe_parameter_values`), every agent's options against its schema on the
 context a cell will give the agent, and the shapes of its first actions
 (:func:`check_agent_options`), and, where the scenario asks, that its agents can be
@@ -23,7 +25,7 @@ from agents.api import Agent, AgentContext, global_generators_kept
 from agents.registry import resolve_agent_class
 from benchmark.env.plant_env import PlantEnv
 from benchmark.errors import ActionShapeError, PlantFailure, UserInputError
-from benchmark.plants.plant_file import open_plant
+from benchmark.plants.plant_file import PlantDefinition, open_plant
 from benchmark.run.episode import shape_checked
 from benchmark.run.scenario import Scenario, scenario_design
 from benchmark.run.training import agent_context, agent_name
@@ -78,6 +80,45 @@ def _parameter_sites(scenario: Scenario) -> Iterator[tuple[str, str, float | tup
         for name, values in file.test_grid.parameters.items():
             for value in values:
                 yield f"test_grid.parameters.{name}", name, value
+
+
+def check_plant_starts(definition: PlantDefinition) -> None:
+    """Instantiate the plant and reset it once, as a run's first episode does (to a start
+    drawn from ``task.reset``; without initial-state variables, to the FMU's own), so
+    that a plant that cannot start (an FMU that refuses to initialise, or that does not
+    apply its initial state) is refused before any work, not counted as a plant failure
+    of every episode.
+
+    Raises:
+        UserInputError: at the plant file's ``plant.fmu`` (``plant.ssd``) for a plant
+            failure at the reset, with the plant's reason and the FMU's log; the plant's
+            own refusal of its initial state as it is.
+    """
+    spec = definition.spec
+    plant = open_plant(spec)
+    with _fmu_errors() as messages:
+        try:
+            if spec.initial_state_names:
+                task = definition.task_for(plant.parameters())
+                drawn = np.random.default_rng(0).uniform(task.reset_low, task.reset_high)
+                plant.reset(task.set_point + drawn)
+            else:
+                plant.reset()
+            failure = None
+        except PlantFailure as exc:
+            failure = exc.reason
+        finally:
+            logged = list(messages)  # not the counts that closing the plant logs
+            plant.close()
+    if failure is None:
+        return
+    said = f"; the FMU said: {'; '.join(logged)}" if logged else ""
+    raise UserInputError(
+        definition.source,
+        field={"fmu": "plant.fmu", "ssp": "plant.ssd"}.get(spec.kind, "plant"),
+        found=str(spec.fmu_path or spec.name),
+        expected=f"a plant that starts: its first reset failed ({failure}{said})",
+    )
 
 
 def probe_parameter_values(scenario: Scenario) -> None:
@@ -143,16 +184,18 @@ class Preflight:
 def preflight(scenario: Scenario) -> Preflight:
     """Every check of a loaded scenario that needs the simulator, the design or the
     agents, once, before any work starts (module docstring): the design
-    (:func:`~benchmark.run.scenario.scenario_design`), the parameter values
+    (:func:`~benchmark.run.scenario.scenario_design`), the plant's first reset
+    (:func:`check_plant_starts`), the parameter values
     (:func:`probe_parameter_values`), the agents (:func:`check_agent_options`) and, with
     ``evaluation.certify``, that they can be certified.
 
     Raises:
-        UserInputError: at the scenario file's field that fails.
+        UserInputError: at the scenario file's (or the plant file's) field that fails.
     """
     from benchmark.run.certification import check_certifiable
 
     design = scenario_design(scenario)
+    check_plant_starts(scenario.plant)
     probe_parameter_values(scenario)
     agent_options = check_agent_options(scenario, design)
     if scenario.file.evaluation.certify is not None:
@@ -173,7 +216,9 @@ def check_agent_options(scenario: Scenario, design: SafetyDesign) -> dict[str, d
     Raises:
         UserInputError: at ``agents.<i>.<option>`` of the scenario file, or at
             ``agents.<i>`` for an agent whose actions have the wrong shape
-            (:func:`check_action_shapes`).
+            (:func:`check_action_shapes`); at ``train.variations`` where the training
+            environment's first reset fails (at the plant file where the plant alone
+            does not start, :func:`check_plant_starts`).
     """
     env = PlantEnv(
         scenario.plant,
@@ -182,7 +227,16 @@ def check_agent_options(scenario: Scenario, design: SafetyDesign) -> dict[str, d
     )
     resolved: dict[str, dict[str, Any]] = {}
     try:
-        observation, _ = env.reset(seed=0)
+        observation, info = env.reset(seed=0)
+        if info["failure"] is not None:
+            check_plant_starts(scenario.plant)
+            raise UserInputError(
+                scenario.source,
+                field="train.variations",
+                found=info["failure"],
+                expected=f"training variations that the plant {scenario.plant.name} starts "
+                "under (it starts without them)",
+            )
         for i, entry in enumerate(scenario.file.agents):
             cls = resolve_agent_class(entry.agent)
             context = agent_context(env, design, entry, 0, 1)
