@@ -21,6 +21,12 @@ units and must lie inside ``context.action_space``.
 An agent computes its own training reward from ``(s, a, s')``; the environment's reward
 is an evaluation figure only.
 
+The context's spec, task, design and spaces are read-only copies of the run's: an agent
+that changes one of their arrays in place fails with NumPy's ``ValueError`` (it copies
+what it means to change). A cell seeds Python's, NumPy's and torch's global generators
+from its seed (:func:`global_generators_seeded`), so an agent drawing from them repeats
+with its seed; its own draws come from ``context.rng``.
+
 Options come from the scenario file. An agent declares them in :meth:`Agent.option_schema`
 and reads the checked values from ``self.options``; an unknown option or a value of the
 wrong type or range is a :class:`~benchmark.errors.UserInputError` at construction (or
@@ -29,6 +35,8 @@ before, from :meth:`Agent.checked_options`).
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import json
 import random
 from abc import ABC, abstractmethod
@@ -36,7 +44,7 @@ from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import gymnasium
 import numpy as np
@@ -49,6 +57,36 @@ from benchmark.safety.design import SafetyDesign
 
 if TYPE_CHECKING:
     from benchmark.env.plant_env import PlantEnv
+
+T = TypeVar("T")
+
+GLOBAL_STREAM = 13
+"""Second word of the global generators' seed ``SeedSequence([seed, 13])`` of a cell."""
+
+
+def read_only(value: T) -> T:
+    """A copy of ``value`` whose NumPy arrays are read-only copies, also inside its
+    dataclass fields, dicts, lists, tuples and a gymnasium ``Box``'s bounds: what the
+    copy holds cannot change ``value``, nor be changed in place."""
+    if isinstance(value, np.ndarray):
+        frozen = value.copy()
+        frozen.flags.writeable = False
+        return frozen
+    if isinstance(value, gymnasium.spaces.Box):
+        space = copy.deepcopy(value)
+        for attribute in vars(space).values():
+            if isinstance(attribute, np.ndarray):
+                attribute.flags.writeable = False
+        return space
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        fields = dataclasses.fields(value)
+        changes = {f.name: read_only(getattr(value, f.name)) for f in fields if f.init}
+        return dataclasses.replace(value, **changes)
+    if isinstance(value, Mapping):
+        return {k: read_only(v) for k, v in value.items()}
+    if type(value) in (list, tuple):
+        return type(value)(read_only(v) for v in value)
+    return value
 
 
 @dataclass
@@ -86,13 +124,14 @@ class AgentContext:
     ) -> AgentContext:
         """The context of an agent on a :class:`benchmark.env.plant_env.PlantEnv`: its plant
         spec, task and (fixed) spaces; reset the env first so that its task's set point is
-        the one its parameters give."""
+        the one its parameters give. Spec, task, design and spaces are :func:`read_only`
+        copies: no agent can change what the run or another agent is given."""
         return cls(
-            spec=env.plant_spec,
-            task=env.task,
-            design=design,
-            observation_space=env.observation_space,
-            action_space=env.action_space,
+            spec=read_only(env.plant_spec),
+            task=read_only(env.task),
+            design=read_only(design),
+            observation_space=read_only(env.observation_space),
+            action_space=read_only(env.action_space),
             rng=rng,
             options=dict(options or {}),
             torch_threads=torch_threads,
@@ -157,6 +196,35 @@ def global_generators_kept() -> Iterator[None]:
         finally:
             random.setstate(states[0])
             np.random.set_state(states[1])  # noqa: NPY002
+
+
+@contextmanager
+def global_generators_seeded(seed: int) -> Iterator[None]:
+    """Python's, NumPy's and torch's global generators seeded from ``seed`` (a cell's:
+    ``SeedSequence([seed, 13])``), their states put back on exit (as
+    :func:`global_generators_kept`)."""
+    words = np.random.SeedSequence([seed, GLOBAL_STREAM]).generate_state(2)
+    with global_generators_kept():
+        random.seed(int(words[0]))
+        np.random.seed(words)  # noqa: NPY002 (the global generator)
+        torch.manual_seed(int(words[1]))
+        yield
+
+
+def real_actions(actions: Any, who: str, method: str) -> np.ndarray:
+    """An agent's actions as a new float64 array, where they are real numbers.
+
+    Raises:
+        TypeError: actions of another dtype (complex, strings, objects, bools), which a
+            conversion to float64 would drop a part of or parse.
+    """
+    found = np.asarray(actions)
+    if found.dtype.kind not in "iuf":
+        raise TypeError(
+            f"{who}: {method} returned an action of dtype {found.dtype}; an action is real "
+            "numbers (an integer or floating dtype)"
+        )
+    return np.array(found, dtype=np.float64)
 
 
 def _type_ok(value: Any, types: tuple[type, ...]) -> bool:
@@ -284,16 +352,20 @@ class Agent(ABC):
         evaluation, the slot whose episode each row continues (see :meth:`start_episode`),
         for an agent whose action depends on its episode so far; None elsewhere. This
         default calls :meth:`act` on each row in order, so it makes the same draws as
-        ``N`` calls; an agent that can act on the batch at once overrides it.
+        ``N`` calls, and copies each action (an ``act`` may reuse its output array);
+        an agent that can act on the batch at once overrides it.
 
         Raises:
             ActionShapeError: an action of ``act`` not of shape ``(m,)``.
+            TypeError: an action of ``act`` not of real numbers (:func:`real_actions`).
         """
-        shape = (self.context.spec.n_action,)
-        actions = [np.asarray(self.act(o, explore), dtype=np.float64) for o in observations]
-        for action in actions:
+        shape, who = (self.context.spec.n_action,), self.source()
+        actions = []
+        for observation in observations:
+            action = np.asarray(self.act(observation, explore))
             if action.shape != shape:
-                raise ActionShapeError(self.source(), "act", action.shape, shape)
+                raise ActionShapeError(who, "act", action.shape, shape)
+            actions.append(real_actions(action, who, "act"))
         if not actions:
             return np.empty((0, *shape))
         return np.stack(actions)

@@ -84,7 +84,8 @@ def resolve_agent_class(name_or_ref: str) -> type[Agent]:
 
     Raises:
         UserInputError: the name is unknown, the module or class cannot be found, or
-            the class does not derive from :class:`agents.api.Agent`.
+            the class does not derive from :class:`agents.api.Agent` or is abstract (does
+            not implement ``act``, or an abstract method of its own).
     """
     if name_or_ref in BUILT_IN:
         cls = _import(BUILT_IN[name_or_ref], name_or_ref)
@@ -102,7 +103,25 @@ def resolve_agent_class(name_or_ref: str) -> type[Agent]:
             found=name_or_ref,
             expected="a subclass of agents.api.Agent",
         )
+    missing = _unimplemented(cls)
+    if missing:
+        raise UserInputError(
+            "agents",
+            field="agent",
+            found=name_or_ref,
+            expected="a subclass of agents.api.Agent that implements its abstract methods",
+            detail=f"{cls.__module__}.{cls.__qualname__} does not implement {', '.join(missing)}",
+        )
     return cls
+
+
+def _unimplemented(cls: type[Agent]) -> list[str]:
+    """The abstract methods that keep ``cls`` from being built: all of them, or where its
+    own ``__new__`` builds a concrete subclass (``mbdrl`` does), those of the API."""
+    missing = set(cls.__abstractmethods__)
+    if cls.__new__ is not Agent.__new__:
+        missing &= Agent.__abstractmethods__
+    return sorted(missing)
 
 
 def make_agent(name_or_ref: str, context: AgentContext) -> Agent:

@@ -9,24 +9,37 @@ environments are closed when it ends, by an exception too.
 
 An agent that does not train (``agent.trains`` is False, e.g. ``lmi``) is evaluated
 once; its rows are repeated for every checkpoint, since its policy does not change.
+
+A cell runs with Python's, NumPy's and torch's global generators seeded from its seed
+(:func:`agents.api.global_generators_seeded`), so that an agent drawing from them gives
+the same rows for the same seed, in any process and after any other cell. Each
+``update()``'s returned figures are checked (:class:`CountedUpdates`): an update that
+returned a non-finite number is one of the agent's numerical failures.
 """
 
 from __future__ import annotations
 
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from contextlib import ExitStack, closing
 from dataclasses import dataclass
 from functools import partial
+from typing import Any, cast
 
 import numpy as np
 
-from agents.api import Agent, AgentContext
+from agents.api import Agent, AgentContext, global_generators_seeded, real_actions
 from agents.registry import make_agent
 from benchmark.env.batched_env import PlantEnvBatch
 from benchmark.env.plant_env import PlantEnv
-from benchmark.run.best_weights import WeightSelection, loaded, saved_state
+from benchmark.run.best_weights import (
+    WeightSelection,
+    loaded,
+    probe_observations,
+    round_trip_checked,
+    saved_state,
+)
 from benchmark.run.episode import TrainingStats, shape_checked, start_episode, train
 from benchmark.run.evaluation import (
     EvaluationPlan,
@@ -124,6 +137,38 @@ def _selection(scenario: Scenario, cell: Cell, opened: ExitStack) -> WeightSelec
     return WeightSelection(env, option, cell.seed, scenario.train_episode_steps)
 
 
+def nonfinite(figures: Mapping[str, Any]) -> bool:
+    """Whether any of an update's returned figures is a non-finite number (figures that
+    are not numbers are not counted)."""
+    for value in figures.values():
+        try:
+            number = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError):
+            continue
+        if not np.all(np.isfinite(number)):
+            return True
+    return False
+
+
+class CountedUpdates:
+    """The cell's agent as training drives it: every attribute is the agent's, and
+    ``update`` is the agent's with its returned figures checked, ``nonfinite_updates``
+    counting the updates that returned a non-finite number (:func:`nonfinite`)."""
+
+    def __init__(self, agent: Agent) -> None:
+        self.agent = agent
+        self.nonfinite_updates = 0
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.agent, name)
+
+    def update(self) -> dict[str, float]:
+        """The agent's ``update()``, counted where it returned a non-finite number."""
+        figures = self.agent.update()
+        self.nonfinite_updates += nonfinite(figures)
+        return figures
+
+
 class CellRun:
     """A cell between its checkpoints (the steps of :func:`run_cell`): its training
     environment, its agent (built on that environment after its first reset), the
@@ -152,6 +197,7 @@ class CellRun:
         self.observation = start_episode(train_env, self.stats, seed=cell.seed)
         self.context = agent_context(train_env, design, cell.agent, cell.seed, torch_threads)
         self.agent = make_agent(cell.agent.agent, self.context)
+        self.learner = CountedUpdates(self.agent)
         self.who, self.n_action = agent_name(cell.agent), scenario.plant.spec.n_action
         self.act_batch = self.evaluated(self.agent)
         self.selection = selection
@@ -164,10 +210,16 @@ class CellRun:
         self.eval_nonfinite = 0  # evaluation episodes ended by a non-finite action (run)
 
     def evaluated(self, agent: Agent) -> Callable:
-        """``agent``'s ``act_batch`` without exploration, its shapes checked."""
-        return shape_checked(
+        """``agent``'s ``act_batch`` without exploration, its shapes checked and its
+        actions real numbers (:func:`~agents.api.real_actions`)."""
+        checked = shape_checked(
             partial(agent.act_batch, explore=False), self.who, "act_batch", self.n_action
         )
+
+        def act_batch(observations: np.ndarray, **kwargs: Any) -> np.ndarray:
+            return real_actions(checked(observations, **kwargs), self.who, "act_batch")
+
+        return act_batch
 
     def _episode_ended(self, steps: int) -> None:
         """After a training episode ended, ``steps`` into the current segment."""
@@ -184,7 +236,7 @@ class CellRun:
             t0 = time.perf_counter()
             self.observation = train(
                 self.train_env,
-                agent,
+                cast(Agent, self.learner),
                 self.observation,
                 checkpoint - self.trained,
                 stats,
@@ -251,9 +303,17 @@ class CellRun:
 
     def best_agent(self) -> Agent:
         """A new agent of the cell with the selected weights (the last weights where no
-        selection episode was due)."""
-        state = self.selection.state or saved_state(self.agent)
-        return loaded(make_agent(self.cell.agent.agent, self.context), state)
+        selection episode was due), its ``save`` and ``load`` checked first to carry the
+        last weights (:func:`~benchmark.run.best_weights.round_trip_checked`)."""
+        fresh = round_trip_checked(
+            self.agent,
+            make_agent(self.cell.agent.agent, self.context),
+            self.evaluated,
+            probe_observations(self.selection, self.observation),
+            self.who,
+        )
+        state = self.selection.state
+        return fresh if state is None else loaded(fresh, state)
 
     def result(self, train_steps: int, wall_s: float) -> CellResult:
         """The cell's rows, trajectories, summary and saved agent."""
@@ -262,9 +322,12 @@ class CellRun:
         for r in self.rows:
             r.setdefault("agent", cell.agent.name)
             r["seed"] = cell.seed
-        # the agents' own counts of non-finite losses or model predictions (cumulative),
-        # and the episodes the agent ended with a non-finite action
-        nonfinite_losses = sum(v for k, v in stats.losses.items() if k.startswith("nonfinite"))
+        # the updates that returned a non-finite figure, or the agent's own count of its
+        # non-finite losses where larger; its other counts (model predictions); and the
+        # episodes it ended with a non-finite action
+        own = {k: v for k, v in stats.losses.items() if k.startswith("nonfinite")}
+        nonfinite_losses = max(self.learner.nonfinite_updates, own.pop("nonfinite_losses", 0))
+        nonfinite_losses += sum(own.values())
         meta = {
             "key": cell.key,
             "agent": cell.agent.name,
@@ -307,7 +370,7 @@ def run_cell(
     plan = EvaluationPlan.from_scenario(scenario)
     checkpoints = scenario.checkpoints()
     # every environment opened is closed, also when the cell fails (FMU folders, instances)
-    with ExitStack() as opened:
+    with global_generators_seeded(cell.seed), ExitStack() as opened:
         train_env, test_envs = _environments(scenario, plan, opened)
         selection = _selection(scenario, cell, opened)
         run = CellRun(scenario, design, cell, train_env, progress, torch_threads, selection)
