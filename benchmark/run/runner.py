@@ -530,6 +530,7 @@ def run_scenario(
             # nothing runs: the manifest stays that of the runs that ran the cells (their
             # executor, command and commit), not this call's, which started no worker
             store.remove_interrupted_writes()
+            CellProgress(scenario, len(cells), len(skipped), show_progress).close()
         else:
             with ExitStack() as opened:
                 ran_on, run_cells = _open_executor(
