@@ -50,7 +50,7 @@ import gymnasium
 import numpy as np
 import torch
 
-from benchmark.errors import ActionShapeError, UserInputError
+from benchmark.errors import ActionDtypeError, ActionShapeError, UserInputError
 from benchmark.plants.interface import PlantSpec
 from benchmark.plants.task import TaskSpec
 from benchmark.safety.design import SafetyDesign
@@ -60,6 +60,9 @@ if TYPE_CHECKING:
 
 T = TypeVar("T")
 
+REAL_KINDS = "iuf"
+"""NumPy dtype kinds of real numbers, what an action may be: signed and unsigned
+integers and floats."""
 GLOBAL_STREAM = 13
 """Second word of the global generators' seed ``SeedSequence([seed, 13])`` of a cell."""
 
@@ -215,15 +218,11 @@ def real_actions(actions: Any, who: str, method: str) -> np.ndarray:
     """An agent's actions as a new float64 array, where they are real numbers.
 
     Raises:
-        TypeError: actions of another dtype (complex, strings, objects, bools), which a
-            conversion to float64 would drop a part of or parse.
+        ActionDtypeError: actions of another dtype (complex, strings, objects, bools).
     """
     found = np.asarray(actions)
-    if found.dtype.kind not in "iuf":
-        raise TypeError(
-            f"{who}: {method} returned an action of dtype {found.dtype}; an action is real "
-            "numbers (an integer or floating dtype)"
-        )
+    if found.dtype.kind not in REAL_KINDS:
+        raise ActionDtypeError(who, method, str(found.dtype))
     return np.array(found, dtype=np.float64)
 
 
@@ -357,7 +356,7 @@ class Agent(ABC):
 
         Raises:
             ActionShapeError: an action of ``act`` not of shape ``(m,)``.
-            TypeError: an action of ``act`` not of real numbers (:func:`real_actions`).
+            ActionDtypeError: an action of ``act`` not of real numbers (:func:`real_actions`).
         """
         shape, who = (self.context.spec.n_action,), self.source()
         actions = []

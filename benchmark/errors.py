@@ -113,5 +113,25 @@ class ActionShapeError(ValueError):
         )
 
 
+class ActionDtypeError(TypeError):
+    """An agent's ``act`` or ``act_batch`` returned actions that are not real numbers
+    (complex, strings, objects, bools), which a conversion to float64 would drop a part
+    of or parse: a bug of the agent, found before any plant sees them; it fails the
+    agent's cell (found before a run, it is the scenario's :class:`UserInputError`).
+
+    Attributes:
+        who: the agent, as messages name it (``agent 'noisy' (drl)``).
+        method: ``"act"`` or ``"act_batch"``.
+        dtype: the dtype found, as NumPy names it (``complex128``).
+    """
+
+    def __init__(self, who: str, method: str, dtype: str) -> None:
+        self.who, self.method, self.dtype = who, method, dtype
+        super().__init__(
+            f"{who}: {method} returned an action of dtype {dtype}; an action is real "
+            "numbers (an integer or floating dtype)"
+        )
+
+
 class DesignError(Exception):
     """The safety design (LMI) is infeasible or its solution fails its checks."""

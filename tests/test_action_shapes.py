@@ -17,7 +17,7 @@ import pytest
 import yaml
 
 from benchmark.errors import ActionShapeError
-from benchmark.run.episode import shape_checked
+from benchmark.run.episode import actions_checked
 from benchmark.run.runner import run_scenario
 from benchmark.run.scenario import load_scenario
 
@@ -75,7 +75,7 @@ def test_every_output_is_checked_against_its_rows_and_the_plants_actions():
     def act_batch(observations, slots=None):
         return np.zeros((len(observations), 2 if len(observations) > 2 else 1))
 
-    checked = shape_checked(act_batch, "agent 'x' (y)", "act_batch", 1)
+    checked = actions_checked(act_batch, "agent 'x' (y)", "act_batch", 1)
     assert checked(np.zeros((2, 4)), slots=np.arange(2)).shape == (2, 1)
     with pytest.raises(ActionShapeError) as caught:
         checked(np.zeros((3, 4)), slots=np.arange(3))
@@ -83,6 +83,6 @@ def test_every_output_is_checked_against_its_rows_and_the_plants_actions():
         "agent 'x' (y): act_batch returned actions of shape (3, 2), expected (3, 1) "
         "(one row per observation, one value per plant action)"
     )
-    act = shape_checked(lambda o: np.zeros(()), "agent 'x' (y)", "act", 1)
+    act = actions_checked(lambda o: np.zeros(()), "agent 'x' (y)", "act", 1)
     with pytest.raises(ActionShapeError, match=r"act returned actions of shape \(\), expected"):
         act(np.zeros(4))

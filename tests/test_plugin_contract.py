@@ -20,7 +20,8 @@ import yaml
 
 from agents.api import Agent, AgentContext, Option
 from agents.registry import make_agent, resolve_agent_class
-from benchmark.errors import UserInputError
+from benchmark.errors import ActionDtypeError, UserInputError
+from benchmark.run.checks import preflight
 from benchmark.run.scenario import Scenario, load_scenario, scenario_design
 from benchmark.run.training import (
     Cell,
@@ -179,6 +180,17 @@ class NanLoss(Learner):
         return {"critic": float("nan")}
 
 
+class LateComplex(Learner):
+    """Learns as :class:`Learner`; once its gain is learned, its exploring actions (the
+    training's) are complex."""
+
+    name = "late_complex"
+
+    def act(self, observation: np.ndarray, explore: bool) -> np.ndarray:
+        action = super().act(observation, explore)
+        return action + 1j if explore and self.updates >= 10 else action
+
+
 class Abstract(Agent):
     """No ``act``."""
 
@@ -277,6 +289,27 @@ def test_a_cell_refuses_complex_actions_of_an_agents_own_act_batch(tmp_path):
     scenario, design = scenario_with(tmp_path, {"agent": ref(UnrealBatch)})
     with pytest.raises(TypeError, match="act_batch returned an action of dtype complex128"):
         run_plugin(scenario, design)
+
+
+@pytest.mark.parametrize("kind", ["complex", "str"])
+def test_actions_that_are_not_real_from_the_first_are_refused_before_any_work(tmp_path, kind):
+    scenario, _ = scenario_with(tmp_path, {"agent": ref(Unreal), "options": {"kind": kind}})
+    with pytest.raises(UserInputError) as caught:
+        preflight(scenario)
+    dtype = "complex128" if kind == "complex" else "<U"
+    assert caught.value.field == "agents.1"
+    assert caught.value.found.startswith(f"act returning dtype {dtype}")
+    assert caught.value.expected == "real numbers (an integer or floating dtype)"
+
+
+def test_a_training_action_that_turns_complex_fails_the_cell_before_the_plant_sees_it(tmp_path):
+    scenario, design = scenario_with(tmp_path, {"agent": ref(LateComplex)})
+    preflight(scenario)  # its first actions are real
+    with pytest.raises(ActionDtypeError) as caught:
+        run_plugin(scenario, design)
+    assert str(caught.value).startswith(
+        f"agent 'plugin' ({ref(LateComplex)}): act returned an action of dtype complex128"
+    )
 
 
 def test_an_agent_drawing_from_the_global_generators_repeats_with_its_seed(tmp_path):

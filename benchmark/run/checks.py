@@ -24,9 +24,9 @@ import numpy as np
 from agents.api import Agent, AgentContext, global_generators_kept
 from agents.registry import resolve_agent_class
 from benchmark.env.plant_env import PlantEnv
-from benchmark.errors import ActionShapeError, PlantFailure, UserInputError
+from benchmark.errors import ActionDtypeError, ActionShapeError, PlantFailure, UserInputError
 from benchmark.plants.plant_file import PlantDefinition, open_plant
-from benchmark.run.episode import shape_checked
+from benchmark.run.episode import actions_checked
 from benchmark.run.scenario import Scenario, scenario_design
 from benchmark.run.training import agent_context, agent_name
 from benchmark.safety.design import SafetyDesign
@@ -259,6 +259,14 @@ def check_agent_options(scenario: Scenario, design: SafetyDesign) -> dict[str, d
                     expected=f"shape {exc.expected}",
                     detail=str(exc),
                 ) from None
+            except ActionDtypeError as exc:
+                raise UserInputError(
+                    scenario.source,
+                    field=f"agents.{i}",
+                    found=f"{exc.method} returning dtype {exc.dtype}",
+                    expected="real numbers (an integer or floating dtype)",
+                    detail=str(exc),
+                ) from None
     finally:
         env.close()
     return resolved
@@ -271,11 +279,12 @@ def check_action_shapes(
     the shapes of its first actions on ``observation`` ``(n,)``: ``act`` as training
     calls it (exploring, for an agent that trains), and ``act_batch`` as evaluation
     calls it, on two rows in two slots. A plug-in's wrong shape is then found before any
-    work starts; the cells check every action again (:func:`shape_checked`). Any other
+    work starts; the cells check every action again (:func:`actions_checked`). Any other
     error of the agent's is left to the cells, which meet and report it as before.
 
     Raises:
         ActionShapeError: an action of the wrong shape.
+        ActionDtypeError: an action that is not real numbers.
         UserInputError: the agent refused its context when built.
     """
     m = context.spec.n_action
@@ -283,13 +292,15 @@ def check_action_shapes(
     with global_generators_kept():
         try:
             agent = cls(context)
-            act = shape_checked(partial(agent.act, explore=agent.trains), who, "act", m)
+            act = actions_checked(partial(agent.act, explore=agent.trains), who, "act", m)
             act(observation)
             for slot in (0, 1):
                 agent.start_episode(slot)
-            act_batch = shape_checked(partial(agent.act_batch, explore=False), who, "act_batch", m)
+            act_batch = actions_checked(
+                partial(agent.act_batch, explore=False), who, "act_batch", m
+            )
             act_batch(rows, slots=np.arange(2))
-        except (ActionShapeError, UserInputError):
+        except (ActionShapeError, ActionDtypeError, UserInputError):
             raise
         except Exception:  # noqa: BLE001, S110 (the cells meet and report it)
             return

@@ -35,8 +35,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from agents.api import REAL_KINDS, real_actions
 from benchmark.env.plant_env import PlantEnv
-from benchmark.errors import NONFINITE_ACTION, ActionShapeError
+from benchmark.errors import NONFINITE_ACTION, ActionDtypeError, ActionShapeError
 
 if TYPE_CHECKING:
     from agents.api import Agent
@@ -56,22 +57,29 @@ MAX_FAILED_RESETS = 100
 """Failed resets in a row after which training gives up (:func:`start_episode`)."""
 
 
-def shape_checked(act: Callable, who: str, method: str, n_action: int) -> Callable:
-    """``act`` with the shape of every output checked: an agent's ``act`` (``method``
-    ``"act"``, a :data:`Policy`: ``(m,)`` for ``m = n_action``) or its ``act_batch``
-    (``"act_batch"``, a :data:`BatchPolicy`: ``(k, m)`` for ``k`` observations).
-    ``who`` names the agent in the error (e.g. ``agent 'noisy' (drl)``).
+def actions_checked(act: Callable, who: str, method: str, n_action: int) -> Callable:
+    """``act`` with the shape and the dtype of every output checked: an agent's ``act``
+    (``method`` ``"act"``, a :data:`Policy`: ``(m,)`` for ``m = n_action``) or its
+    ``act_batch`` (``"act_batch"``, a :data:`BatchPolicy`: ``(k, m)`` for ``k``
+    observations, returned as a new float64 array). Both must be real numbers
+    (:func:`~agents.api.real_actions`). ``who`` names the agent in the error (e.g.
+    ``agent 'noisy' (drl)``).
 
     Raises:
         ActionShapeError: at the first output of another shape, before any plant sees it.
+        ActionDtypeError: at the first output that is not real numbers (complex, strings,
+            objects, bools), before any plant sees it.
     """
     if method == "act":
         expected = (n_action,)
 
         def checked(observation: np.ndarray) -> np.ndarray:
             action = act(observation)
-            if np.shape(action) != expected:
-                raise ActionShapeError(who, method, np.shape(action), expected)
+            found = np.asarray(action)
+            if found.shape != expected:
+                raise ActionShapeError(who, method, found.shape, expected)
+            if found.dtype.kind not in REAL_KINDS:
+                raise ActionDtypeError(who, method, str(found.dtype))
             return action
 
         return checked
@@ -81,9 +89,11 @@ def shape_checked(act: Callable, who: str, method: str, n_action: int) -> Callab
             actions = act(observations, **kwargs)
         except ActionShapeError as exc:  # found by the default act_batch, row by row
             raise ActionShapeError(who, exc.method, exc.found, exc.expected) from None
+        except ActionDtypeError as exc:
+            raise ActionDtypeError(who, exc.method, exc.dtype) from None
         if np.shape(actions) != (len(observations), n_action):
             raise ActionShapeError(who, method, np.shape(actions), (len(observations), n_action))
-        return actions
+        return real_actions(actions, who, method)
 
     return checked_batch
 
@@ -223,11 +233,11 @@ def train(
         stats: updated in place.
         progress: called with the steps done, at least every :data:`PROGRESS_EVERY`.
         who: the agent as an action of the wrong shape names it
-            (:func:`shape_checked`, which checks every one).
+            (:func:`actions_checked`, which checks every one).
         on_episode_end: called after each ended episode (``stats`` counted, before the
             next reset) with the steps this call has taken.
     """
-    act = shape_checked(partial(agent.act, explore=True), who, "act", env.plant_spec.n_action)
+    act = actions_checked(partial(agent.act, explore=True), who, "act", env.plant_spec.n_action)
     left = steps
     while left > 0:
         part = run_episode(env, act, observation, min(left, PROGRESS_EVERY), learner=agent)

@@ -29,7 +29,7 @@ from typing import Any, cast
 
 import numpy as np
 
-from agents.api import Agent, AgentContext, global_generators_seeded, real_actions
+from agents.api import Agent, AgentContext, global_generators_seeded
 from agents.registry import make_agent
 from benchmark.env.batched_env import PlantEnvBatch
 from benchmark.env.plant_env import PlantEnv
@@ -40,7 +40,7 @@ from benchmark.run.best_weights import (
     round_trip_checked,
     saved_state,
 )
-from benchmark.run.episode import TrainingStats, shape_checked, start_episode, train
+from benchmark.run.episode import TrainingStats, actions_checked, start_episode, train
 from benchmark.run.evaluation import (
     EvaluationPlan,
     condition_groups,
@@ -211,15 +211,10 @@ class CellRun:
 
     def evaluated(self, agent: Agent) -> Callable:
         """``agent``'s ``act_batch`` without exploration, its shapes checked and its
-        actions real numbers (:func:`~agents.api.real_actions`)."""
-        checked = shape_checked(
+        actions real numbers, as float64 (:func:`~benchmark.run.episode.actions_checked`)."""
+        return actions_checked(
             partial(agent.act_batch, explore=False), self.who, "act_batch", self.n_action
         )
-
-        def act_batch(observations: np.ndarray, **kwargs: Any) -> np.ndarray:
-            return real_actions(checked(observations, **kwargs), self.who, "act_batch")
-
-        return act_batch
 
     def _episode_ended(self, steps: int) -> None:
         """After a training episode ended, ``steps`` into the current segment."""

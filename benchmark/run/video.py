@@ -89,7 +89,7 @@ def _rendered_episode(store: RunStore, scenario: Scenario, replay: Replay) -> li
 
     from agents.registry import make_agent
     from benchmark.env.plant_env import PlantEnv
-    from benchmark.run.episode import run_episode, shape_checked
+    from benchmark.run.episode import actions_checked, run_episode
     from benchmark.run.evaluation import episode_seed
     from benchmark.run.training import agent_context, agent_name
 
@@ -115,7 +115,7 @@ def _rendered_episode(store: RunStore, scenario: Scenario, replay: Replay) -> li
             renderer.update_scene(plant.data, camera=camera)
             frames.append(Image.fromarray(np.asarray(renderer.render())))
 
-    act = shape_checked(
+    act = actions_checked(
         partial(agent.act, explore=False), agent_name(entry), "act", scenario.plant.spec.n_action
     )
     run_episode(env, act, obs, scenario.eval_episode_steps, on_step=render)
