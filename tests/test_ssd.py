@@ -95,14 +95,20 @@ def test_a_parameter_binding_in_another_unit_than_the_fmus_is_refused(tmp_path, 
     metres = '<ssv:Real value="0.1" unit="m"/>'
     assert metres in bundled_ssd()
     ssd = bundled_ssd().replace(metres, '<ssv:Real value="100" unit="mm"/>')
-    message = refused(bundled_plant(tmp_path, ssd), capsys)
-    line = line_of(ssd, "<ssd:ParameterBinding>")
-    assert str(tmp_path / "system.ssd") in message
-    assert f"field 'ParameterBinding of Component 'motor' (line {line})'" in message
     assert (
         "found \"pulley_radius = 100 in unit 'mm'\", expected the unit of DCMotor's "
         "pulley_radius: 'm'"
-    ) in message
+    ) in binding_refusal(tmp_path, ssd, capsys)
+
+
+def binding_refusal(folder: Path, ssd: str, capsys) -> str:
+    """The message of ``design`` refusing the bundled plant over ``ssd`` at the motor's
+    parameter binding, naming the SSD and the binding's line."""
+    message = refused(bundled_plant(folder, ssd), capsys)
+    line = line_of(ssd, "<ssd:ParameterBinding>")
+    assert str(folder / "system.ssd") in message
+    assert f"field 'ParameterBinding of Component 'motor' (line {line})'" in message
+    return message
 
 
 def unitless_motor(folder: Path) -> Path:
@@ -116,6 +122,72 @@ def unitless_motor(folder: Path) -> Path:
                 data = re.sub(rb' unit="[^"]*"', b"", data)
             dst.writestr(item, data)
     return copy
+
+
+def limited_motor(folder: Path, variable: str, limits: str) -> Path:
+    """The motor FMU with ``limits`` (``min="-12" max="12"``) declared on ``variable`` in
+    its model description (the same binary)."""
+    copy = folder / "limited_motor.fmu"
+    declaration = f'<Float64 name="{variable}" '.encode()
+    with zipfile.ZipFile(MOTOR) as src, zipfile.ZipFile(copy, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                assert data.count(declaration) == 1
+                data = data.replace(declaration, declaration + limits.encode() + b" ")
+            dst.writestr(item, data)
+    return copy
+
+
+def over_limited_motor(folder: Path, variable: str, limits: str) -> str:
+    """The bundled SSD over :func:`limited_motor`."""
+    motor = limited_motor(folder, variable, limits)
+    return bundled_ssd().replace(f'source="{MOTOR}"', f'source="{motor}"')
+
+
+@pytest.mark.parametrize(
+    "variable, limits, field, found",
+    [
+        (
+            "voltage",
+            'min="-12" max="12"',
+            "plant.action.motor.voltage",
+            "[-15, 15], beyond voltage's declared min -12 and max 12",
+        ),
+        (
+            "resistance",
+            'min="0.5"',
+            "plant.parameters.motor.resistance",
+            "[0.1, 100], beyond resistance's declared min 0.5 and max inf",
+        ),
+    ],
+    ids=["action", "parameter"],
+)
+def test_a_range_beyond_a_components_min_and_max_is_refused_at_its_connector(
+    tmp_path, capsys, variable, limits, field, found
+):
+    """The plant file's 15 V would reach a motor that clamps at 12 V as 12 V."""
+    message = refused(
+        bundled_plant(tmp_path, over_limited_motor(tmp_path, variable, limits)), capsys
+    )
+    assert str(tmp_path / "plant.yaml") in message
+    assert f"field '{field}'" in message
+    assert f'found "{found} in limited_motor.fmu"' in message
+    assert "(component motor)" in message
+
+
+def test_a_range_inside_a_components_min_and_max_is_accepted(tmp_path, capsys):
+    ssd = over_limited_motor(tmp_path, "voltage", 'min="-15" max="15"')
+    assert main(["design", str(bundled_plant(tmp_path, ssd))]) == 0, capsys.readouterr().err
+
+
+def test_a_parameter_binding_beyond_the_fmus_min_and_max_is_refused(tmp_path, capsys):
+    """The SSD binds ``pulley_radius`` to 0.1 m; the FMU here allows at most 0.05 m."""
+    ssd = over_limited_motor(tmp_path, "pulley_radius", 'min="0.01" max="0.05"')
+    assert (
+        "found \"pulley_radius = 0.1, beyond pulley_radius's declared min 0.01 and max 0.05 "
+        'in limited_motor.fmu"'
+    ) in binding_refusal(tmp_path, ssd, capsys)
 
 
 def loop_plant(folder: Path, master: str) -> tuple[Path, str]:

@@ -302,19 +302,25 @@ class CompositePlant:
             for c, links in zip(components, self._links, strict=True):
                 o, i = self._out_at[c.name], self._in_at[c.name]
                 n_in = len(c.writes) + len(c.disturbances)
+                (state_low, state_high), (action_low, action_high) = self._bounds_of(c)
                 spec = PlantSpec(
                     name=c.name,
                     kind="fmu",
                     control_period=h,
                     state_names=tuple(c.reads),
-                    state_low=np.full(len(c.reads), -np.inf),
-                    state_high=np.full(len(c.reads), np.inf),
+                    state_low=state_low,
+                    state_high=state_high,
                     action_names=tuple(c.writes),
-                    action_low=np.full(len(c.writes), -np.inf),
-                    action_high=np.full(len(c.writes), np.inf),
+                    action_low=action_low,
+                    action_high=action_high,
                     knowledge=GENERIC,  # a component is stepped, never learnt on
                     disturbance_names=tuple(c.disturbances),
                     parameter_names=tuple(c.parameters),
+                    parameter_ranges={
+                        variable: self.spec.parameter_ranges[name]
+                        for name, (owner, variable) in self._parameter_refs.items()
+                        if owner is c and name in self.spec.parameter_ranges
+                    },
                     fmu_path=structure.components[c.name].fmu_path,
                     options={k: v for k, v in self.spec.options.items() if k == "internal_step"},
                     plant_file=self.spec.plant_file,
@@ -324,13 +330,7 @@ class CompositePlant:
                         spec, state=self._out[o : o + len(c.reads)], inputs=self._in[i : i + n_in]
                     )
                 except UserInputError as exc:
-                    variable = str(exc.found).split(" ", 1)[0]
-                    raise UserInputError(
-                        self._source,
-                        field=c.fields.get(variable, exc.field),
-                        found=f"{c.name}.{exc.found}",
-                        expected=f"{exc.expected} (component {c.name})",
-                    ) from None
+                    raise self._component_error(c, exc) from None
                 c.plant.set_parameters(structure.components[c.name].parameter_values)
                 self._calls.append((links, c.plant.advance))
         except BaseException:
@@ -338,6 +338,52 @@ class CompositePlant:
                 if c.plant is not None:
                     c.plant.close()
             raise
+
+    def _bounds_of(self, c: _Component) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+        """The state bounds of ``c``'s outputs read and the action bounds of its inputs
+        written: the plant file's where one is the composite's state or action, else
+        infinite (no range), so that each component's FMU checks them against its
+        declared ``min`` and ``max`` as a single FMU does."""
+        spec = self.spec
+        given = {
+            "state": {
+                v: (lo, hi)
+                for (owner, v), lo, hi in zip(
+                    self._state_refs, spec.state_low, spec.state_high, strict=True
+                )
+                if owner is c
+            },
+            "action": {
+                v: (lo, hi)
+                for (owner, v), lo, hi in zip(
+                    self._action_refs, spec.action_low, spec.action_high, strict=True
+                )
+                if owner is c
+            },
+        }
+        unbounded = (-np.inf, np.inf)
+        return tuple(
+            (
+                np.array([given[group].get(v, unbounded)[0] for v in names], dtype=float),
+                np.array([given[group].get(v, unbounded)[1] for v in names], dtype=float),
+            )
+            for group, names in (("state", c.reads), ("action", c.writes))
+        )
+
+    def _component_error(self, c: _Component, exc: UserInputError) -> UserInputError:
+        """A component's refusal at the plant file's field of its variable: one naming its
+        field's variable (``plant.action.voltage``, a declared range) at the qualified
+        connector (``plant.action.motor.voltage``), else at the field that named the
+        variable the error starts with."""
+        group, _, variable = (exc.field or "").removeprefix("plant.").partition(".")
+        if variable:
+            field, found = f"plant.{group}.{c.name}.{variable}", exc.found
+        else:
+            variable = str(exc.found).split(" ", 1)[0]
+            field, found = c.fields.get(variable, exc.field), f"{c.name}.{exc.found}"
+        return UserInputError(
+            self._source, field=field, found=found, expected=f"{exc.expected} (component {c.name})"
+        )
 
     def parameters(self) -> dict[str, float]:
         return {

@@ -134,13 +134,31 @@ def _refuse_aliases(variables: dict[str, list[ModelVariable]], source: str, fmu:
                 )
 
 
+def declared_range(
+    variable: ModelVariable, fmu: Path, source: str, field: str
+) -> tuple[float, float]:
+    """``variable``'s declared ``[min, max]`` (its own or its declared type's; ``-inf`` and
+    ``inf`` where it declares none). An attribute that is not a number is refused at
+    ``field`` of ``source``."""
+    declared = [_number(variable, "min"), _number(variable, "max")]
+    if any(d is not None and math.isnan(d) for d in declared):
+        raise UserInputError(
+            source,
+            field=field,
+            found=f"{variable.name} min={variable.min!r} max={variable.max!r} in {fmu.name}",
+            expected="numbers as the declared min and max",
+        )
+    low, high = declared
+    return (-math.inf if low is None else low), (math.inf if high is None else high)
+
+
 def _refuse_wider_ranges(
     variables: dict[str, list[ModelVariable]], spec: PlantSpec, source: str
 ) -> None:
     """Refuse a range of the plant spec (a state's or an action's finite bounds, a tunable
     parameter's range) that reaches beyond its variable's declared ``min`` or ``max``: the
     FMU would clamp or refuse the values outside them (an action of 15 N applied as 5 N).
-    Infinite state and action bounds are no range (an SSP component's)."""
+    Infinite state and action bounds are no range (an SSP component's connected ones)."""
     fmu = spec.fmu_path.name
     ranges = {
         "state": zip(spec.state_low.tolist(), spec.state_high.tolist(), strict=True),
@@ -152,22 +170,14 @@ def _refuse_wider_ranges(
             if given is None:
                 continue
             low, high = given
-            declared = [_number(variable, "min"), _number(variable, "max")]
-            if any(d is not None and math.isnan(d) for d in declared):
-                raise UserInputError(
-                    source,
-                    field=f"plant.{group}.{variable.name}",
-                    found=f"{variable.name} min={variable.min!r} max={variable.max!r} in {fmu}",
-                    expected="numbers as the declared min and max",
-                )
-            fmu_low = -math.inf if declared[0] is None else declared[0]
-            fmu_high = math.inf if declared[1] is None else declared[1]
+            field = f"plant.{group}.{variable.name}"
+            fmu_low, fmu_high = declared_range(variable, spec.fmu_path, source, field)
             below = low < fmu_low and (group == "parameters" or math.isfinite(low))
             above = high > fmu_high and (group == "parameters" or math.isfinite(high))
             if below or above:
                 raise UserInputError(
                     source,
-                    field=f"plant.{group}.{variable.name}",
+                    field=field,
                     found=f"[{low:g}, {high:g}], beyond {variable.name}'s declared min "
                     f"{fmu_low:g} and max {fmu_high:g} in {fmu}",
                     expected="a range inside the FMU's [min, max] (the FMU would clamp or "

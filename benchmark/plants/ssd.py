@@ -23,7 +23,8 @@ does not read or check them:
   units at both ends of a connection (the master converts none; a connector without a unit
   agrees only with another without one), one connection per input;
 * every parameter binding's unit (``ssv:Real unit="mm"``, which FMPy reads) equal to the
-  FMU variable's unit, as a connector's must be (the value is passed as written);
+  FMU variable's unit, as a connector's must be (the value is passed as written), and its
+  value inside the variable's declared ``min`` and ``max``;
 * which outputs respond directly to inputs (direct feedthrough, from the FMUs'
   ``ModelStructure``), for the master's order (:mod:`benchmark.plants.composite`).
 
@@ -49,7 +50,12 @@ from fmpy.ssp.ssd import handle_system, ns, validate_tree
 from lxml import etree
 
 from benchmark.errors import UserInputError
-from benchmark.plants.fmu_model import EXTRACT_PREFIX, check_fmu_file, remove_stale_extractions
+from benchmark.plants.fmu_model import (
+    EXTRACT_PREFIX,
+    check_fmu_file,
+    declared_range,
+    remove_stale_extractions,
+)
 
 SSD_IN_ARCHIVE = "SystemStructure.ssd"
 """Where an ``.ssp`` archive holds its system structure (SSP 1.0, section 5)."""
@@ -323,7 +329,9 @@ def _component(
         model=model,
         variables=variables,
         connectors=tuple(connectors),
-        parameter_values=_parameter_values(element, fmpy_component, label, model, variables, path),
+        parameter_values=_parameter_values(
+            element, fmpy_component, label, (model, fmu_path), variables, path
+        ),
         implied_units=implied,
     )
 
@@ -398,13 +406,16 @@ def _parameter_values(
     element: etree._Element,
     fmpy_component,
     label: str,
-    model: ModelDescription,
+    fmu: tuple[ModelDescription, Path],
     variables: dict[str, ModelVariable],
     path: Path,
 ) -> dict[str, float]:
-    """The Real values of a component's parameter bindings, by FMU variable name; a
-    value's unit must be the FMU variable's (a unit on a variable without one is taken
-    as given, as for a connector)."""
+    """The Real values of a component's parameter bindings (``fmu``: its FMU's model
+    description and file), by FMU variable name; a value's unit must be the FMU
+    variable's (a unit on a variable without one is taken as given, as for a
+    connector), and the value inside the variable's declared ``[min, max]`` (the FMU
+    would clamp or refuse it)."""
+    model, fmu_path = fmu
     values: dict[str, float] = {}
     bindings = element.findall("ssd:ParameterBindings/ssd:ParameterBinding", namespaces=ns)
     for binding, parsed in zip(bindings, fmpy_component.parameterBindings, strict=True):
@@ -440,7 +451,18 @@ def _parameter_values(
                         f"{fmu_unit[0]!r} (a bound value is passed to the FMU as written, "
                         "not converted)",
                     )
-                values[variable.name] = float(parameter.value)
+                value = float(parameter.value)
+                low, high = declared_range(variable, fmu_path, str(path), where)
+                if not low <= value <= high:
+                    raise UserInputError(
+                        path,
+                        field=where,
+                        found=f"{name} = {parameter.value}, beyond {variable.name}'s declared "
+                        f"min {low:g} and max {high:g} in {fmu_path.name}",
+                        expected="a value inside the FMU's [min, max] (the FMU would clamp or "
+                        "refuse it)",
+                    )
+                values[variable.name] = value
     return values
 
 
