@@ -55,7 +55,7 @@ def by_hand(env, agent, design, figures):
             records.append(agent.step_record())  # noqa: B023 (one episode at a time)
             return action
 
-        _, actions, _ = rollout(env, act, plan.seed, plan.steps, plan.start)
+        _, actions, _, _ = rollout(env, act, plan.seed, plan.steps, plan.start)
         assert len(records) == len(actions)
         stacked = {k: np.concatenate([r[k] for r in records]) for k in records[0]}
         out.append(figures(stacked, env.plant_spec.control_period))

@@ -189,7 +189,7 @@ def test_a_trained_network_agent_agrees_within_the_measured_tolerance(cartpole):
     assert sorted(together) == sorted(alone) == list(range(len(plans)))
     task, drift, exempt = env.task, 0.0, 0
     for p in alone:
-        (e_a, _, f_a), (e_b, _, f_b) = alone[p], together[p]
+        (e_a, _, f_a, _), (e_b, _, f_b, _) = alone[p], together[p]
         np.testing.assert_array_equal(e_b[0], e_a[0])  # the same start
         if len(e_a) != len(e_b) or f_a != f_b:
             assert near_a_boundary(e_a, design, task, STATE_TOLERANCE)

@@ -314,7 +314,7 @@ def test_the_pole_an_agent_action_dropped_from_omega_stays_up_under_the_default(
             )
             assert agent.filter(start, agent.inner.act(start, False)).infeasible
             act = partial(agent.act, explore=False)
-            errors, actions, failure = rollout(test_env, act, episode_seed(1, 1, 6), 300, start)
+            errors, actions, failure, _ = rollout(test_env, act, episode_seed(1, 1, 6), 300, start)
             outcomes[when] = (failure, bool(test_env.task.classify(errors).unsafe.any()))
             if when == "least_violation":
                 assert actions[0].tolist() == [15.0]
@@ -358,7 +358,7 @@ def test_untrained_drl_under_the_filter_never_leaves_the_box_from_omega_starts(c
         agent.reset_diagnostics()
         for episode in range(6):
             start = omega_start(design, test_env.task, 0, 0, episode)
-            errors, _, failure = rollout(
+            errors, _, failure, _ = rollout(
                 test_env,
                 lambda s: agent.act(s, explore=False),
                 episode_seed(0, 0, episode),

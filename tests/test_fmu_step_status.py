@@ -16,16 +16,24 @@ import logging
 import subprocess
 import zipfile
 from pathlib import Path
+from types import SimpleNamespace
 
 import fmpy
 import numpy as np
+import pandas as pd
 import pytest
 
+from benchmark.env.batched_env import PlantEnvBatch
+from benchmark.env.plant_env import PlantEnv
 from benchmark.errors import PlantFailure
 from benchmark.plants.batched import FMUPlantBatch, PlantBatch
 from benchmark.plants.fmu import FMUPlant
 from benchmark.plants.interface import PlantSpec
 from benchmark.plants.plant_file import load_plant_definition
+from benchmark.report.notes import warnings_notes
+from benchmark.run.evaluation import EvaluationPlan, evaluate
+from benchmark.run.evaluation_oracle import evaluate_one_by_one
+from benchmark.safety.plant_design import design_for
 from tests.test_batched_fmu_loop import OwnPlants
 from tests.test_fmi2_plant import MODEL_IDENTIFIER, SOURCE_DIR, oscillator_spec
 from tests.vanderpol_fmus import (
@@ -317,3 +325,43 @@ def test_the_compiled_loop_reports_what_the_instances_own_steps_do(variant, spec
     else:
         assert compiled["failures"] == STEPS * [{}]
         assert sum(compiled["warnings"][-1]) > 0
+
+
+def test_the_evaluation_gives_each_episode_its_plant_warnings_batched_and_alone(specs):
+    """The clamping FMU warns at every step whose input is beyond ±5: each episode's row
+    counts its own such steps (from 0 at each reset, also in a slot reused by a later
+    episode), as its kept actions show, batched and one at a time alike."""
+    definition = load_plant_definition(specs["clamp"].plant_file)
+    plant = FMUPlant(definition.spec)
+    try:
+        design = design_for(definition, plant)
+    finally:
+        plant.close()
+    plan = EvaluationPlan((), ("reset",), 3, 12, None, trajectories=3)
+
+    def act_batch(observations: np.ndarray, slots: np.ndarray | None = None) -> np.ndarray:
+        return np.where(observations[:, :1] < 0.0, 8.0, -3.0)
+
+    batch = PlantEnvBatch(definition, size=2, one_run=True)
+    env = PlantEnv(definition)
+    try:
+        rows, kept, _ = evaluate(batch, act_batch, design, plan, 0, 0)
+        alone, _, _ = evaluate_one_by_one(env, lambda o: act_batch(o[None])[0], design, plan, 0, 0)
+    finally:
+        batch.close()
+        env.close()
+    clamped = [int(np.sum(np.abs(k["actions"]) > 5.0)) for k in kept]
+    assert 0 < sum(clamped) < sum(len(k["actions"]) for k in kept)
+    assert [r["plant_warnings"] for r in rows] == clamped
+    assert [r["plant_warnings"] for r in alone] == clamped
+
+
+def test_a_table_note_says_how_many_episodes_met_plant_warnings():
+    run = SimpleNamespace(name="x", episodes=pd.DataFrame({"plant_warnings": [0, 2, 3, 0]}))
+    assert warnings_notes([run])[0][0] == (
+        "Plant warnings: 2 of 4 evaluation episodes met calls that the plant's simulator "
+        "flagged as Warning, 5 in all; their results were used (the episode rows' "
+        "plant_warnings)"
+    )
+    quiet = SimpleNamespace(name="y", episodes=pd.DataFrame({"plant_warnings": [0, 0]}))
+    assert warnings_notes([quiet]) == []

@@ -277,7 +277,7 @@ def test_untrained_and_trained_drl_under_simplex_never_leave_the_box_from_omega_
         for episode in range(6):
             start = omega_start(design, test_env.task, 0, 0, episode)
             agent.start_episode()
-            errors, _, failure = rollout(
+            errors, _, failure, _ = rollout(
                 test_env,
                 lambda s: agent.act(s, explore=False),
                 episode_seed(0, 0, episode),

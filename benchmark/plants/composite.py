@@ -469,6 +469,12 @@ class CompositePlant:
             state[i] = outputs[j]
         return state
 
+    @property
+    def warnings(self) -> int:
+        """The components' FMI calls that returned Warning since the last :meth:`reset`
+        (:attr:`FMUPlant.warnings <benchmark.plants.fmu.FMUPlant.warnings>`), summed."""
+        return sum(plant.warnings for plant in self._plants)
+
     def _fail_non_finite(self) -> None:
         """Raise the failure of the first component, in stepping order, with a non-finite
         output: in a Gauss–Seidel sweep the later ones may only have received it; under

@@ -127,6 +127,11 @@ class Plant(Protocol):
 
     ``step`` returns a view of an internal buffer that the next call overwrites: copy it
     to keep it. A failed step raises :class:`benchmark.errors.PlantFailure`.
+
+    A plant whose simulator can flag a result that it still uses (an FMU's Warning
+    status) may count those calls since the last :meth:`reset` in an integer attribute
+    ``warnings``; the evaluation reports it per episode (``plant_warnings``,
+    :func:`plant_warnings`). A plant without one has none.
     """
 
     spec: PlantSpec
@@ -152,3 +157,9 @@ class Plant(Protocol):
     def close(self) -> None:
         """Release the simulator."""
         ...
+
+
+def plant_warnings(plant: Plant) -> int:
+    """The calls of ``plant``'s simulator since its last reset that returned a result
+    flagged but used (its ``warnings``, :class:`Plant`); 0 for a plant that counts none."""
+    return int(getattr(plant, "warnings", 0))

@@ -196,6 +196,27 @@ def budget_text(manifest: RunManifest) -> str:
     return text
 
 
+def warnings_notes(runs: Sequence[RunTables]) -> list[tuple[str, str]]:
+    """A sentence per run whose evaluation episodes met plant warnings (calls whose result
+    the simulator flagged but used, an FMU's Warning status): how many episodes of how
+    many, and the calls in all; none where no episode met one."""
+    notes = []
+    for run in runs:
+        if "plant_warnings" not in run.episodes:
+            continue
+        warned = run.episodes["plant_warnings"].fillna(0)
+        if not warned.gt(0).any():
+            continue
+        text = (
+            f"Plant warnings: {int(warned.gt(0).sum())} of {len(warned)} evaluation episodes "
+            f"met calls that the plant's simulator flagged as Warning, {int(warned.sum())} in "
+            "all; their results were used (the episode rows' plant_warnings)"
+        )
+        text = text if len(runs) == 1 else f"{run.name}: {text}"
+        notes.append((text, tex_escape(text)))
+    return notes
+
+
 def table_notes(runs: Sequence[RunTables], columns: Sequence[str]) -> list[tuple[str, str]]:
     """The sentences under a table (Markdown) and in its caption (LaTeX), as
     ``(markdown, latex)`` pairs, for the rows of ``runs`` shown in ``columns``."""
@@ -218,6 +239,7 @@ def table_notes(runs: Sequence[RunTables], columns: Sequence[str]) -> list[tuple
             text = text if len(runs) == 1 else f"{run.name}: {text}"
             notes.append((text, tex_escape(text)))
     notes += knowledge_notes(runs)
+    notes += warnings_notes(runs)
     legacy = [r.name for r in runs if r.legacy]
     if legacy and any(METRICS[key].kind == "reset" for key in columns):
         text = RANDOM_KIND_NOTE if len(runs) == 1 else f"{', '.join(legacy)}: {RANDOM_KIND_NOTE}"

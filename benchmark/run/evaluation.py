@@ -43,7 +43,7 @@ import numpy as np
 from benchmark.env.batched_env import PlantEnvBatch
 from benchmark.env.variations import BetaDisturbance
 from benchmark.plants.batched import batch_size_limit, has_own_batch
-from benchmark.plants.interface import PlantSpec
+from benchmark.plants.interface import PlantSpec, plant_warnings
 from benchmark.plants.task import TaskSpec
 from benchmark.report.metrics import episode_metrics_batch
 from benchmark.run.episode import BatchPolicy
@@ -57,12 +57,14 @@ START_KINDS = ("omega", "reset")
 ``evaluation.start_kinds``."""
 EpisodeStart = Callable[[int], None]
 """Called with the slot when an episode starts (an agent's ``start_episode``)."""
-Rollout = tuple[np.ndarray, np.ndarray, str | None]
-"""An episode: true errors ``(T+1, n)`` (start included), actions ``(T, m)``, and its
+Rollout = tuple[np.ndarray, np.ndarray, str | None, int]
+"""An episode: true errors ``(T+1, n)`` (start included), actions ``(T, m)``, its
 failure (None, ``"fall"``, the plant's reason or
-:data:`~benchmark.errors.NONFINITE_ACTION`). A plant failure at the reset is an episode
-of no step (``T = 0``, the requested start) with that failure; an episode the agent ended
-with a non-finite action has the steps before it."""
+:data:`~benchmark.errors.NONFINITE_ACTION`) and the plant's warnings over it (calls whose
+result its simulator flagged but used, :func:`~benchmark.plants.interface.plant_warnings`).
+A plant failure at the reset is an episode of no step (``T = 0``, the requested start)
+with that failure; an episode the agent ended with a non-finite action has the steps
+before it."""
 EpisodeDone = Callable[[int, Rollout], None]
 """Called with an episode's index in its evaluation and the episode, when it has ended."""
 SlotGroups = tuple[Sequence[int], Sequence[Sequence[int]]]
@@ -340,9 +342,9 @@ class EpisodeRows:
     def done(self, p: int, episode: Rollout) -> None:
         """Episode ``p`` ended (an :data:`EpisodeDone`)."""
         t0 = time.perf_counter()
-        errors, actions, failure = episode
+        errors, actions, failure, warnings = episode
         figures = {} if self.records is None else self.records.figures(self.spec.control_period)
-        self.measured(p, errors, failure, figures)
+        self.measured(p, errors, failure, {"plant_warnings": warnings, **figures})
         plan = self.episodes[p]
         if plan.kind == self.kept_kind and plan.index < self.trajectories:
             self.kept[p] = {
@@ -413,18 +415,24 @@ def rollouts_batched(
     queues = [iter(group) for group in groups[1]]
     pending = [queues[group] for group in groups[0]]
 
+    def ended(p: int, slot: int, steps: int, failure: str | None) -> None:
+        """Plan ``p``'s episode in ``slot`` ended, ``steps`` steps in, with ``failure``."""
+        if records is not None:
+            records.finish(slot, steps)
+        warned = plant_warnings(envs.plants.plants[slot])
+        done(p, (errors[slot, : steps + 1].copy(), actions[slot, :steps].copy(), failure, warned))
+
     def start(slot: int) -> bool:
         """Start the next plan that takes a step in ``slot``; False when none is left."""
         for p in pending[slot]:
             plan = plans[p]
             options = None if plan.start is None else {"error": plan.start}
             obs, info = envs.reset(slot, seed=plan.seed, options=options, steps=plan.steps)
+            errors[slot, 0] = envs.errors[slot]
             if info["failure"] is not None or plan.steps == 0:
-                if records is not None:
-                    records.finish(slot, 0)
-                done(p, (envs.errors[slot][None].copy(), np.empty((0, m)), info["failure"]))
+                ended(p, slot, 0, info["failure"])
                 continue
-            observations[slot], errors[slot, 0] = obs, envs.errors[slot]
+            observations[slot] = obs
             plan_of[slot], limit[slot], taken[slot] = p, plan.steps, 0
             if started is not None:
                 started(slot)
@@ -443,19 +451,15 @@ def rollouts_batched(
         actions[rows, t] = commanded
         taken[rows] = t + 1 - result.refused  # a refused non-finite action is no step
         observations[rows] = result.observations
-        ended = result.terminated | result.truncated
-        finished = ended | (t + 1 >= limit[rows])
+        stopped = result.terminated | result.truncated
+        finished = stopped | (t + 1 >= limit[rows])
         if not finished.any():
             continue
         keep = ~finished  # the rows that go on, in their order, and the refilled slots
         for j in np.flatnonzero(finished).tolist():
             slot = int(rows[j])
-            steps = int(taken[slot])
-            failure = result.failures[j] if ended[j] else None
-            episode = (errors[slot, : steps + 1].copy(), actions[slot, :steps].copy(), failure)
-            if records is not None:
-                records.finish(slot, steps)
-            done(int(plan_of[slot]), episode)
+            failure = result.failures[j] if stopped[j] else None
+            ended(int(plan_of[slot]), slot, int(taken[slot]), failure)
             keep[j] = start(slot)
         rows = rows[keep]
 

@@ -21,6 +21,7 @@ from collections.abc import Callable
 import numpy as np
 
 from benchmark.env.plant_env import PlantEnv
+from benchmark.plants.interface import plant_warnings
 from benchmark.report.metrics import episode_metrics
 from benchmark.run.episode import Policy, run_episode
 from benchmark.run.evaluation import (
@@ -50,7 +51,7 @@ def rollout(
     if info["failure"] is not None:
         if records is not None:
             records.finish(0, 0)
-        return env.error[None, :], np.empty((0, m)), info["failure"]
+        return env.error[None, :], np.empty((0, m)), info["failure"], plant_warnings(env.plant)
     errors = np.empty((steps + 1, n))
     actions = np.empty((steps, m))
     errors[0] = env.error
@@ -65,7 +66,8 @@ def rollout(
     part = run_episode(env, act, obs, steps, on_step=record)
     if records is not None:
         records.finish(0, part.steps)
-    return errors[: part.steps + 1], actions[: part.steps], part.failure
+    warned = plant_warnings(env.plant)
+    return errors[: part.steps + 1], actions[: part.steps], part.failure, warned
 
 
 class OneByOneRows(EpisodeRows):
