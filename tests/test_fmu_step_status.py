@@ -356,12 +356,21 @@ def test_the_evaluation_gives_each_episode_its_plant_warnings_batched_and_alone(
     assert [r["plant_warnings"] for r in alone] == clamped
 
 
-def test_a_table_note_says_how_many_episodes_met_plant_warnings():
-    run = SimpleNamespace(name="x", episodes=pd.DataFrame({"plant_warnings": [0, 2, 3, 0]}))
+def test_a_table_note_says_how_many_episodes_of_its_rows_met_plant_warnings():
+    """Counted over the table's agents and conditions, cells without the count left out."""
+    episodes = pd.DataFrame(
+        {
+            "agent": ["a", "a", "a", "a", "b", "a"],
+            "condition": ["c", "c", "c", "c", "c", "hidden"],
+            "plant_warnings": [0, 2, 3, np.nan, 7, 9],
+        }
+    )
+    table = pd.DataFrame({"agent": ["a"], "condition": ["c"]})
+    run = SimpleNamespace(name="x", episodes=episodes, table=table)
     assert warnings_notes([run])[0][0] == (
-        "Plant warnings: 2 of 4 evaluation episodes met calls that the plant's simulator "
+        "Plant warnings: 2 of 3 evaluation episodes met calls that the plant's simulator "
         "flagged as Warning, 5 in all; their results were used (the episode rows' "
         "plant_warnings)"
     )
-    quiet = SimpleNamespace(name="y", episodes=pd.DataFrame({"plant_warnings": [0, 0]}))
+    quiet = SimpleNamespace(name="y", episodes=episodes, table=table.assign(agent=["none"]))
     assert warnings_notes([quiet]) == []

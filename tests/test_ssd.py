@@ -190,6 +190,14 @@ def test_a_parameter_binding_beyond_the_fmus_min_and_max_is_refused(tmp_path, ca
     ) in binding_refusal(tmp_path, ssd, capsys)
 
 
+@pytest.mark.parametrize("value", ["NaN", "INF"])
+def test_a_parameter_binding_that_is_not_finite_is_refused_at_the_binding(tmp_path, capsys, value):
+    metres = '<ssv:Real value="0.1" unit="m"/>'
+    ssd = bundled_ssd().replace(metres, f'<ssv:Real value="{value}" unit="m"/>')
+    message = binding_refusal(tmp_path, ssd, capsys)
+    assert f"found 'pulley_radius = {value}', expected a finite number" in message
+
+
 def loop_plant(folder: Path, master: str) -> tuple[Path, str]:
     """Two motors, each one's force driving the other's velocity input: both outputs
     respond directly to those inputs, an algebraic loop."""

@@ -36,6 +36,7 @@ in the plant file instead), system-level parameter bindings, parameter mappings,
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import shutil
@@ -452,6 +453,13 @@ def _parameter_values(
                         "not converted)",
                     )
                 value = float(parameter.value)
+                if not math.isfinite(value):
+                    raise UserInputError(
+                        path,
+                        field=where,
+                        found=f"{name} = {parameter.value}",
+                        expected="a finite number",
+                    )
                 low, high = declared_range(variable, fmu_path, str(path), where)
                 if not low <= value <= high:
                     raise UserInputError(

@@ -197,14 +197,20 @@ def budget_text(manifest: RunManifest) -> str:
 
 
 def warnings_notes(runs: Sequence[RunTables]) -> list[tuple[str, str]]:
-    """A sentence per run whose evaluation episodes met plant warnings (calls whose result
-    the simulator flagged but used, an FMU's Warning status): how many episodes of how
-    many, and the calls in all; none where no episode met one."""
+    """A sentence per run whose evaluation episodes of the agents and conditions its table
+    shows (at any checkpoint) met plant warnings (calls whose result the simulator flagged
+    but used, an FMU's Warning status): how many episodes of how many that count them,
+    and the calls in all; none where no episode met one. Cells written before the count
+    existed have none and are left out of both."""
     notes = []
     for run in runs:
-        if "plant_warnings" not in run.episodes:
+        episodes = run.episodes
+        if "plant_warnings" not in episodes:
             continue
-        warned = run.episodes["plant_warnings"].fillna(0)
+        shown = episodes["agent"].isin(run.table["agent"]) & episodes["condition"].isin(
+            run.table["condition"]
+        )
+        warned = episodes.loc[shown, "plant_warnings"].dropna()
         if not warned.gt(0).any():
             continue
         text = (
