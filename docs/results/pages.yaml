@@ -25,6 +25,7 @@ a1_fig4:
   - scenario: scenarios/snow_road.yaml
 a1_safe_region:
   - scenario: scenarios/wet_road.yaml
+  - scenario: scenarios/a1_friction_curriculum.yaml
 safe_baselines:
   - scenario: scenarios/cartpole_safe_baselines.yaml
 sb3_td3:
