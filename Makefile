@@ -74,7 +74,7 @@ mutate: setup
 	$(PY) tests/mutation/mutate.py $(MODULES)
 
 perf: setup
-	$(PY) -m benchmark.perf
+	$(PY) -m benchmark.perf $(if $(ONLY),--only $(ONLY))
 
 # The docs site (mkdocs.yml, docs/): built with --strict, so a broken link, a missing page
 # or a page left out of the navigation fails; served at http://127.0.0.1:8000.

@@ -29,6 +29,7 @@ two measurements taken back to back in the same process.
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import json
 import sys
@@ -205,34 +206,68 @@ def _optional(module: str, function: str) -> dict | str:
     return getattr(mod, function)()
 
 
-def main() -> int:
+SECTIONS: dict[str, tuple[str, str]] = {
+    "training": ("benchmark.perf.training", "measure_training"),
+    "lockstep": ("benchmark.perf.lockstep", "measure_lockstep"),
+    "a1": ("benchmark.perf.a1", "measure_a1"),
+    "a1_qp": ("benchmark.perf.a1", "measure_a1_qp"),
+    "a1_breakdown": ("benchmark.perf.a1", "a1_evaluation_breakdown"),
+    "a1_map": ("benchmark.perf.a1", "a1_map_evaluation"),
+    "a1_tick_break_even": ("benchmark.perf.a1", "a1_tick_break_even"),
+    "agents": ("benchmark.perf.agents", "measure_agents"),
+    "evaluation": ("benchmark.perf.evaluation", "measure_evaluation"),
+    "composite": ("benchmark.perf.composite", "measure_composite"),
+    "comparisons": ("benchmark.perf.comparisons", "measure_comparisons"),
+    "certificates": ("benchmark.perf.certificates", "measure_certificates"),
+}
+"""The sections after the environment step, in their order: name -> (module, function)."""
+ORDER = ("env_step", *SECTIONS, "executors", "harness")
+"""Every section's name, in the order of a whole run."""
+
+
+def chosen_sections(argv: list[str]) -> list[str]:
+    """The sections that ``argv`` asks for (``--only a1_map,env_step``: those, in
+    :data:`ORDER`; none: all). An unknown name exits 2 naming it and the names."""
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmark.perf",
+        description="The speed and memory benchmarks (make perf), as ratios measured in one run.",
+    )
+    parser.add_argument(
+        "--only",
+        metavar="SECTION[,SECTION...]",
+        help="run these sections only (default: all, about 36 minutes): " + ", ".join(ORDER),
+    )
+    args = parser.parse_args(argv)
+    if args.only is None:
+        return list(ORDER)
+    asked = [name.strip() for name in args.only.split(",")]
+    unknown = [name for name in asked if name not in ORDER]
+    if unknown or not any(asked):
+        parser.error(f"--only: found {args.only!r}, expected sections among " + ", ".join(ORDER))
+    return [name for name in ORDER if name in asked]
+
+
+def main(argv: list[str] | None = None) -> int:
+    sections = chosen_sections(sys.argv[1:] if argv is None else argv)
     report: dict[str, object] = {}
-    print("== environment step (µs, best of 3) ==", flush=True)
-    report["env_step"] = env_step_costs()
-    print(json.dumps(report["env_step"], indent=2), flush=True)
-    for name, module, function in (
-        ("training", "benchmark.perf.training", "measure_training"),
-        ("lockstep", "benchmark.perf.lockstep", "measure_lockstep"),
-        ("a1", "benchmark.perf.a1", "measure_a1"),
-        ("a1_qp", "benchmark.perf.a1", "measure_a1_qp"),
-        ("a1_breakdown", "benchmark.perf.a1", "a1_evaluation_breakdown"),
-        ("a1_map", "benchmark.perf.a1", "a1_map_evaluation"),
-        ("a1_tick_break_even", "benchmark.perf.a1", "a1_tick_break_even"),
-        ("agents", "benchmark.perf.agents", "measure_agents"),
-        ("evaluation", "benchmark.perf.evaluation", "measure_evaluation"),
-        ("composite", "benchmark.perf.composite", "measure_composite"),
-        ("comparisons", "benchmark.perf.comparisons", "measure_comparisons"),
-        ("certificates", "benchmark.perf.certificates", "measure_certificates"),
-    ):
+    if "env_step" in sections:
+        print("== environment step (µs, best of 3) ==", flush=True)
+        report["env_step"] = env_step_costs()
+        print(json.dumps(report["env_step"], indent=2), flush=True)
+    for name, (module, function) in SECTIONS.items():
+        if name not in sections:
+            continue
         print(f"== {name} ==", flush=True)
         report[name] = _optional(module, function)
         print(json.dumps(report[name], indent=2, default=str), flush=True)
-    print("== executor scaling (8-cell grid) ==", flush=True)
-    report["executors"] = executor_scaling()
-    print(json.dumps(report["executors"], indent=2), flush=True)
-    print("== harness overhead (mid-size run, 1 worker) ==", flush=True)
-    report["harness"] = harness_overhead()
-    print(json.dumps(report["harness"], indent=2), flush=True)
+    if "executors" in sections:
+        print("== executor scaling (8-cell grid) ==", flush=True)
+        report["executors"] = executor_scaling()
+        print(json.dumps(report["executors"], indent=2), flush=True)
+    if "harness" in sections:
+        print("== harness overhead (mid-size run, 1 worker) ==", flush=True)
+        report["harness"] = harness_overhead()
+        print(json.dumps(report["harness"], indent=2), flush=True)
     return 0
 
 
