@@ -35,6 +35,7 @@ import json
 import sys
 import tempfile
 import time
+from functools import partial
 from pathlib import Path
 
 import gymnasium as gym
@@ -249,25 +250,18 @@ def chosen_sections(argv: list[str]) -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     sections = chosen_sections(sys.argv[1:] if argv is None else argv)
-    report: dict[str, object] = {}
-    if "env_step" in sections:
-        print("== environment step (µs, best of 3) ==", flush=True)
-        report["env_step"] = env_step_costs()
-        print(json.dumps(report["env_step"], indent=2), flush=True)
-    for name, (module, function) in SECTIONS.items():
-        if name not in sections:
-            continue
-        print(f"== {name} ==", flush=True)
-        report[name] = _optional(module, function)
-        print(json.dumps(report[name], indent=2, default=str), flush=True)
-    if "executors" in sections:
-        print("== executor scaling (8-cell grid) ==", flush=True)
-        report["executors"] = executor_scaling()
-        print(json.dumps(report["executors"], indent=2), flush=True)
-    if "harness" in sections:
-        print("== harness overhead (mid-size run, 1 worker) ==", flush=True)
-        report["harness"] = harness_overhead()
-        print(json.dumps(report["harness"], indent=2), flush=True)
+    own = {
+        "env_step": ("environment step (µs, best of 3)", env_step_costs),
+        "executors": ("executor scaling (8-cell grid)", executor_scaling),
+        "harness": ("harness overhead (mid-size run, 1 worker)", harness_overhead),
+    }
+    for name in sections:
+        if name in own:
+            heading, measure = own[name]
+        else:
+            heading, measure = name, partial(_optional, *SECTIONS[name])
+        print(f"== {heading} ==", flush=True)
+        print(json.dumps(measure(), indent=2, default=str), flush=True)
     return 0
 
 

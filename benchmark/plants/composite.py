@@ -345,29 +345,20 @@ class CompositePlant:
         infinite (no range), so that each component's FMU checks them against its
         declared ``min`` and ``max`` as a single FMU does."""
         spec = self.spec
-        given = {
-            "state": {
+
+        def bounds(refs: list, low: np.ndarray, high: np.ndarray, names: list[str]) -> tuple:
+            given = {
                 v: (lo, hi)
-                for (owner, v), lo, hi in zip(
-                    self._state_refs, spec.state_low, spec.state_high, strict=True
-                )
+                for (owner, v), lo, hi in zip(refs, low, high, strict=True)
                 if owner is c
-            },
-            "action": {
-                v: (lo, hi)
-                for (owner, v), lo, hi in zip(
-                    self._action_refs, spec.action_low, spec.action_high, strict=True
-                )
-                if owner is c
-            },
-        }
-        unbounded = (-np.inf, np.inf)
-        return tuple(
-            (
-                np.array([given[group].get(v, unbounded)[0] for v in names], dtype=float),
-                np.array([given[group].get(v, unbounded)[1] for v in names], dtype=float),
-            )
-            for group, names in (("state", c.reads), ("action", c.writes))
+            }
+            pairs = [given.get(v, (-np.inf, np.inf)) for v in names]
+            pairs = np.array(pairs, dtype=float).reshape(len(names), 2)
+            return pairs[:, 0].copy(), pairs[:, 1].copy()
+
+        return (
+            bounds(self._state_refs, spec.state_low, spec.state_high, c.reads),
+            bounds(self._action_refs, spec.action_low, spec.action_high, c.writes),
         )
 
     def _component_error(self, c: _Component, exc: UserInputError) -> UserInputError:
