@@ -31,6 +31,7 @@ from benchmark.plants.fmu import FMUPlant
 from benchmark.plants.interface import PlantSpec
 from benchmark.plants.plant_file import load_plant_definition
 from benchmark.report.notes import warnings_notes
+from benchmark.run.episode import TrainingStats, start_episode, train
 from benchmark.run.evaluation import EvaluationPlan, evaluate
 from benchmark.run.evaluation_oracle import evaluate_one_by_one
 from benchmark.safety.plant_design import design_for
@@ -356,8 +357,46 @@ def test_the_evaluation_gives_each_episode_its_plant_warnings_batched_and_alone(
     assert [r["plant_warnings"] for r in alone] == clamped
 
 
+class ClampedPushes:
+    """A learner that pushes beyond the clamping FMU's ±5 on every third step and keeps
+    its actions (the steps the FMU must warn at)."""
+
+    def __init__(self) -> None:
+        self.actions: list[float] = []
+
+    def act(self, observation: np.ndarray, explore: bool = False) -> np.ndarray:
+        self.actions.append(8.0 if len(self.actions) % 3 == 0 else -3.0)
+        return np.array([self.actions[-1]])
+
+    def observe(self, *transition) -> None:
+        pass
+
+    def update(self) -> dict[str, float]:
+        return {}
+
+
+def test_training_counts_the_plant_warnings_of_ended_episodes_and_the_one_under_way(specs):
+    """Training of 23 steps in episodes of 10: two ended episodes and three steps of a
+    third. The count after it (ended episodes plus the one under way) equals the steps
+    whose action is beyond ±5 (one in three: 8 of 23), and the ended episodes' count
+    those of their 20 steps (7)."""
+    definition = load_plant_definition(specs["clamp"].plant_file)
+    env = PlantEnv(definition, episode_steps=10)
+    agent, stats = ClampedPushes(), TrainingStats()
+    try:
+        observation = start_episode(env, stats, seed=0)
+        train(env, agent, observation, 23, stats)
+        under_way = stats.warnings_so_far(env)
+    finally:
+        env.close()
+    assert stats.episodes == 2 and len(agent.actions) == 23
+    assert stats.plant_warnings == sum(abs(a) > 5 for a in agent.actions[:20]) == 7
+    assert under_way == sum(abs(a) > 5 for a in agent.actions) == 8
+
+
 def test_a_table_note_says_how_many_episodes_of_its_rows_met_plant_warnings():
-    """Counted over the table's agents and conditions, cells without the count left out."""
+    """Counted over the table's agents and conditions, cells without the count left out;
+    training's calls once per agent and seed of the table's agents."""
     episodes = pd.DataFrame(
         {
             "agent": ["a", "a", "a", "a", "b", "a"],
@@ -366,11 +405,32 @@ def test_a_table_note_says_how_many_episodes_of_its_rows_met_plant_warnings():
         }
     )
     table = pd.DataFrame({"agent": ["a"], "condition": ["c"]})
-    run = SimpleNamespace(name="x", episodes=episodes, table=table)
+    quiet_cells = pd.DataFrame({"agent": ["a"], "seed": [0], "train_plant_warnings": [0.0]})
+    run = SimpleNamespace(name="x", episodes=episodes, table=table, cells=quiet_cells)
     assert warnings_notes([run])[0][0] == (
         "Plant warnings: 2 of 3 evaluation episodes met calls that the plant's simulator "
-        "flagged as Warning, 5 in all; their results were used (the episode rows' "
-        "plant_warnings)"
+        "flagged as Warning, 5 in all (the episode rows' plant_warnings); their results "
+        "were used"
     )
-    quiet = SimpleNamespace(name="y", episodes=episodes, table=table.assign(agent=["none"]))
+    cells = pd.DataFrame(
+        {
+            "agent": ["a", "a", "a", "b", "a"],
+            "seed": [0, 0, 1, 0, 2],
+            "condition": ["c", "hidden", "c", "c", "c"],
+            "train_plant_warnings": [4.0, 4.0, 0.0, 50.0, np.nan],
+        }
+    )
+    trained = SimpleNamespace(name="z", episodes=episodes.iloc[:0], table=table, cells=cells)
+    assert warnings_notes([trained])[0][0] == (
+        "Plant warnings: training met 4 calls that the plant's simulator flagged as Warning, "
+        "in 1 of 2 cells (train_plant_warnings); their results were used"
+    )
+    both = SimpleNamespace(name="w", episodes=episodes, table=table, cells=cells)
+    assert warnings_notes([both])[0][0].endswith(
+        "5 in all (the episode rows' plant_warnings); training met 4 such calls, in 1 of 2 "
+        "cells (train_plant_warnings); their results were used"
+    )
+    quiet = SimpleNamespace(
+        name="y", episodes=episodes, table=table.assign(agent=["none"]), cells=cells
+    )
     assert warnings_notes([quiet]) == []

@@ -240,6 +240,8 @@ _ENVIRONMENT_TRAINING_COUNTS = {
     "falls": "training episodes ended by a fall",
     "plant_failures": "training episodes ended by a plant failure",
     "episodes": "training episodes ended",
+    "plant_warnings": "calls of the plant's simulator in training whose result it flagged "
+    "as a warning but used (an FMU's Warning status)",
 }
 _AGENT_TRAINING_COUNTS = {name: what for name, *_, what in ASSURANCE_TRAINING_COUNTS}
 TRAINING_COUNTS = {**_ENVIRONMENT_TRAINING_COUNTS, **_AGENT_TRAINING_COUNTS}
@@ -321,6 +323,7 @@ def _metrics() -> tuple[Metric, ...]:
             ("falls", "falls", "episodes", "lower"),
             ("plant_failures", "plant fail", "episodes", "lower"),
             ("episodes", "episodes", "episodes", None),
+            ("plant_warnings", "warn.", "calls", "lower"),
             *(counted[:4] for counted in ASSURANCE_TRAINING_COUNTS),
         )
     ]

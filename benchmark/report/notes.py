@@ -197,27 +197,44 @@ def budget_text(manifest: RunManifest) -> str:
 
 
 def warnings_notes(runs: Sequence[RunTables]) -> list[tuple[str, str]]:
-    """A sentence per run whose evaluation episodes of the agents and conditions its table
-    shows (at any checkpoint) met plant warnings (calls whose result the simulator flagged
-    but used, an FMU's Warning status): how many episodes of how many that count them,
-    and the calls in all; none where no episode met one. Cells written before the count
-    existed have none and are left out of both."""
+    """A sentence per run whose episodes of the agents and conditions its table shows met
+    plant warnings (calls whose result the simulator flagged but used, an FMU's Warning
+    status): how many evaluation episodes (at any checkpoint) of how many that count
+    them, and the calls in all; and the calls in the training of how many of the shown
+    agents' cells. None where no episode met one. Cells written before the counts existed
+    have none and are left out."""
     notes = []
     for run in runs:
+        parts = []
         episodes = run.episodes
-        if "plant_warnings" not in episodes:
+        if "plant_warnings" in episodes:
+            shown = episodes["agent"].isin(run.table["agent"]) & episodes["condition"].isin(
+                run.table["condition"]
+            )
+            warned = episodes.loc[shown, "plant_warnings"].dropna()
+            if warned.gt(0).any():
+                parts.append(
+                    f"{int(warned.gt(0).sum())} of {len(warned)} evaluation episodes met "
+                    "calls that the plant's simulator flagged as Warning, "
+                    f"{int(warned.sum())} in all (the episode rows' plant_warnings)"
+                )
+        cells = run.cells
+        if "train_plant_warnings" in cells:
+            trained = cells[cells["agent"].isin(run.table["agent"])].drop_duplicates(
+                ["agent", "seed"]
+            )
+            counted = trained["train_plant_warnings"].dropna()
+            if counted.gt(0).any():
+                what = (
+                    "such calls" if parts else "calls that the plant's simulator flagged as Warning"
+                )
+                parts.append(
+                    f"training met {int(counted.sum())} {what}, in "
+                    f"{int(counted.gt(0).sum())} of {len(counted)} cells (train_plant_warnings)"
+                )
+        if not parts:
             continue
-        shown = episodes["agent"].isin(run.table["agent"]) & episodes["condition"].isin(
-            run.table["condition"]
-        )
-        warned = episodes.loc[shown, "plant_warnings"].dropna()
-        if not warned.gt(0).any():
-            continue
-        text = (
-            f"Plant warnings: {int(warned.gt(0).sum())} of {len(warned)} evaluation episodes "
-            f"met calls that the plant's simulator flagged as Warning, {int(warned.sum())} in "
-            "all; their results were used (the episode rows' plant_warnings)"
-        )
+        text = f"Plant warnings: {'; '.join(parts)}; their results were used"
         text = text if len(runs) == 1 else f"{run.name}: {text}"
         notes.append((text, tex_escape(text)))
     return notes

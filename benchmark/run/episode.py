@@ -38,6 +38,7 @@ import numpy as np
 from agents.api import REAL_KINDS, real_actions
 from benchmark.env.plant_env import PlantEnv
 from benchmark.errors import NONFINITE_ACTION, ActionDtypeError, ActionShapeError
+from benchmark.plants.interface import plant_warnings
 
 if TYPE_CHECKING:
     from agents.api import Agent
@@ -178,6 +179,10 @@ class TrainingStats:
             ends episodes on one, by leaving the safety box.
         nonfinite_actions: episodes ended by the agent's non-finite action (the
             agent's numerical failures, counted apart from the plant's).
+        plant_warnings: the plant's warnings over the ended episodes and failed resets
+            (calls whose result its simulator flagged but used,
+            :func:`~benchmark.plants.interface.plant_warnings`); the episode under way
+            adds :meth:`warnings_so_far`.
         losses: the last update's losses.
     """
 
@@ -187,7 +192,12 @@ class TrainingStats:
     falls: int = 0
     violation_episodes: int = 0
     nonfinite_actions: int = 0
+    plant_warnings: int = 0
     losses: dict[str, float] = field(default_factory=dict)
+
+    def warnings_so_far(self, env: PlantEnv) -> int:
+        """:attr:`plant_warnings` with those of the episode under way on ``env``."""
+        return self.plant_warnings + plant_warnings(env.plant)
 
 
 def start_episode(env: PlantEnv, stats: TrainingStats, seed: int | None = None) -> np.ndarray:
@@ -206,6 +216,7 @@ def start_episode(env: PlantEnv, stats: TrainingStats, seed: int | None = None) 
         stats.episodes += 1
         stats.plant_failures += 1
         stats.violation_episodes += 1
+        stats.plant_warnings += plant_warnings(env.plant)
         seed = None  # the next reset continues the seeded generator
     raise RuntimeError(
         f"{env.plant_spec.name}: {MAX_FAILED_RESETS} resets failed in a row, the last "
@@ -253,6 +264,7 @@ def train(
             stats.falls += part.failure == "fall"
             stats.nonfinite_actions += refused
             stats.violation_episodes += part.terminated
+            stats.plant_warnings += plant_warnings(env.plant)
             if on_episode_end is not None:
                 on_episode_end(steps - left)
             observation = start_episode(env, stats)

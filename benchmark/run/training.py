@@ -249,6 +249,7 @@ class CellRun:
                 "falls": stats.falls,
                 "plant_failures": stats.plant_failures,
                 "episodes": stats.episodes,
+                "plant_warnings": stats.warnings_so_far(self.train_env),
                 **agent.training_counts(),
             }
         )
@@ -339,6 +340,7 @@ class CellRun:
             "train_plant_failures": stats.plant_failures,
             "train_falls": stats.falls,
             "train_violation_episodes": stats.violation_episodes,
+            "train_plant_warnings": stats.warnings_so_far(self.train_env),
             "train_curve": self.train_curve,
             "numerical_failures": int(nonfinite_losses)
             + stats.nonfinite_actions
