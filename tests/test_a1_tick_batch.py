@@ -20,7 +20,12 @@ from benchmark.plants.a1 import tick_batch
 from benchmark.plants.a1.adapter import A1Plant
 from benchmark.plants.a1.controller import solve_3x3
 from benchmark.plants.a1.kinematics import leg_inverse_kinematics
-from benchmark.plants.a1.plant_batch import TICK_BATCH_BREAK_EVEN, A1PlantBatch, walking
+from benchmark.plants.a1.plant_batch import (
+    TICK_BATCH_BREAK_EVEN,
+    TICK_BATCH_LARGEST,
+    A1PlantBatch,
+    walking,
+)
 from benchmark.plants.a1.tick_batch import (
     leg_inverse_kinematics_batch,
     py_max,
@@ -98,31 +103,43 @@ def walk(batch, actions: np.ndarray) -> tuple[np.ndarray, dict[int, tuple[int, s
     return states, failures
 
 
-@pytest.mark.parametrize("size", [TICK_BATCH_BREAK_EVEN, TICK_BATCH_BREAK_EVEN + 3])
+@pytest.mark.parametrize(
+    ("size", "break_even", "largest"),
+    [
+        (TICK_BATCH_BREAK_EVEN, TICK_BATCH_BREAK_EVEN, TICK_BATCH_LARGEST),
+        (TICK_BATCH_BREAK_EVEN + 3, TICK_BATCH_BREAK_EVEN, TICK_BATCH_LARGEST),
+        (TICK_BATCH_BREAK_EVEN + 3, 5, 7),
+    ],
+)
 def test_the_vectorised_tick_gives_every_robot_its_per_robot_trajectory(
-    size: int, monkeypatch: pytest.MonkeyPatch
+    size: int, break_even: int, largest: int, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """``size`` robots on frictions 0.25-0.8 and commands -1.5 to 1.5 m/s, 60 agent steps
     (600 ticks) of random residuals, two of them started to fall within a step: the batch
-    (vectorised at this size) and each robot stepped by itself give equal states after
-    every step, the same failures at the same steps with the same reasons, the same last
-    torques and the same controller and MPC variables (the warm starts' active sets)."""
-    ticks = []
-    original = tick_batch.TickBatch.tick
-    monkeypatch.setattr(
-        tick_batch.TickBatch, "tick", lambda self: ticks.append(1) or original(self)
-    )
+    (vectorised at this size, in chunks of at most ``largest`` robots: 16 robots as 5, 5
+    and 6) and each robot stepped by itself give equal states after every step, the same
+    failures at the same steps with the same reasons, the same last torques and the same
+    controller and MPC variables (the warm starts' active sets)."""
+    chunks = []
+    original = tick_batch.TickBatch.__init__
+
+    def recording(self, controllers, residuals) -> None:
+        chunks.append(len(controllers))
+        original(self, controllers, residuals)
+
+    monkeypatch.setattr(tick_batch.TickBatch, "__init__", recording)
     rng = np.random.default_rng(7)
     frictions = rng.choice([0.25, 0.3, 0.35, 0.5, 0.8], size)
     commands = rng.choice([-1.5, -1.0, -0.5, 0.5, 1.0, 1.5], size)
     actions = rng.uniform(-4.0, 4.0, (60, size, 6))
     alone, together = robots(frictions, commands, 2), robots(frictions, commands, 2)
     one_by_one = A1PlantBatch(alone, break_even=size + 1)
-    batched = A1PlantBatch(together)
+    batched = A1PlantBatch(together, break_even, largest)
     states_alone, failures_alone = walk(one_by_one, actions)
-    assert not ticks
+    assert not chunks
     states_together, failures_together = walk(batched, actions)
-    assert ticks  # the vectorised tick ran
+    expected = [size] if size <= largest else [5, 5, 6]
+    assert chunks[: len(expected)] == expected  # the first step's vectorised ticks
     assert {0, 1} <= set(failures_alone) != set(range(size))
     assert failures_together == failures_alone
     assert np.array_equal(states_together, states_alone, equal_nan=True)

@@ -492,13 +492,15 @@ def _walking_robots(size: int, seed: int) -> list[A1Plant]:
 
 
 def a1_tick_break_even(
-    sizes: tuple[int, ...] = (4, 8, 13, 16, 32, 64, 108), steps: int = 25, seed: int = 0
+    sizes: tuple[int, ...] = (4, 8, 13, 16, 32, 64, 108, 360), steps: int = 25, seed: int = 0
 ) -> dict:
     """Time per robot and agent step (us) of ``size`` walking robots (zero residual)
     stepped one by one and by :class:`~benchmark.plants.a1.plant_batch.A1PlantBatch`'s
-    vectorised tick, for each of ``sizes``: the break-even is the smallest size whose
-    ratio (one by one over batched) exceeds 1. The two ways alternate in rounds on
-    copies of the same robots (the machine may be shared), the best of 2 rounds each."""
+    vectorised tick (above :data:`~benchmark.plants.a1.plant_batch.TICK_BATCH_LARGEST`
+    robots in chunks, as the harness steps them; 360 is ``wet_road``'s map), for each of
+    ``sizes``: the break-even is the smallest size whose ratio (one by one over batched)
+    exceeds 1. The two ways alternate in rounds on copies of the same robots (the
+    machine may be shared), the best of 2 rounds each."""
     from benchmark.plants.a1.plant_batch import A1PlantBatch
 
     result: dict = {}

@@ -3,7 +3,8 @@
 :class:`A1PlantBatch` is the :class:`~benchmark.plants.batched.PlantBatch` that
 :func:`~benchmark.plants.batched.open_plant_batch` opens for the A1. A step of at least
 :data:`TICK_BATCH_BREAK_EVEN` robots of the stance MPC runs each controller tick of all
-of them at once (:class:`~benchmark.plants.a1.tick_batch.TickBatch`), their physics and
+of them at once (:class:`~benchmark.plants.a1.tick_batch.TickBatch`; more than
+:data:`TICK_BATCH_LARGEST` in near-equal chunks), their physics and
 MPC re-plans robot by robot; a step of fewer robots (or of the single-step QP
 controller) steps each robot by itself (:meth:`A1Plant.step
 <benchmark.plants.a1.adapter.A1Plant.step>`). Both give every robot the same
@@ -13,6 +14,7 @@ same reasons, and leave the controllers in the same state.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 
 import mujoco
@@ -28,6 +30,13 @@ TICK_BATCH_BREAK_EVEN = 13
 :func:`~benchmark.perf.a1.a1_tick_break_even`), the batched step of this many robots
 takes as long as their steps one by one; fewer step one by one."""
 
+TICK_BATCH_LARGEST = 64
+"""The most robots one vectorised tick takes: a step of more runs them in near-equal
+chunks, each chunk's whole step before the next's. Measured (``make perf``,
+:func:`~benchmark.perf.a1.a1_tick_break_even`), a robot's batched step costs least
+near this size; at 108 and 180 robots in one tick it costs more, each robot's MuJoCo
+data falling out of the cache between its physics steps."""
+
 
 class A1PlantBatch(PlantBatch):
     """``N`` :class:`~benchmark.plants.a1.adapter.A1Plant` robots of one spec (module
@@ -36,34 +45,47 @@ class A1PlantBatch(PlantBatch):
     Args:
         plants: the robots.
         break_even: the fewest robots a vectorised step takes.
+        largest: the most robots one vectorised tick takes (at least ``break_even``).
     """
 
-    def __init__(self, plants: Sequence[A1Plant], break_even: int = TICK_BATCH_BREAK_EVEN) -> None:
+    def __init__(
+        self,
+        plants: Sequence[A1Plant],
+        break_even: int = TICK_BATCH_BREAK_EVEN,
+        largest: int = TICK_BATCH_LARGEST,
+    ) -> None:
         super().__init__(plants)
         self.break_even = break_even
+        self.largest = max(largest, break_even)
         self._vectorised = self.plants[0].controller.settings.stance == "mpc"
 
     def step(
         self, rows: Rows, actions: np.ndarray, disturbances: np.ndarray | None = None
     ) -> dict[int, str]:
         """:meth:`PlantBatch.step <benchmark.plants.batched.PlantBatch.step>`, with the
-        vectorised tick where ``rows`` are at least :attr:`break_even` robots."""
+        vectorised tick where ``rows`` are at least :attr:`break_even` robots, in
+        near-equal chunks of at most :attr:`largest` robots, each chunk's whole step
+        before the next's."""
         indices = list(range(self.size)) if rows is None else rows.tolist()
         if not self._vectorised or len(indices) < self.break_even:
             return super().step(rows, actions, disturbances)
         failures: dict[int, str] = {}
-        live: list[int] = []
-        residuals = []
-        for j, i in enumerate(indices):
-            disturbance = None if disturbances is None else disturbances[j]
-            try:
-                residuals.append(self.plants[i].begin_step(actions[j], disturbance))
-            except PlantFailure as failure:
-                failures[i] = failure.reason
-                continue
-            live.append(i)
-        if live:
-            self._ticks(live, residuals, failures)
+        chunks = -(-len(indices) // self.largest)
+        bounds = [len(indices) * k // chunks for k in range(chunks + 1)]
+        for start, stop in itertools.pairwise(bounds):
+            live: list[int] = []
+            residuals = []
+            for j in range(start, stop):
+                i = indices[j]
+                disturbance = None if disturbances is None else disturbances[j]
+                try:
+                    residuals.append(self.plants[i].begin_step(actions[j], disturbance))
+                except PlantFailure as failure:
+                    failures[i] = failure.reason
+                    continue
+                live.append(i)
+            if live:
+                self._ticks(live, residuals, failures)
         return failures
 
     def _ticks(self, live: list[int], residuals: list, failures: dict[int, str]) -> None:
