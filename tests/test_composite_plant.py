@@ -236,13 +236,18 @@ def test_an_initial_state_the_components_ignore_is_a_plant_file_error(tmp_path):
 
 
 def test_a_component_that_cannot_initialise_fails_the_reset_and_recovers(plants):
+    """The failed reset keeps none of the last episode's warnings, in any component (the
+    ones after the failing one are never reset); the next reset starts as before."""
     ours = plants(composite())
     start = np.array([0.1, 0.0, 0.0, 0.0])
     ours.reset(start)
     expected = ours.step(np.array([4.0])).copy()
     ours.set_parameters({"motor.resistance": 0.0})
+    for part in ours._plants:  # as if the last episode had met warnings in each
+        part.warnings = 3
     with pytest.raises(PlantFailure, match="FMU motor: cannot initialise"):
         ours.reset(start)
+    assert ours.warnings == 0
     ours.set_parameters({"motor.resistance": 1.0})
     ours.reset(start)
     np.testing.assert_array_equal(ours.step(np.array([4.0])), expected)

@@ -419,6 +419,8 @@ class CompositePlant:
             for plant, variables, at in self._initial_groups:
                 plant.set_parameters({v: values[i] for v, i in zip(variables, at, strict=True)})
         self._initial_overridden = state is not None
+        for plant in self._plants:  # a part's failed reset leaves none of the last episode's
+            plant.warnings = 0
         for plant in self._plants:
             plant.reset()
         for i, j in self._state_at:
