@@ -218,6 +218,29 @@ def test_friction_reaches_floor_feet_and_contacts() -> None:
     )
 
 
+def test_each_robot_has_its_own_model_equal_to_a_parse_of_the_file(
+    model: mujoco.MjModel,
+) -> None:
+    """A robot's model (a copy of the process's one parse) has every array of a fresh
+    parse of ``a1.xml``, bit for bit; one robot's parameters leave another's model and
+    the next robot's as parsed."""
+    first, second = A1Plant(a1_spec()), A1Plant(a1_spec())
+    first.set_parameters({"friction": 0.37, "payload_mass": 3.0})
+    first.reset()
+    arrays = [
+        name
+        for name in dir(model)
+        if not name.startswith("_") and isinstance(getattr(model, name), np.ndarray)
+    ]
+    assert len(arrays) > 100
+    for robot in (second, A1Plant(a1_spec())):
+        for name in arrays:
+            assert np.array_equal(getattr(robot.model, name), getattr(model, name)), name
+        assert robot.model.opt.timestep == model.opt.timestep
+    assert first.model.geom("floor").friction[0] == pytest.approx(0.37)
+    assert second.model.geom("floor").friction[0] == model.geom("floor").friction[0]
+
+
 def test_payload_sets_total_mass_without_accumulating() -> None:
     plant = A1Plant(a1_spec())
     plant.set_parameters({"payload_mass": 3.0})

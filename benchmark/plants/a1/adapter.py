@@ -37,6 +37,8 @@ multiple of the 2 ms controller tick; 0.02 s by default = 10 ticks of the 500 Hz
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import replace
@@ -172,7 +174,7 @@ class A1Plant:
         self._check_spec(spec)
         self.spec = spec
         self.rng = rng
-        self.model = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
+        self.model = copy.copy(_parsed_model())  # the robot's own: its parameters edit it
         self.data = mujoco.MjData(self.model)
         self.controller = LocomotionController(self.model, self.data, controller_settings(spec))
         self.geometry = self.controller.geometry
@@ -464,3 +466,10 @@ class A1Plant:
     def close(self) -> None:
         """Release the simulator (nothing is held outside Python objects)."""
         self._failed = True
+
+
+@functools.cache
+def _parsed_model() -> mujoco.MjModel:
+    """``a1.xml`` parsed once per process; each robot takes a copy (``mj_copyModel``,
+    every field the same as a parse of its own, at a tenth of the time)."""
+    return mujoco.MjModel.from_xml_path(str(MODEL_PATH))
