@@ -2,12 +2,13 @@
 # snow_road.yaml, which train alike (snow, 0.5 m/s) and test on the same safe-region
 # map, differing only in their two written-out conditions. Here the four conditions
 # share one training and one map per agent and seed, at about half the two runs' cost
-# (about 420 CPU minutes against 800 on the development machine). Each condition's
-# numbers are those of its half's own run, bit for bit: an evaluation draws from
-# generators keyed by (run seed, condition, episode), never from the training's
-# (tests/test_runner.py, "do not depend on the other conditions"), and the two halves'
-# cells were measured equal on their shared map and training. The friction values and
-# their sources: snow_road.yaml's header.
+# (85.9 min with --workers 2 on two free cores, 2026-12-25). The trainings are the
+# halves' (an evaluation never draws from the training's generators), and so are the
+# snow conditions' numbers, which come first here as in snow_road.yaml. The wet
+# conditions and the map are other starts of the same law: an evaluation's generators
+# are keyed by (run seed, condition index, episode), and they sit two places further
+# down than in wet_road.yaml (docs/results/a1_fig4.md, "Both roads in one run"). The
+# friction values and their sources: snow_road.yaml's header.
 version: 1
 name: a1_fig4
 description: A1 trained on snow at 0.5 m/s; tested on snow at 1.0 and 0.5 m/s and on a wet road at -1.4 and -0.4 m/s (Fig. 4)

@@ -214,9 +214,10 @@ def test_a_conditions_rows_and_the_training_do_not_depend_on_the_other_condition
     """The tiny scenario run with its two test conditions and with ``beta`` alone: the
     same ``beta`` episodes at every checkpoint and the same training (curve, violations,
     final agent), bit for bit, since the evaluation draws from generators keyed by (run
-    seed, condition, episode) and never from the training's. This is what lets one
+    seed, condition index, episode) and never from the training's. This is what lets one
     scenario hold both halves of a figure that train alike (``scenarios/a1_fig4.yaml``)
-    and give each half's numbers exactly."""
+    with each half's trainings, and the numbers of the conditions that keep their
+    index (a condition further down draws other starts)."""
     data = yaml.safe_load(TINY.read_text())
     data["agents"] = [{"agent": "drl"}]
     both, alone = dict(data), dict(data, test=[data["test"][0]])

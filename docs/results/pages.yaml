@@ -23,6 +23,7 @@ a1_sweep:
 a1_fig4:
   - scenario: scenarios/wet_road.yaml
   - scenario: scenarios/snow_road.yaml
+  - scenario: scenarios/a1_fig4.yaml
 a1_safe_region:
   - scenario: scenarios/wet_road.yaml
   - scenario: scenarios/a1_friction_curriculum.yaml
