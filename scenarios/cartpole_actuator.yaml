@@ -24,7 +24,7 @@ agents:
   - agent: mbdrl
     options: {exploration_noise: 0.2}
   - agent: lmi
-seeds: [0, 1, 2]
+seeds: [0, 1, 2, 3, 4, 5]   # six paired seeds: the fewest at which the exact paired test can reach p < 0.05
 budget:
   total_steps: 50000
   eval_interval: 5000

@@ -32,7 +32,7 @@ agents:
       hyperparameters: {gamma: 0.4, batch_size: 128, learning_starts: 128}
       policy_kwargs: {net_arch: [128, 128, 128]}
   - agent: lmi
-seeds: [0, 1, 2]
+seeds: [0, 1, 2, 3, 4, 5]   # six paired seeds: the fewest at which the exact paired test can reach p < 0.05
 budget:
   total_steps: 50000
   eval_interval: 5000
