@@ -329,8 +329,10 @@ class RunStore:
 
     def trajectories(self) -> list[dict]:
         """Kept trajectories: ``{"cell", "condition", "episode", "errors", "actions"}``, with
-        ``cell`` the cell's key (``<agent>__seed<k>``), ``errors`` ``(T+1, n)`` and
-        ``actions`` ``(T, m)``."""
+        ``cell`` the cell's key (``<agent>__seed<k>``), ``errors`` ``(T+1, n)`` (the true
+        errors) and ``actions`` ``(T, m)``: the agent's commands as it gave them, before the
+        plant's clipping to its action bounds and before the action variations (latency,
+        noise)."""
         out = []
         for key in sorted(self.finished()):
             path = self.cells / f"{key}.npz"
