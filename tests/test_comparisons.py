@@ -134,6 +134,76 @@ def test_censored_steps_to_safe_is_worse_than_any_reached_value():
     assert tie["probability_of_improvement"] == 0.5 and tie["p_value"] == 1.0
 
 
+def test_paired_censored_direction_is_the_paired_signs():
+    # 26 paired seeds: on 20 the agent is safe 1,000 steps before the reference (10k,
+    # 20k, ... 200k), on 6 it never is (the reference at 5k). The sign test on 20 wins and
+    # 6 losses: 2 · Σ_{k ≤ 6} C(26, k) / 2²⁶ = 2 · 313,912 / 2²⁶ = 0.0094 (9,999 random
+    # flips here). All-pairs P(better) = 210/676 is below ½ (each reached value loses to
+    # the reference's 5k seeds and its lower ones) with an interval below ½: the two
+    # point different ways, so the verdict is undecided, never "worse"
+    reached = np.arange(1, 21) * 10_000.0
+    agent = samples(np.r_[reached - 1000, [math.inf] * 6])
+    out = compare(agent, samples(np.r_[reached, [5000.0] * 6]), "lower", rng())
+    assert out["p_value"] == pytest.approx(2 * 313_912 / 2**26, abs=0.003)
+    assert out["probability_of_improvement"] == pytest.approx(210 / 676, rel=1e-12)
+    assert out["probability_of_improvement_ci95_high"] < 0.5
+    assert out["verdict"] == "no detectable difference"
+    # 13 seeds (every flip enumerated), 11 wins and 2 losses: p = 2 · 92 / 2¹³; with the
+    # agent safe at 1k, P(better) = 143/169 agrees with the signs: "better"
+    early = samples(np.r_[[1000.0] * 11, [math.inf] * 2])
+    reference = samples(np.r_[np.arange(1, 12) * 10_000.0, [5000.0] * 2])
+    agreeing = compare(early, reference, "lower", rng())
+    assert agreeing["p_value"] == pytest.approx(2 * 92 / 8192, rel=1e-12)
+    assert agreeing["probability_of_improvement"] == pytest.approx(143 / 169, rel=1e-12)
+    assert agreeing["verdict"] == "better"
+
+
+def test_the_same_values_in_another_order_are_no_difference():
+    # (0.1, 0.2, 0.3) against (0.3, 0.2, 0.1): the means are equal, though NumPy's
+    # mean(a) − mean(b) is 5.6e-17; no difference is observed, so no seeds to decide
+    a, b = samples([0.1, 0.2, 0.3]), samples([0.3, 0.2, 0.1])
+    assert np.mean(a.values) - np.mean(b.values) != 0.0
+    out = compare(a, b, "lower", rng())
+    assert out["difference"] == 0.0
+    assert out["verdict"] == "no detectable difference"
+    assert out["seeds_to_decide_method"] == "no difference observed"
+    assert math.isnan(out["seeds_to_decide"])
+
+
+def test_grid_steps_to_safe_is_censored_where_the_grid_ran_at_every_checkpoint():
+    from benchmark.report.comparisons import EpisodeIndex, metric_samples
+
+    # the agent safe on the grid at 10k on seeds 0-5 and never on 6-9, the reference at
+    # 20k on all ten: 6 paired wins and 4 losses, sign test 1 − C(10,5)/2¹⁰ = 772/1024
+    n = 10
+    cells = pd.DataFrame(
+        {
+            "agent": ["a"] * n + ["ref"] * n,
+            "condition": "c",
+            "seed": list(range(n)) * 2,
+            "steps_to_safe_grid": [10_000.0] * 6 + [NAN] * 4 + [20_000.0] * n,
+            "training_curve": True,
+            "grid_curve": True,
+        }
+    )
+    episodes = pd.DataFrame(
+        {"agent": ["a"], "condition": "c", "seed": 0, "kind": "omega", "step": 1}
+        | {"in_envelope_start": True, "episode": 0}
+    )
+    index = EpisodeIndex(episodes)
+    agent = metric_samples(cells, index, "c", "a", "steps_to_safe_grid")
+    reference = metric_samples(cells, index, "c", "ref", "steps_to_safe_grid")
+    assert list(agent.values) == [10_000.0] * 6 + [math.inf] * 4
+    out = compare(agent, reference, "lower", rng())
+    assert out["p_value"] == pytest.approx(772 / 1024, rel=1e-12)
+    assert out["verdict"] == "no detectable difference"
+    # without the grid at every checkpoint a seed has no grid steps-to-safe: left out
+    cells["grid_curve"] = [True] * 6 + [False] * 4 + [True] * n
+    assert list(metric_samples(cells, index, "c", "a", "steps_to_safe_grid").seeds) == [
+        0, 1, 2, 3, 4, 5,
+    ]  # fmt: skip
+
+
 def test_improvement_equals_rliable_and_brute_force():
     gen = np.random.default_rng(3)
     for _ in range(20):

@@ -569,6 +569,7 @@ def test_std_over_seeds_has_n_minus_one_degrees_of_freedom():
             "seed": [0, 1, 2],
             "condition": ["c"] * 3,
             "training_curve": [True] * 3,
+            "grid_curve": [True] * 3,
             **{col: [1.0, 2.0, 6.0] for col in aggregation.SUMMARY_COLUMNS},
         }
     )

@@ -11,7 +11,8 @@
    of the cell's summary (:func:`benchmark.report.metrics.training_safety`)
    (:func:`cell_table`). A best-weights row (``<label>_best``) is evaluated once, with
    weights selected at a step of their own: it has no training curve
-   (``training_curve`` False), so no steps-to-safe and no area;
+   (``training_curve`` False), so no steps-to-safe and no area; the grid has a
+   steps-to-safe only where every checkpoint evaluated it (``grid_curve``);
 3. per agent and condition over seeds: mean, std and the 95 % Student-t confidence
    interval (:func:`benchmark.report.metrics.seed_statistics`) (:func:`summary_table`).
 
@@ -193,10 +194,9 @@ def cell_table(checkpoints: pd.DataFrame, meta: list[dict]) -> pd.DataFrame:
             final[f"steps_to_safe_{kind}"] = steps_to_safe(at, values) if len(at) else math.nan
             final[f"violation_auc_{kind}"] = violation_auc(at, values) if len(at) else math.nan
         grid_rates = group["violation_rate_grid"]
+        final["grid_curve"] = grid_curve = bool(curve and grid_rates.notna().all())
         final["steps_to_safe_grid"] = (
-            steps_to_safe(steps, grid_rates.to_numpy())
-            if curve and grid_rates.notna().all()
-            else math.nan
+            steps_to_safe(steps, grid_rates.to_numpy()) if grid_curve else math.nan
         )
         last_grid = group[group["envelope_invariance"].notna()].tail(1)
         for name in GRID_METRICS:
@@ -236,7 +236,9 @@ def summary_table(
                 row.update({f"{key}_{stat}": figures[stat] for stat in STATISTICS})
             curves = group[group["training_curve"]] if len(group) else group
             for kind in EVALUATION_KINDS:
-                reached = int(curves[f"steps_to_safe_{kind}"].notna().sum())
-                row[f"steps_to_safe_{kind}_reached"] = f"{reached}/{len(curves)}"
+                # the grid's steps-to-safe needs the grid at every checkpoint
+                of = curves[curves["grid_curve"]] if kind == "grid" and len(curves) else curves
+                reached = int(of[f"steps_to_safe_{kind}"].notna().sum())
+                row[f"steps_to_safe_{kind}_reached"] = f"{reached}/{len(of)}"
             rows.append(row)
     return pd.DataFrame(rows)

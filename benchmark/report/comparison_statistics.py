@@ -17,6 +17,9 @@ LEVEL = 0.95
 ALPHA = 0.05
 BOOTSTRAP_RESAMPLES = 2000
 PERMUTATION_RESAMPLES = 9999
+ZERO_DIFFERENCE_RTOL = 1e-12
+"""A difference of means this small relative to the means is float rounding, not a
+difference (:func:`mean_difference`)."""
 
 
 @dataclass(frozen=True)
@@ -125,6 +128,18 @@ def bootstrap(
         draws = rng.integers(len(s.seeds), size=(resamples, len(s.seeds)))
         out.append(s.values[draws] if not episodic else _episode_means(draws, s, None, rng)[..., 0])
     return out[0], out[1]
+
+
+def mean_difference(a: np.ndarray, b: np.ndarray) -> float:
+    """``mean(a) − mean(b)`` from exactly rounded sums (``math.fsum``): the same values in
+    any order give exactly 0. A difference within :data:`ZERO_DIFFERENCE_RTOL` of the
+    means' size is rounding (of rates such as ``k/N`` summed in another grouping) and
+    counts as 0."""
+    mean_a, mean_b = math.fsum(a.tolist()) / len(a), math.fsum(b.tolist()) / len(b)
+    difference = mean_a - mean_b
+    if abs(difference) <= ZERO_DIFFERENCE_RTOL * max(abs(mean_a), abs(mean_b)):
+        return 0.0
+    return difference
 
 
 def difference_sign(d: np.ndarray) -> np.ndarray:

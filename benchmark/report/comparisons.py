@@ -22,11 +22,16 @@ For each comparison (agent ``A`` against reference ``B``, one condition, one met
   within seeds would blur each seed's value and pull the share towards one half, so that
   the interval could leave out its point).
 * **IQM** (interquartile mean, ``rliable``) of each agent's seeds, from 4 seeds on.
-* **p**: the exact two-sided permutation test of the difference of means
+* **p**: the two-sided permutation test of the difference of means
   (``scipy.stats.permutation_test``): sign flips of the paired differences, or
-  relabellings of the two agents' seeds where unpaired.
+  relabellings of the two agents' seeds where unpaired; exact where they number at most
+  :data:`~benchmark.report.comparison_statistics.PERMUTATION_RESAMPLES` (paired: up to 13
+  seeds), else that many random ones.
 * **Verdict** ``better`` or ``worse`` where ``p < 0.05`` *and* the interval of the
-  difference excludes 0 on that side; else ``no detectable difference``.
+  difference excludes 0 on that side (the difference's sign); else ``no detectable
+  difference``. The difference comes from exactly rounded sums, and one within
+  :data:`~benchmark.report.comparison_statistics.ZERO_DIFFERENCE_RTOL` of the means is
+  rounding: 0, "no difference observed".
 * **Seeds to decide**, for ``no detectable difference`` with a nonzero observed
   difference: the fewest seeds per agent at which the test above rejects at the 5 %
   level in 80 % of data sets of that many seeds drawn from the observed seeds
@@ -41,9 +46,11 @@ For each comparison (agent ``A`` against reference ``B``, one condition, one met
 A steps-to-safe value of a seed that never became safe is censored: it counts as worse
 than any reached value. Where a compared seed has such a value, the difference of means
 is undefined (NaN); the test uses the probability of improvement as its statistic
-(sign of each paired difference where paired) and the verdict asks its interval to
-exclude one half. A best-weights row has no training curve, so no steps-to-safe: it is
-not censored but not compared.
+(sign of each paired difference where paired, whose mean is then the direction) and the
+verdict asks its interval to exclude one half on the direction's side. The grid's
+steps-to-safe is censored only for a seed with the grid at every checkpoint
+(``grid_curve``); without it the seed has no such value. A best-weights row has no
+training curve, so no steps-to-safe: it is not censored but not compared.
 
 Every resampling is seeded by the comparison's names, so the same run gives the same
 bytes. Fewer than two seeds on either side give no comparison, with the reason.
@@ -65,8 +72,10 @@ from benchmark.report.comparison_statistics import (
     BOOTSTRAP_RESAMPLES,
     Samples,
     bootstrap,
+    difference_sign,
     improvement,
     iqm,
+    mean_difference,
     oriented,
     percentile_interval,
     permutation_p_value,
@@ -212,19 +221,25 @@ def compare(
         "probability_of_improvement_ci95_high": high,
     }
     if censored:
-        direction = float(np.sign(out["probability_of_improvement"] - 0.5))
-        excludes = low > 0.5 or high < 0.5
+        if paired:  # the paired test's statistic: the seeds' wins less their losses
+            with np.errstate(invalid="ignore"):
+                direction = float(np.sign(np.mean(difference_sign(ao - bo))))
+        else:
+            direction = float(np.sign(out["probability_of_improvement"] - 0.5))
+        excludes = low > 0.5 if direction > 0 else high < 0.5
         out["reason"] = "censored: a seed that never became safe"
     else:
-        difference = float(a.values.mean() - b.values.mean())
+        difference = mean_difference(a.values, b.values)
         low_d, high_d = percentile_interval(resampled_a.mean(axis=1) - resampled_b.mean(axis=1))
         out |= {
             "difference": difference,
             "difference_ci95_low": low_d,
             "difference_ci95_high": high_d,
         }
-        direction = float(np.sign(difference)) * (-1.0 if better == "lower" else 1.0)
-        excludes = low_d > 0 or high_d < 0
+        sign = -1.0 if better == "lower" else 1.0
+        direction = float(np.sign(difference)) * sign
+        low_o, high_o = sorted((sign * low_d, sign * high_d))  # larger is better
+        excludes = low_o > 0 if direction > 0 else high_o < 0
     p = permutation_p_value(ao, bo, paired, censored, rng)
     out["p_value"] = p
     if p < alpha and excludes and direction != 0:
@@ -305,9 +320,14 @@ def metric_samples(
     rows = rows.sort_values("seed")
     values = rows[key].to_numpy(dtype=float)
     metric = METRICS[key]
-    if key.startswith("steps_to_safe_") and metric.kind in RANDOM_KINDS:
-        measured = rows[f"violation_rate_{metric.kind}"].notna().to_numpy()
-        never = np.isnan(values) & measured & rows["training_curve"].to_numpy(dtype=bool)
+    if key.startswith("steps_to_safe_"):
+        if metric.kind in RANDOM_KINDS:
+            measured = rows[f"violation_rate_{metric.kind}"].notna().to_numpy() & rows[
+                "training_curve"
+            ].to_numpy(dtype=bool)
+        else:  # the grid: evaluated at every checkpoint of a training curve
+            measured = rows["grid_curve"].to_numpy(dtype=bool)
+        never = np.isnan(values) & measured
         values = np.where(never, _censored_value(metric.better), values)
     keep = ~np.isnan(values)
     seeds = rows["seed"].to_numpy()[keep]
