@@ -270,3 +270,12 @@ def test_an_undecided_cell_states_the_seeds_that_decide_it_on_the_map() -> None:
     )
     same = once[once["condition"] != cells[3]]
     assert set(same["seeds_to_decide_method"]) == {"no difference observed"}
+
+
+def test_a_p_below_the_level_never_prints_as_the_level() -> None:
+    from benchmark.report.safe_region import _p_text
+
+    # 3 decimals, unless they would show a p below 0.05 as 0.050 beside "better"
+    assert _p_text(0.0498) == "0.0498"
+    assert _p_text(0.0503) == "0.050" and _p_text(0.008) == "0.008"
+    assert _p_text(0.56) == "0.560" and _p_text(math.nan) == "—"

@@ -241,6 +241,13 @@ def _number(value: float, digits: int = 2) -> str:
     )
 
 
+def _p_text(p: float) -> str:
+    """``p`` with 3 decimals, or with 3 significant digits where 3 decimals would round a
+    p below :data:`ALPHA` up to it (0.0498, not 0.050, beside "better")."""
+    text = _number(p, 3)
+    return f"{p:.3g}" if p < ALPHA and float(text) >= ALPHA else text
+
+
 def share_markdown(table: pd.DataFrame, reference: str | None, cells: int) -> str:
     """The Markdown section of :func:`share_table`'s rows."""
     lines = [
@@ -266,7 +273,7 @@ def share_markdown(table: pd.DataFrame, reference: str | None, cells: int) -> st
             f"{_number(r['std'])} [{_number(r['ci95_low'])}, {_number(r['ci95_high'])}] | "
             + (
                 f"{_number(r['difference'])} [{_number(r['difference_ci95_low'])}, "
-                f"{_number(r['difference_ci95_high'])}] | {_number(r['p_value'], 3)} | {versus} "
+                f"{_number(r['difference_ci95_high'])}] | {_p_text(r['p_value'])} | {versus} "
                 f"| {_number(r['seeds_to_decide'], 0)} |"
                 if compared
                 else "| | | |"
