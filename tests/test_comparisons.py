@@ -559,6 +559,20 @@ def test_the_markdown_cells_by_hand():
     )
 
 
+def test_the_note_says_where_p_came_from_random_permutations():
+    # paired: 2¹³ = 8,192 sign flips are all made, 2¹⁴ = 16,384 are not; unpaired 5 and
+    # 5 seeds: C(10, 5) = 252 relabellings, 8 and 8: C(16, 8) = 12,870
+    def row(paired: bool, n: int) -> pd.Series:
+        return pd.Series({"paired": paired, "seeds_agent": n, "seeds_reference": n})
+
+    assert not comparison_tables.sampled_permutations(row(True, 13))
+    assert comparison_tables.sampled_permutations(row(True, 14))
+    assert not comparison_tables.sampled_permutations(row(False, 5))
+    assert comparison_tables.sampled_permutations(row(False, 8))
+    assert "random permutations" in comparison_tables.method_note(["lmi"], True, False, True)
+    assert "random" not in comparison_tables.method_note(["lmi"], True, False, False)
+
+
 def test_exact_permutation_agrees_with_a_brute_force_enumeration():
     gen = np.random.default_rng(5)
     for _ in range(5):

@@ -11,7 +11,12 @@ from collections.abc import Sequence
 
 import pandas as pd
 
-from benchmark.report.comparison_statistics import ALPHA, BOOTSTRAP_RESAMPLES, LEVEL
+from benchmark.report.comparison_statistics import (
+    ALPHA,
+    BOOTSTRAP_RESAMPLES,
+    LEVEL,
+    PERMUTATION_RESAMPLES,
+)
 from benchmark.report.formats import display_format, metric_header
 from benchmark.report.metrics import METRICS
 from benchmark.report.seeds_to_decide import FELL_SHORT, POWER
@@ -115,8 +120,19 @@ def undecided_sentence(row: pd.Series, several: bool) -> str | None:
     return f"{head}; {count} seeds would detect the observed {_observed(row)} ({method})"
 
 
-def method_note(references: Sequence[str], paired: bool, few_paired: bool) -> str:
-    """How the comparisons were made, in one paragraph."""
+def sampled_permutations(row: pd.Series) -> bool:
+    """Whether a comparison's p came from random sign flips or relabellings (more than
+    :data:`PERMUTATION_RESAMPLES` of them), not all of them."""
+    n_a, n_b = int(row["seeds_agent"]), int(row["seeds_reference"])
+    count = 2**n_a if row["paired"] else math.comb(n_a + n_b, n_a)
+    return count > PERMUTATION_RESAMPLES
+
+
+def method_note(
+    references: Sequence[str], paired: bool, few_paired: bool, sampled: bool = False
+) -> str:
+    """How the comparisons were made, in one paragraph (``sampled``: some p came from
+    random permutations, :func:`sampled_permutations`)."""
     against = ", ".join(dict.fromkeys(references))
     text = (
         f"Comparisons against {against}: Δ is the difference of means over seeds (agent − "
@@ -128,6 +144,10 @@ def method_note(references: Sequence[str], paired: bool, few_paired: bool) -> st
         "alone, as rliable's; IQM is the interquartile mean (from 4 seeds); p is the exact "
         "two-sided permutation test of the difference of means"
     )
+    if sampled:
+        text += (
+            f" (from {PERMUTATION_RESAMPLES:,} seeded random permutations where they number more)"
+        )
     if paired:
         text += (
             " (paired by seed where both agents have a seed: agents of one seed face the "
@@ -180,7 +200,8 @@ def to_markdown(frame: pd.DataFrame) -> str:
     few = bool((shown["paired"] & (shown["seeds_agent"] < EXACT_PAIRED_SEEDS)).any())
     text = title + ("\n".join(lines) + "\n\n" if lines else "")
     if not shown.empty:
-        text += method_note(references, bool(shown["paired"].any()), few) + ".\n"
+        sampled = bool(shown.apply(sampled_permutations, axis=1).any())
+        text += method_note(references, bool(shown["paired"].any()), few, sampled) + ".\n"
     note = not_compared_note(frame)
     if note is not None:
         text += f"\n{note}.\n"
