@@ -424,3 +424,67 @@ def test_a_box_budget_ends_the_search_at_the_same_box_whatever_the_clock(design)
     for status, (centre, half) in frozen.boxes.items():
         np.testing.assert_array_equal(centre, timed.boxes[status][0])
         np.testing.assert_array_equal(half, timed.boxes[status][1])
+
+
+def test_a_diverged_network_leaves_omega_undecided_and_counted(design):
+    # NaN, inf and 1e308 in one first-layer weight: the action's bounds are not finite
+    # on any box, so no box is certified or falsified; each is counted, none is split
+    net = Network.of(
+        mlp_network(5, 1, [8], "relu", "tanh", generator=torch.Generator().manual_seed(0))
+    )
+    for bad in (math.nan, math.inf, 1e308):
+        weight = net.layers[0].weight.copy()
+        weight[0, 0] = bad
+        layers = (Layer(weight, net.layers[0].bias, "relu"), *net.layers[1:])
+        policy = Policy("p", design.F, np.array([-FORCE]), np.array([FORCE]), np.array([5.0]),
+                        Network(net.terms, layers, None), FEATURES)  # fmt: skip
+        with np.errstate(all="ignore"):
+            result = certify(policy, model(design, 0.0), design.P, budget_s=30, max_boxes=500)
+        assert result.status == "undecided" and result.nonfinite_boxes >= 1
+        assert result.shares[CERTIFIED]["low"] == 0.0 and not result.counterexamples
+        assert result.explored == result.nonfinite_boxes  # left as they were, not split
+
+
+def test_a_non_finite_envelope_is_refused(design, tmp_path):
+    class Design:
+        P = np.diag([1.0, 2.0])
+
+    for bad in (math.nan, math.inf):
+        Design.P = np.diag([1.0, 2.0])
+        Design.P[0, 1] = Design.P[1, 0] = bad
+        with pytest.raises(UserInputError, match="non-finite"):
+            check_envelope(Design, tmp_path / "design.json")
+        with pytest.raises(ValueError, match="non-finite"):
+            certify(lmi(design), model(design, 0.0), Design.P, budget_s=5)
+
+
+def test_the_declared_bound_counts_overlapping_pushes_and_each_road_as_built(tmp_path):
+    from benchmark.env.road_profile import RoadProfile
+    from benchmark.run.certification import declared_disturbance
+    from benchmark.run.scenario import load_scenario
+
+    # drone_wind: pushes of 2 for 25 steps in training, of 6 for 50 steps in two tests,
+    # at a Poisson rate; overlapping pushes add up (Push.reset), so up to 50 · 6 = 300
+    assert declared_disturbance(load_scenario("drone_wind")).tolist() == [300.0]
+    # a class B road trained over 8,000-step episodes and tested over 200: the road's
+    # bound (the sum over its waves of the most each holds over a period) grows with
+    # the stretch it is drawn for, and the training road is drawn for 8,000 steps
+    file = tmp_path / "road.yaml"
+    file.write_text(
+        "version: 1\nname: road\ndescription: a road\nplant: quarter_car\n"
+        "agents: [{agent: lmi}]\nseeds: [0]\nbudget: {total_steps: 0, eval_interval: 1, "
+        "smoke: {total_steps: 0, eval_interval: 1, eval_episodes: 1}}\n"
+        "train: {episode_steps: 8000, variations: {iso8608_road: {road_class: B, speed: 20.0}}}\n"
+        "test: [{name: road_B, variations: {iso8608_road: {road_class: B, speed: 20.0}}}]\n"
+        "evaluation: {episode_steps: 200, episodes: 1}\n"
+    )
+    scenario = load_scenario(file)
+    spec = scenario.plant.spec
+    road = scenario.file.train.variations.iso8608_road
+    index = spec.disturbance_names.index(road.input) if road.input else 0
+    k = len(spec.disturbance_names)
+    over = {
+        n: RoadProfile(road, index, k, spec.control_period, n).velocity_bound for n in (8000, 200)
+    }
+    assert over[8000] > over[200]
+    assert declared_disturbance(scenario)[index] == over[8000]

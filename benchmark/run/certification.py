@@ -95,9 +95,11 @@ def training_parameters(scenario: Any) -> dict[str, float]:
 
 def declared_disturbance(scenario: Any) -> np.ndarray:
     """``d̄`` ``(k,)``: per disturbance input, the largest Beta ``scale`` plus push
-    ``magnitude`` plus ISO 8608 road velocity bound (:attr:`RoadProfile.velocity_bound
-    <benchmark.env.road_profile.RoadProfile.velocity_bound>`) of the scenario's training
-    and test conditions."""
+    ``magnitude`` times its ``duration_steps`` (pushes that overlap add up) plus ISO 8608
+    road velocity bound (:attr:`RoadProfile.velocity_bound
+    <benchmark.env.road_profile.RoadProfile.velocity_bound>`, of the road as the condition
+    builds it: training's over a training episode, a test's over an evaluation episode)
+    of the scenario's training and test conditions."""
     spec = scenario.plant.spec
     bound = np.zeros(len(spec.disturbance_names))
     conditions = [("train", scenario.file.train.variations)] + [
@@ -108,7 +110,8 @@ def declared_disturbance(scenario: Any) -> np.ndarray:
         if variations.beta_disturbance is not None:
             total += abs(variations.beta_disturbance.scale)
         if variations.push is not None:
-            total += np.abs(
+            # pushes that overlap add up: at most duration_steps of them at once
+            total += variations.push.duration_steps * np.abs(
                 vector_by_name(
                     variations.push.magnitude,
                     spec.disturbance_names,
@@ -120,9 +123,10 @@ def declared_disturbance(scenario: Any) -> np.ndarray:
         road = variations.iso8608_road
         if road is not None:
             index = spec.disturbance_names.index(road.input) if road.input else 0
-            profile = RoadProfile(
-                road, index, len(bound), spec.control_period, scenario.eval_episode_steps
+            steps = (
+                scenario.train_episode_steps if where == "train" else scenario.eval_episode_steps
             )
+            profile = RoadProfile(road, index, len(bound), spec.control_period, steps)
             total[index] += profile.velocity_bound
         bound = np.maximum(bound, total)
     return bound
@@ -147,8 +151,10 @@ def disturbance_map(plant: Any, set_point: np.ndarray, n_action: int, n_inputs: 
 def check_envelope(design: SafetyDesign, source: Path) -> None:
     """Raise unless ``P`` is symmetric positive definite (Ω bounded along every state)."""
     P = np.asarray(design.P, dtype=np.float64)
+    if P.size and not np.isfinite(P).all():
+        raise UserInputError(source, field="P", found="non-finite entries", expected="a finite P")
     eigenvalues = np.linalg.eigvalsh((P + P.T) / 2) if P.size else np.zeros(0)
-    if not P.size or eigenvalues.min() <= 0:
+    if not P.size or not eigenvalues.min() > 0:
         raise UserInputError(
             source,
             field="P",
@@ -433,9 +439,14 @@ def _certify_cell(
     plot_certificate(store, policy.agent, result, design, scenario, step_model.name, bound)
     if progress:
         share = result.shares["certified"]["low"]
+        failed = (
+            f", {result.nonfinite_boxes} boxes with non-finite bounds (numerical failure)"
+            if result.nonfinite_boxes
+            else ""
+        )
         print(
             f"{policy.agent} ({step_model.name}): {result.status}, certified {share:.2%} of "
-            f"Ω, {result.explored} boxes, {time.perf_counter() - started:.1f} s"
+            f"Ω, {result.explored} boxes{failed}, {time.perf_counter() - started:.1f} s"
         )
     return path
 
@@ -465,6 +476,7 @@ def certificate_json(
         "counterexamples": [c.to_json() for c in result.counterexamples],
         "boxes": {s: len(c) for s, (c, _) in result.boxes.items()},
         "boxes_explored": result.explored,
+        "nonfinite_boxes": result.nonfinite_boxes,
         "seconds": result.seconds,
         "budget_s": budget.seconds,
         "budget_boxes": budget.boxes,

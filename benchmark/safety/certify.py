@@ -323,6 +323,8 @@ class Result:
         partial: the time budget ran out before every box was decided or split to
             ``max_depth``.
         seconds: wall time.
+        nonfinite_boxes: boxes left undecided because the action's bounds (or the
+            model's forms) over them were not finite: a numerical failure, counted.
     """
 
     boxes: dict[str, tuple[np.ndarray, np.ndarray]]
@@ -331,6 +333,7 @@ class Result:
     explored: int
     partial: bool
     seconds: float
+    nonfinite_boxes: int = 0
     shares: dict[str, dict[str, float]] = field(default_factory=dict)
 
     @property
@@ -406,13 +409,15 @@ def certify(
     seconds have passed or, with ``max_boxes``, that many boxes have been bounded: a box
     budget ends the search at the same box on any machine and load, so the certificate
     is the same."""
+    if not np.isfinite(P).all():
+        raise ValueError(f"P has non-finite entries, so no envelope Ω to certify: {P.tolist()}")
     started = clock()
     extent = np.sqrt(np.diag(np.linalg.inv(P)))
     n = len(P)
     pending = [(np.zeros((1, n)), extent[None].copy(), np.zeros(1, dtype=int))]
     final: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {s: [] for s in STATUSES}
     found: list[Counterexample] = []
-    explored = 0
+    explored = nonfinite = 0
     partial = False
     while pending:
         centre, half, depth = pending.pop(0)
@@ -429,6 +434,19 @@ def certify(
             continue
         explored += len(centre)
         M, c, remainder = model.forms(policy.action_bounds(centre, half))
+        # a box whose forms are not finite (a diverged network's NaN or inf weights) is
+        # left undecided and counted: splitting it cannot make its bound finite
+        finite = np.isfinite(M.reshape(len(M), -1)).all(1) & np.isfinite(c.reshape(len(c), -1)).all(
+            1
+        )
+        finite &= ~np.isnan(remainder).any(1)
+        if not finite.all():
+            nonfinite += int((~finite).sum())
+            final[UNDECIDED].append((centre[~finite], half[~finite]))
+            centre, half, depth = centre[finite], half[finite], depth[finite]
+            M, c, remainder = M[finite], c[finite], remainder[finite]
+            if not len(centre):
+                continue
         with np.errstate(invalid="ignore", over="ignore"):
             bound = with_remainder(level_bound(M, c, centre, half, P), remainder, P)
         certified = bound <= 1.0
@@ -463,7 +481,7 @@ def certify(
         for s in STATUSES
     }
     count = len(boxes[FALSIFIED][0])
-    result = Result(boxes, found, count, explored, partial, clock() - started)
+    result = Result(boxes, found, count, explored, partial, clock() - started, nonfinite)
     result.shares = volume_shares(boxes, P)
     return result
 
