@@ -134,8 +134,10 @@ def declared_disturbance(scenario: Any) -> np.ndarray:
 
 def disturbance_map(plant: Any, set_point: np.ndarray, n_action: int, n_inputs: int) -> np.ndarray:
     """``E`` ``(n, k)``: central differences of the plant's one-period response to each
-    disturbance input at the set point (action 0); exact for the cart-pole's RK4 map up
-    to rounding, as the disturbance enters its equations linearly."""
+    disturbance input at the set point (action 0): the linear model's disturbance map
+    (the model the linear certificate is about). Exact up to rounding for an Euler step
+    in which the disturbance enters the equations linearly; for an RK4 step it enters
+    through the stages, so ``E`` is the response's derivative at the set point."""
     columns = []
     for j in range(n_inputs):
         pushed = []
