@@ -683,6 +683,23 @@ def test_cell_table_with_three_checkpoints_no_grid_and_no_summary():
             assert isinstance(row[key], float) and math.isnan(row[key]), (key, row[key])
 
 
+def test_a_condition_at_the_last_checkpoint_only_has_no_curve_figures():
+    """A test grid's cell is evaluated at the cell's last checkpoint only: one point says
+    nothing of when the agent became safe, so it has no steps-to-safe and no area (by
+    hand its one safe checkpoint would read "safe at 300", the whole budget); the
+    condition evaluated at every checkpoint keeps its own (safe from 200)."""
+    rows = [
+        checkpoint_row("a", 0, step, rate) for step, rate in ((100, 1.0), (200, 0.0), (300, 0.0))
+    ]
+    rows.append({**checkpoint_row("a", 0, 300, 0.0), "condition": "map_cell"})
+    cells = aggregation.cell_table(pd.DataFrame(rows), [])
+    full, cell = (cells[cells["condition"] == c].iloc[0] for c in ("c", "map_cell"))
+    assert full["training_curve"] and full["steps_to_safe_omega"] == 200.0
+    assert not cell["training_curve"] and not cell["grid_curve"]
+    assert math.isnan(cell["steps_to_safe_omega"]) and math.isnan(cell["violation_auc_omega"])
+    assert cell["violation_rate_omega"] == 0.0  # its figures at that checkpoint stay
+
+
 def test_steps_to_safe_is_the_omega_starts_and_the_grid_needs_every_checkpoint():
     """Ω starts safe from 200 while the reset starts never are (they lie partly outside
     Ω, where no controller can be safe): each kind has its own steps-to-safe. A grid at

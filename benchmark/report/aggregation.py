@@ -177,15 +177,20 @@ def _last_measured(values: pd.Series) -> float:
 def cell_table(checkpoints: pd.DataFrame, meta: list[dict]) -> pd.DataFrame:
     """Step 2: one row per agent, seed and condition, from the final checkpoint, with
     the sample-efficiency figures of each kind over its checkpoints (the grid's only
-    where every checkpoint has grid starts in Ω; none for a best-weights row, whose
-    ``training_curve`` is False) and the cell's training counts."""
+    where every checkpoint has grid starts in Ω; none for a best-weights row, or a
+    condition evaluated at fewer checkpoints than its cell's others, such as a test
+    grid's cells: their ``training_curve`` is False) and the cell's training counts."""
     rows = []
     by_key = {(m["agent"], m["seed"]): m for m in meta}
     selected = {best_label(m["agent"]) for m in meta if "best_weights" in m}
+    cell_steps = checkpoints.groupby(["agent", "seed"])["step"].nunique().to_dict()
     for (agent, seed, _condition), group in checkpoints.groupby(["agent", "seed", "condition"]):
         group = group.sort_values("step")
         final = group.iloc[-1].to_dict()
-        final["training_curve"] = curve = agent not in selected
+        # a condition evaluated at fewer checkpoints than its cell (a test grid's cells:
+        # the last one only) has no curve of its own to read steps-to-safe from
+        complete = group["step"].nunique() == cell_steps[(agent, seed)]
+        final["training_curve"] = curve = agent not in selected and complete
         steps = group["step"].to_numpy()
         for kind in RANDOM_KINDS:
             rates = group[f"violation_rate_{kind}"]
