@@ -14,7 +14,9 @@
 states over their scale, angles as ``sin``, ``cos``, dropped states left out). The actor
 is the network as ``agents.phyn`` computes it, ``K m(x) + trained(m(x))``, read into
 float64 (:meth:`Policy.actions`); :meth:`Policy.action_bounds` bounds ``u`` over boxes
-of states with the relaxations of :mod:`benchmark.safety.bounds`.
+of states with the relaxations of :mod:`benchmark.safety.bounds`, widened by a bound on
+the agent's own float32 rounding (:meth:`Network.float32_error`), so that they hold for
+the actions the agent computes, not only for the real-valued network.
 
 Other agents (the ``simplex`` and ``cbf_filter`` wrappers, whose action switches or is
 solved online; ``sb3``; third-party classes) have no such map: :func:`policy_of` refuses
@@ -40,6 +42,42 @@ from benchmark.safety.bounds import (
     sin_relaxation,
     square_relaxation,
 )
+
+FLOAT32_UNIT = 2.0**-24
+"""float32's unit roundoff ``u`` (round to nearest): ``|fl(x) − x| ≤ u |x|``."""
+SMALLEST_FLOAT32 = 2.0**-126
+"""The smallest normal float32: an absolute term for results that are subnormal."""
+ACTIVATION_ULPS = {"relu": 0, "identity": 0, "tanh": 4}
+"""A bound on each activation's float32 rounding, in units in the result's last place:
+``relu`` and the identity are exact; ``tanh`` within 4 (glibc's ``tanhf`` and SLEEF's
+``u10`` kernels, which torch's CPU ``tanh`` uses, document at most 2 and 1)."""
+
+
+def gamma(k: int) -> float:
+    """``γ_k = k u / (1 − k u)``: ``|fl(Σ_{i ≤ k} a_i b_i) − Σ a_i b_i| ≤ γ_k Σ |a_i b_i|``
+    for a float32 dot product in any order of summation, with or without fused
+    multiply-adds (Higham, *Accuracy and Stability of Numerical Algorithms*, §3.1)."""
+    ku = k * FLOAT32_UNIT
+    return ku / (1.0 - ku)
+
+
+def magnitude(bounds: AffineBounds) -> np.ndarray:
+    """``max |z|`` over each box ``(N, w)``, from the bounds' interval."""
+    low, high = bounds.interval()
+    return np.maximum(np.abs(low), np.abs(high))
+
+
+def _dot_error(
+    weight: np.ndarray, bias: np.ndarray | None, size: np.ndarray, error: np.ndarray
+) -> np.ndarray:
+    """A bound ``(N, k)`` on ``|fl(W z̃ + b) − (W z + b)|`` in float32, for inputs
+    ``|z̃ − z| ≤ error`` with ``|z| ≤ size`` (both ``(N, w)``): the inputs' error through
+    ``|W|``, plus ``γ_{w+1}`` of the terms' magnitudes (the bias is one term more)."""
+    absolute = np.abs(weight).T
+    terms = (size + error) @ absolute
+    if bias is not None:
+        terms = terms + np.abs(bias)
+    return error @ absolute + gamma(weight.shape[1] + 1) * terms
 
 
 @dataclass(frozen=True)
@@ -92,17 +130,71 @@ class Network:
 
     def bounds(self, features: AffineBounds) -> AffineBounds:
         """Affine bounds of ``π`` over the boxes, from those of the features."""
+        return self.bounds_and_float32_error(features)[0]
+
+    def bounds_and_float32_error(self, features: AffineBounds) -> tuple[AffineBounds, np.ndarray]:
+        """:meth:`bounds`, and a bound ``(N, m)`` over each box on how far the agent's
+        float32 forward (``agents.phyn``: the features rounded to float32, then every
+        product, sum and activation in float32) can lie from ``π`` of the exact
+        features. Each step's error is the error of its inputs carried through it (the
+        activations' steepest slope on the interval, widened by the error) plus its own
+        rounding: :func:`gamma` for a layer's
+        products and sums, ``u`` for each factor of a monomial, :data:`ACTIVATION_ULPS`
+        for an activation; the magnitudes come from the bounds' intervals."""
+        size = magnitude(features)
+        error = FLOAT32_UNIT * size + SMALLEST_FLOAT32  # the features' cast to float32
         m = monomial_bounds(features, self.terms)
-        y = m
+        m_error = np.stack([_monomial_error(size, error, term) for term in self.terms], axis=1)
+        m_size = magnitude(m)
+        y, y_error = m, m_error
         for layer in self.layers:
+            y_size = magnitude(y)
             y = y.affine(layer.weight, layer.bias)
-            y = y.relaxed(ACTIVATION_RELAXATIONS[layer.activation](*y.interval()))
-        return y if self.known is None else y.plus(m.affine(self.known))
+            y_error = _dot_error(layer.weight, layer.bias, y_size, y_error)
+            low, high = y.interval()
+            y_error = _steepest_slope(layer.activation, low - y_error, high + y_error) * y_error
+            y = y.relaxed(ACTIVATION_RELAXATIONS[layer.activation](low, high))
+            ulps = ACTIVATION_ULPS[layer.activation]
+            if ulps:
+                y_error = y_error + ulps * (2 * FLOAT32_UNIT * magnitude(y) + SMALLEST_FLOAT32)
+        if self.known is None:
+            return y, y_error
+        # torch.addmm(y, m, Kᵀ): the trained output is one more term of each sum
+        known = np.abs(self.known).T
+        terms = (m_size + m_error) @ known + magnitude(y) + y_error
+        total = m_error @ known + y_error + gamma(self.known.shape[1] + 1) * terms
+        return y.plus(m.affine(self.known)), total
 
 
 def monomials_of(x: np.ndarray, terms: tuple[tuple[int, ...], ...]) -> np.ndarray:
     """Each term's product of its factors, ``(N, d) -> (N, len(terms))``."""
     return np.stack([np.prod(x[:, list(term)], axis=1) for term in terms], axis=1)
+
+
+def _steepest_slope(activation: str, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """The activation's largest slope on ``[low, high]`` (each ``(N, k)``), which carries
+    an input error to its output: ``1 − tanh²`` at the point nearest 0; ``relu``'s 0
+    where the interval lies at or below 0, else 1; the identity's 1."""
+    if activation == "tanh":
+        nearest = np.where((low <= 0) & (high >= 0), 0.0, np.minimum(np.abs(low), np.abs(high)))
+        return 1.0 - np.tanh(nearest) ** 2
+    if activation == "relu":
+        return np.where(high <= 0, 0.0, 1.0)
+    return np.ones_like(low)
+
+
+def _monomial_error(size: np.ndarray, error: np.ndarray, term: tuple[int, ...]) -> np.ndarray:
+    """A bound ``(N,)`` on the float32 error of one monomial ``x_{f1} ⋯ x_{fk}``, its
+    factors multiplied left to right (``agents.phyn``), each ``|x̃_f − x_f| ≤ error_f``
+    with ``|x_f| ≤ size_f``: ``|p̃ x̃ − p x| ≤ |p̃| e_x + |x| e_p`` plus ``u |p̃ x̃|``."""
+    value, value_error = size[:, term[0]], error[:, term[0]]
+    for factor in term[1:]:
+        x, x_error = size[:, factor], error[:, factor]
+        rounded = (value + value_error) * (x + x_error)
+        value_error = (value + value_error) * x_error + x * value_error
+        value_error = value_error + FLOAT32_UNIT * rounded + SMALLEST_FLOAT32
+        value = value * x
+    return value_error
 
 
 def monomial_bounds(x: AffineBounds, terms: tuple[tuple[int, ...], ...]) -> AffineBounds:
@@ -207,8 +299,14 @@ class Policy:
         s = AffineBounds.of_input(centre, half)
         v = s.affine(self.gain)
         if self.network is not None and self.features is not None:
-            drl = self.network.bounds(self.features.bounds(s))
+            drl, error = self.network.bounds_and_float32_error(self.features.bounds(s))
             v = v.plus(drl.affine(np.diag(self.scale)))
+            # the agent's own float32 forward lies within scale · error of π's
+            widening = np.abs(self.scale) * error
+            v = AffineBounds(
+                v.lower_coef, v.lower_off - widening, v.upper_coef, v.upper_off + widening,
+                v.centre, v.half,
+            )  # fmt: skip
         return v.relaxed(clip_relaxation(*v.interval(), self.low, self.high))
 
 

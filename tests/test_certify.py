@@ -488,3 +488,43 @@ def test_the_declared_bound_counts_overlapping_pushes_and_each_road_as_built(tmp
     }
     assert over[8000] > over[200]
     assert declared_disturbance(scenario)[index] == over[8000]
+
+
+@pytest.mark.parametrize("kind", ["phyn_known", "phyn", "mlp"])
+def test_the_action_bounds_cover_the_agents_float32_forward(kind):
+    """The agent computes its actor in float32 (features cast, then torch's products,
+    sums and tanh); the certifier bounds the real-valued network. The bound on the gap
+    (Higham's γ_k for each dot product, u for each monomial factor, 4 ulps for tanh)
+    holds on 100,000 sampled states of a box, at the initial weights and with every
+    weight 30 times larger, and at the initial weights it is below 1e-3 of the action."""
+    from benchmark.plants.knowledge import KnowledgeSpec
+    from benchmark.safety.bounds import AffineBounds
+
+    knowledge = KnowledgeSpec(
+        "cartpole", ("x", "x_dot", "theta", "theta_dot"), np.array([5.0, 20.0, 1.0, 40.0]),
+        angles=(2,),
+    )  # fmt: skip
+    features = Features.of(knowledge)
+    gen = np.random.default_rng(3)
+    centre, half = np.array([[0.1, 0.5, 0.2, -1.0]]), np.array([[0.3, 1.0, 0.3, 2.0]])
+    states = centre + half * gen.uniform(-1, 1, (100_000, 4))
+    for gain in (1.0, 30.0):
+        torch_gen = torch.Generator().manual_seed(0)
+        if kind == "mlp":
+            net = mlp_network(5, 1, [128, 128, 128], "relu", "tanh", generator=torch_gen)
+        else:
+            known = gen.normal(0, 0.3, (1, 20)) if kind == "phyn_known" else None
+            net = phyn_network(5, 1, [64, 64], 2, "tanh", "tanh", known=known, generator=torch_gen)
+        with torch.no_grad():
+            for parameter in net.parameters():
+                parameter.mul_(gain)
+        network = Network.of(net)
+        _, bound = network.bounds_and_float32_error(
+            features.bounds(AffineBounds.of_input(centre, half))
+        )
+        exact = network.forward(features.values(states))
+        with torch.no_grad():
+            agent = net(torch.from_numpy(knowledge.features(states))).numpy().astype(np.float64)
+        assert np.abs(agent - exact).max() <= bound.min()
+        if gain == 1.0:
+            assert bound.max() < 1e-3
