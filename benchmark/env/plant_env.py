@@ -25,8 +25,11 @@ and the episode ends with ``failure`` = :data:`~benchmark.errors.NONFINITE_ACTIO
 (reward 0, no violation). A plant
 failure at the start of an episode (the plant's reset) ends it at once: :meth:`PlantEnv.reset`
 says so in its ``info`` (``failure`` = ``"reset: <reason>"``), and the episode counts as
-ended by a plant failure. The failure box and the declared bounds are assumed to contain
-the safety box.
+ended by a plant failure. The failure box is assumed to contain the safety box. The
+safety box need not bound every state (the cart-pole's leaves ẋ free): a step to a state
+beyond the declared bounds ends the episode as a plant failure, a violation only where it
+also leaves the safety box, and its observation (the error itself where no observation
+variation clips it) is the one that may lie outside the observation space.
 
 Registered ids: ``phydrl_bench/CartPole-v0``, with keyword arguments passed to
 :class:`PlantEnv`: ``gymnasium.make("benchmark.env:phydrl_bench/CartPole-v0")``, or
