@@ -373,10 +373,14 @@ class DDPG:
         drawn for :data:`NOISE_TABLE_UPDATES` updates at a time."""
         k = self.critic_updates % NOISE_TABLE_UPDATES
         if k == 0:
-            clip = self.config.target_noise_clip
-            noise = self.config.target_noise * self.rng.standard_normal(self._noise.shape)
-            self._noise[:] = np.clip(noise, -clip, clip)
+            self._draw_noise_table()
         return self._noise[k]
+
+    def _draw_noise_table(self) -> None:
+        """The next :data:`NOISE_TABLE_UPDATES` updates' smoothing noise, from the rng."""
+        clip = self.config.target_noise_clip
+        noise = self.config.target_noise * self.rng.standard_normal(self._noise.shape)
+        self._noise[:] = np.clip(noise, -clip, clip)
 
     def actions(self, obs: np.ndarray) -> np.ndarray:
         """Deterministic DRL actions for a batch of inputs ``(B, d) -> (B, m)``."""
@@ -485,10 +489,14 @@ class DDPG:
             "critic_optimizer": self.critic_optimizer.state_dict(),
             "critic_updates": self.critic_updates,
             "actor_updates": self.actor_updates,
+            "smoothing_noise": torch.from_numpy(self._noise.copy()),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Restore what :meth:`state_dict` wrote (same architecture and config)."""
+        """Restore what :meth:`state_dict` wrote (same architecture and config), the
+        target-smoothing noise table of the updates under way included (a state from
+        before it was saved draws a fresh table, so that an update after the load is
+        never left without its noise)."""
         self.actor.load_state_dict(state["actor"])
         self.critics.load_state_dict(state["critics"])
         self.actor_target.load_state_dict(state["actor_target"])
@@ -497,6 +505,10 @@ class DDPG:
         self.critic_optimizer.load_state_dict(state["critic_optimizer"])
         self.critic_updates = int(state["critic_updates"])
         self.actor_updates = int(state["actor_updates"])
+        if "smoothing_noise" in state:
+            self._noise[:] = np.asarray(state["smoothing_noise"])
+        else:
+            self._draw_noise_table()
 
 
 class ReferenceDDPG:

@@ -388,3 +388,22 @@ def test_the_update_products_count_each_gradient_the_update_needs() -> None:
     actor_macs = 320 + 336 + 336 + (320 + 272)  # actor, critic, critic's input grad, actor
     assert sum(m * k * n for m, k, n in critic_part) == 32 * critic_macs
     assert sum(m * k * n for m, k, n in actor_part) == 32 * actor_macs
+
+
+def test_a_loaded_learner_keeps_its_target_smoothing_noise() -> None:
+    # 30 updates into a table of 1,000, a loaded copy draws the same noise for update 31;
+    # a state saved before the table was kept draws a fresh one, never zeros
+    config = DDPGConfig(buffer_capacity=2000, target_noise=0.2, target_noise_clip=0.5)
+    trained = bandit(config, seed=1)
+    for _ in range(30):
+        trained.update()
+    state = trained.state_dict()
+    loaded = bandit(config, seed=2)
+    loaded.load_state_dict(state)
+    expected = trained._smoothing_noise()
+    assert np.abs(expected).max() > 0
+    np.testing.assert_array_equal(loaded._smoothing_noise(), expected)
+    older = bandit(config, seed=2)
+    older.load_state_dict({k: v for k, v in state.items() if k != "smoothing_noise"})
+    noise = older._smoothing_noise()
+    assert np.abs(noise).max() > 0 and np.abs(noise).max() <= 0.5
