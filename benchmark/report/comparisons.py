@@ -221,11 +221,7 @@ def compare(
         "probability_of_improvement_ci95_high": high,
     }
     if censored:
-        if paired:  # the paired test's statistic: the seeds' wins less their losses
-            with np.errstate(invalid="ignore"):
-                direction = float(np.sign(np.mean(difference_sign(ao - bo))))
-        else:
-            direction = float(np.sign(out["probability_of_improvement"] - 0.5))
+        direction = _censored_direction(ao, bo, paired, out["probability_of_improvement"])
         excludes = low > 0.5 if direction > 0 else high < 0.5
         out["reason"] = "censored: a seed that never became safe"
     else:
@@ -252,6 +248,16 @@ def compare(
     seeds, method = seeds_to_decide(ao, bo, paired, censored, direction, rng, alpha)
     out |= {"seeds_to_decide": seeds, "seeds_to_decide_method": method}
     return out
+
+
+def _censored_direction(ao: np.ndarray, bo: np.ndarray, paired: bool, point: float) -> float:
+    """+1, −1 or 0: the side a censored comparison leans to (oriented values, larger is
+    better). Paired, the test's own statistic: the seeds' wins less their losses;
+    unpaired, P(better)'s side of one half (``point``)."""
+    if paired:
+        with np.errstate(invalid="ignore"):
+            return float(np.sign(np.mean(difference_sign(ao - bo))))
+    return float(np.sign(point - 0.5))
 
 
 def _censored_value(better: str) -> float:
