@@ -548,6 +548,9 @@ def test_the_markdown_cells_by_hand():
         "about 9 seeds would detect the observed −33-point difference (resampling the "
         "observed seeds)"
     )
+    tiny = row.copy()  # below the table's digits: one significant figure, not "0"
+    tiny["difference"] = -0.0004
+    assert "observed −0.04-point difference" in comparison_tables.undecided_sentence(tiny, False)
     beyond = row.copy()
     beyond["seeds_to_decide"] = 101.0
     beyond["seeds_to_decide_method"] = (

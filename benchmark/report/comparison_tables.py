@@ -94,7 +94,10 @@ def _observed(row: pd.Series) -> str:
     if math.isnan(row["difference"]):
         return f"P(better) of {row['probability_of_improvement']:.2f}"
     fmt = display_format(row["metric"])
-    value = _signed(row["difference"] * fmt.scale, fmt.digits)
+    scaled = row["difference"] * fmt.scale
+    value = _signed(scaled, fmt.digits)
+    if value == "0":  # nonzero (else no sentence), below the table's digits: one figure
+        value = f"{scaled:+.1g}".replace("-", "−")
     unit = _unit(row["metric"])
     return f"{value}-{'point' if unit == 'pts' else unit} difference".replace("- ", " ")
 
